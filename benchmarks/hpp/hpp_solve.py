@@ -1,0 +1,463 @@
+#!/usr/bin/env python3
+"""Solve ONE benchmark problem with HPP 9.0.2 (pyhpp) and print ONE JSON line on stdout.
+
+Run it with the python of the HPP virtual environment made by ``setup_hpp.sh``::
+
+    VENV/bin/python benchmarks/hpp/hpp_solve.py --problem ur5-obstacles --seed 3 \
+        --planner birrt --validation discretized --step 0.05 --cpu-budget 10
+
+The script re-executes itself once with ``LD_LIBRARY_PATH`` (the venv's
+``site-packages/cmeel.prefix/lib``) and ``ROS_PACKAGE_PATH`` (its ``share`` folder, so that
+``package://example-robot-data/...`` resolves) set, so the caller needs no environment.
+
+Timing covers the planning only (``startSolve`` to ``finishSolve``), not the loading of the
+models. The planner is driven step by step (``oneStep``) and stopped as soon as the CPU time
+of this process (``time.process_time``) reaches the budget: HPP's own ``timeOut`` is wall
+clock. A run stopped by the budget reports ``solved: false`` and ``cpu_time_s`` equal to the
+budget (the CPU time really used is in ``cpu_time_used_s``). No path optimizer is run: the
+path reported is the planner's raw path. Everything HPP prints goes to stderr; stdout only
+carries the JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import math
+import os
+import sys
+import sysconfig
+import time
+import traceback
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO_ROOT = os.path.dirname(os.path.dirname(HERE))
+SCENES = os.path.join(REPO_ROOT, "src", "foliation", "problems", "data", "scenes")
+# The same scene files ship with the course data kept in shared/ (used as a fallback).
+SCENES_FALLBACK = os.path.normpath(
+    os.path.join(REPO_ROOT, "..", "shared", "reference", "hpp-practicals", "urdf")
+)
+
+PROBLEMS = ("ur5-obstacles", "grasp-ball")
+PLANNERS = ("birrt", "diffusing", "manipulation")
+VALIDATIONS = ("discretized", "dichotomy", "progressive")
+_ENV_FLAG = "_FOLIATION_HPP_ENV_READY"
+
+
+# --------------------------------------------------------------------------------------
+# Environment: find the cmeel prefix of this interpreter and re-exec with it on the paths.
+# --------------------------------------------------------------------------------------
+def cmeel_prefix() -> str:
+    return os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix")
+
+
+def _prepend(var: str, value: str, env: dict) -> None:
+    old = env.get(var, "")
+    parts = [p for p in old.split(os.pathsep) if p]
+    if value not in parts:
+        env[var] = os.pathsep.join([value] + parts)
+
+
+def ensure_environment() -> None:
+    """Re-exec this script once with the library and package paths that pyhpp needs."""
+    if os.environ.get(_ENV_FLAG) == "1":
+        return
+    prefix = cmeel_prefix()
+    if not os.path.isdir(os.path.join(prefix, "lib")):
+        return  # not the HPP venv: the import below reports it as a JSON error
+    env = dict(os.environ)
+    _prepend("LD_LIBRARY_PATH", os.path.join(prefix, "lib"), env)
+    _prepend("ROS_PACKAGE_PATH", os.path.join(prefix, "share"), env)
+    env[_ENV_FLAG] = "1"
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, os.path.abspath(__file__)] + sys.argv[1:], env)
+
+
+def robots_dir() -> str:
+    return os.path.join(cmeel_prefix(), "share", "example-robot-data", "robots")
+
+
+def scene_file(name: str) -> str:
+    """Absolute path of a scene URDF/SRDF of the repository (course copy as a fallback)."""
+    path = os.path.join(SCENES, name)
+    if os.path.exists(path):
+        return path
+    sub = "srdf" if name.endswith(".srdf") else "urdf"
+    fallback = os.path.join(os.path.dirname(SCENES_FALLBACK), sub, name)
+    if os.path.exists(fallback):
+        return fallback
+    raise FileNotFoundError(f"scene file {name} not found in {SCENES}")
+
+
+# --------------------------------------------------------------------------------------
+# Problems. Each builder returns a dict with robot, problem, q_init, q_goal, kinds, info.
+# --------------------------------------------------------------------------------------
+def validation_tolerance(args) -> float:
+    """Tolerance of the continuous validations: 0 for dichotomy (as in the course); the
+    progressive one refuses 0, so it defaults to 1 mm."""
+    if args.tolerance is not None:
+        return args.tolerance
+    return 1e-3 if args.validation == "progressive" else 0.0
+
+
+def make_path_validation(core, robot, args):
+    if args.validation == "discretized":
+        # The CORBA ProblemSolver's "Discretized" is collision + joint bounds.
+        return core.DiscretizedCollisionAndJointBound(robot, args.step)
+    if args.validation == "dichotomy":
+        return core.Dichotomy(robot, validation_tolerance(args))
+    if args.validation == "progressive":
+        return core.Progressive(robot, validation_tolerance(args))
+    raise ValueError(args.validation)
+
+
+def build_ur5_obstacles(args):
+    import numpy as np
+    from pinocchio import SE3
+    import pyhpp.core as core
+    from pyhpp.pinocchio import Device, urdf
+
+    robot = Device("ur5-obstacles")
+    rd = robots_dir()
+    urdf.loadModel(
+        robot, 0, "ur5", "anchor",
+        os.path.join(rd, "ur_description/urdf/ur5_joint_limited_robot.urdf"),
+        os.path.join(rd, "ur_description/srdf/ur5_joint_limited_robot.srdf"),
+        SE3.Identity(),
+    )
+    for name in ("obstacles", "table", "wall"):
+        # Fixed obstacles: models anchored to the world at identity, no SRDF.
+        urdf.loadModel(robot, 0, name, "anchor", scene_file(name + ".urdf"), "", SE3.Identity())
+
+    problem = core.Problem(robot)
+    # A new pyhpp Problem checks nothing until these are added.
+    problem.addConfigValidation("CollisionValidation")
+    problem.addConfigValidation("JointBoundValidation")
+    problem.errorThreshold = 1e-4  # unused here (no constraint), set to be defined
+    problem.maxIterProjection = 40
+    # Problem.pathValidation is a method: call it (assigning the attribute does nothing).
+    problem.pathValidation(make_path_validation(core, robot, args))
+
+    q_init = np.array([0.2, -1.57, -1.8, 0.0, 0.8, 0.0])
+    q_goal = np.array([1.57, -1.57, -1.8, 0.0, 0.8, 0.0])
+    return {
+        "robot": robot,
+        "problem": problem,
+        "graph": None,
+        "q_init": q_init,
+        "q_goal": q_goal,
+        "planners": ("birrt", "diffusing"),
+        "collision_pairs": len(robot.geomModel().collisionPairs),
+    }
+
+
+def build_grasp_ball(args):
+    import numpy as np
+    import pinocchio as pin
+    from pinocchio import SE3
+    import pyhpp.core as core
+    from pyhpp.manipulation import Device, Graph, Problem, ProgressiveProjector, urdf
+
+    robot = Device("ur5-pokeball")
+    rd = robots_dir()
+    urdf.loadModel(
+        robot, 0, "ur5", "anchor",
+        os.path.join(rd, "ur_description/urdf/ur5_gripper.urdf"),
+        os.path.join(rd, "ur_description/srdf/ur5_gripper.srdf"),
+        SE3.Identity(),
+    )
+    urdf.loadModel(
+        robot, 0, "pokeball", "freeflyer",
+        scene_file("pokeball.urdf"), scene_file("pokeball.srdf"), SE3.Identity(),
+    )
+    robot.setJointBounds(
+        "pokeball/root_joint", [-0.4, 0.4, -0.4, 0.4, -0.1, 2.0] + [-1.0001, 1.0001] * 4
+    )
+    urdf.loadModel(
+        robot, 0, "ground", "anchor",
+        scene_file("ground.urdf"), scene_file("ground.srdf"), SE3.Identity(),
+    )
+
+    problem = Problem(robot)
+    problem.addConfigValidation("CollisionValidation")
+    problem.addConfigValidation("JointBoundValidation")
+    problem.errorThreshold = 1e-4
+    problem.maxIterProjection = 40
+
+    # createTransformationConstraint(name, joint1, joint2, frame1, frame2, mask) constrains
+    # (joint1 * frame1)^-1 (joint2 * frame2); with frame2 = identity, frame1 is the pose of
+    # joint2 in joint1 (the world when joint1 is ""). The one-SE3 overload puts the SE3 in
+    # frame2 instead (unlike the CORBA ProblemSolver): do not use it.
+    ident = SE3.Identity()
+    ball_in_wrist = pin.XYZQUATToSE3(np.array([0.0, 0.137, 0.0, 0.5, 0.5, -0.5, 0.5]))
+    ball_on_ground = pin.XYZQUATToSE3(np.array([0.0, 0.0, 0.025, 0.0, 0.0, 0.0, 1.0]))
+    grasp = problem.createTransformationConstraint(
+        "grasp", "ur5/wrist_3_joint", "pokeball/root_joint", ball_in_wrist, ident, [True] * 6
+    )
+    placement = problem.createTransformationConstraint(
+        "placement", "", "pokeball/root_joint", ball_on_ground, ident,
+        [False, False, True, True, True, False],
+    )
+    complement = problem.createTransformationConstraint(
+        "placement/complement", "", "pokeball/root_joint", ball_on_ground, ident,
+        [True, True, False, False, False, True],
+    )
+    problem.setConstantRightHandSide(placement, True)
+    problem.setConstantRightHandSide(complement, False)
+
+    graph = Graph("graph", robot, problem)
+    # Order matters: a configuration belongs to the first state whose constraints it meets.
+    s_grasp = graph.createState("grasp", False, 0)
+    s_place = graph.createState("placement", False, 0)
+    transit = graph.createTransition(s_place, s_place, "transit", 1, s_place)
+    grasp_ball = graph.createTransition(s_place, s_grasp, "grasp-ball", 1, s_place)
+    graph.createTransition(s_grasp, s_grasp, "transfer", 1, s_grasp)
+    graph.createTransition(s_grasp, s_place, "release-ball", 1, s_grasp)
+    graph.addNumericalConstraintsToState(s_place, [placement])
+    graph.addNumericalConstraintsToState(s_grasp, [grasp])
+    graph.addNumericalConstraintsToTransition(transit, [complement])
+    graph.addNumericalConstraintsToTransition(grasp_ball, [complement])
+    graph.maxIterations(40)
+    graph.errorThreshold(1e-4)
+
+    # Path validation and projector before graph.initialize(): the transitions build their
+    # own validations from the problem's.
+    problem.pathValidation(make_path_validation(core, robot, args))
+    problem.pathProjector(
+        ProgressiveProjector(problem.distance(), problem.steeringMethod(), args.projector_step)
+    )
+    graph.initialize()
+    problem.constraintGraph(graph)
+
+    q0 = np.array([0, -1.57, 1.57, 0, 0, 0, 0.3, 0, 0.025, 0, 0, 0, 1], dtype=float)
+    ok_i, q_init, err_i = graph.applyStateConstraints(s_place, q0)
+    qg = q0.copy()
+    qg[7] = 0.2
+    ok_g, q_goal, err_g = graph.applyStateConstraints(s_place, qg)
+    if not (ok_i and ok_g):
+        raise RuntimeError(f"projection onto placement failed (errors {err_i}, {err_g})")
+    return {
+        "robot": robot,
+        "problem": problem,
+        "graph": graph,
+        "q_init": np.array(q_init),
+        "q_goal": np.array(q_goal),
+        "planners": ("manipulation",),
+        "collision_pairs": len(robot.geomModel().collisionPairs),
+    }
+
+
+BUILDERS = {"ur5-obstacles": build_ur5_obstacles, "grasp-ball": build_grasp_ball}
+
+
+def make_planner(name: str, problem):
+    import pyhpp.core as core
+
+    if name == "birrt":
+        return core.BiRRTPlanner(problem)
+    if name == "diffusing":
+        return core.DiffusingPlanner(problem)
+    if name == "manipulation":
+        from pyhpp.manipulation import ManipulationPlanner
+
+        return ManipulationPlanner(problem)
+    raise ValueError(name)
+
+
+def check_path(problem, path, samples: int) -> dict:
+    """Validate `samples` evenly spaced configurations of the path (collision + bounds)."""
+    tr = path.timeRange()
+    t0, t1 = tr.first, tr.second
+    invalid, first = 0, None
+    for k in range(samples):
+        t = t0 + (t1 - t0) * k / max(samples - 1, 1)
+        q, ok = path.eval(t)
+        if not ok:
+            invalid += 1
+            first = first or f"t={t:.4f}: path evaluation failed (projection)"
+            continue
+        valid, report = problem.isConfigValid(q)
+        if not valid:
+            invalid += 1
+            first = first or f"t={t:.4f}: {report.strip()}"
+    return {"samples": samples, "invalid": invalid, "first_invalid": first}
+
+
+# --------------------------------------------------------------------------------------
+def solve(args, record: dict) -> None:
+    import importlib.metadata as md
+
+    record["hpp_version"] = md.version("hpp-core")
+    setup_c0 = time.process_time()
+    built = BUILDERS[args.problem](args)
+    record["setup_cpu_s"] = round(time.process_time() - setup_c0, 4)
+    record["collision_pairs"] = built["collision_pairs"]
+    if args.planner not in built["planners"]:
+        raise ValueError(
+            f"planner {args.planner!r} not supported on {args.problem} "
+            f"(choose from {', '.join(built['planners'])})"
+        )
+    problem = built["problem"]
+    q_init, q_goal = built["q_init"], built["q_goal"]
+    init_valid, init_report = problem.isConfigValid(q_init)
+    goal_valid, goal_report = problem.isConfigValid(q_goal)
+    record["init_valid"], record["goal_valid"] = bool(init_valid), bool(goal_valid)
+    record["q_init"] = [round(float(v), 6) for v in q_init]
+    record["q_goal"] = [round(float(v), 6) for v in q_goal]
+    if not (init_valid and goal_valid):
+        raise RuntimeError(f"invalid init/goal: {init_report.strip()} {goal_report.strip()}")
+
+    problem.initConfig(q_init)
+    problem.addGoalConfig(q_goal)
+    planner = make_planner(args.planner, problem)
+
+    # HPP draws from libc rand(): seed it right before planning (srand(0) == srand(1)).
+    libc = ctypes.CDLL(None)
+    libc.srand(ctypes.c_uint(args.seed))
+
+    budget = float(args.cpu_budget)
+    wall_limit = args.wall_limit if args.wall_limit is not None else 3.0 * budget + 30.0
+    steps = 0
+    path = None
+    over_budget = False
+    c0, w0 = time.process_time(), time.perf_counter()
+    try:
+        if args.solve_mode == "solve":
+            # HPP's own loop; its time-out is wall clock, so CPU is only checked afterwards.
+            planner.maxIterations(10**9)
+            planner.timeOut(budget)
+            try:
+                path = planner.solve()
+            except RuntimeError as e:
+                if "time" in str(e).lower() or "iteration" in str(e).lower():
+                    over_budget = True
+                else:
+                    raise
+        else:
+            planner.startSolve()
+            planner.tryConnectInitAndGoals()
+            roadmap = planner.roadmap()
+            while not roadmap.pathExists():
+                if time.process_time() - c0 >= budget:
+                    over_budget = True
+                    break
+                if time.perf_counter() - w0 >= wall_limit:
+                    over_budget = True
+                    record["error"] = f"wall-clock safety limit {wall_limit:.0f} s reached"
+                    break
+                planner.oneStep()
+                steps += 1
+            if not over_budget:
+                path = planner.finishSolve(planner.computePath())
+    finally:
+        cpu = time.process_time() - c0
+        wall = time.perf_counter() - w0
+        record["cpu_time_used_s"] = round(cpu, 6)
+        record["wall_time_s"] = round(wall, 6)
+        record["steps"] = steps
+        try:
+            roadmap = planner.roadmap()
+            record["nodes"] = len(roadmap.nodes())
+            record["connected_components"] = roadmap.numberConnectedComponents()
+        except Exception:  # noqa: BLE001 - the counts are informative only
+            pass
+
+    if path is not None and cpu > budget:
+        over_budget = True  # solve mode: wall time-out not hit, CPU budget exceeded
+    if over_budget or path is None:
+        record["solved"] = False
+        record["cpu_time_s"] = budget
+        record.setdefault("error", None)
+        if record["error"] is None:
+            record["error"] = f"CPU budget {budget:g} s exhausted"
+        return
+    record["solved"] = True
+    record["cpu_time_s"] = round(cpu, 6)
+    record["path_length"] = round(float(path.length()), 6)
+    record["path_subpaths"] = path.numberPaths() if hasattr(path, "numberPaths") else None
+    if args.check_samples > 0:
+        record["path_check"] = check_path(problem, path, args.check_samples)
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--problem", required=True, choices=PROBLEMS)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--planner", default=None, choices=PLANNERS,
+                    help="default: birrt for ur5-obstacles, manipulation for grasp problems")
+    ap.add_argument("--validation", default="discretized", choices=VALIDATIONS)
+    ap.add_argument("--step", type=float, default=0.05,
+                    help="discretization step of the discretized validation (ignored by "
+                         "dichotomy/progressive, which are continuous with tolerance 0)")
+    ap.add_argument("--tolerance", type=float, default=None,
+                    help="tolerance of the continuous validations (default: 0 for dichotomy, "
+                         "1e-3 for progressive, which refuses 0)")
+    ap.add_argument("--projector-step", type=float, default=0.1,
+                    help="step of the Progressive path projector (manipulation problems)")
+    ap.add_argument("--cpu-budget", type=float, default=30.0, help="CPU seconds")
+    ap.add_argument("--wall-limit", type=float, default=None,
+                    help="wall-clock safety stop (default 3 x budget + 30 s)")
+    ap.add_argument("--solve-mode", default="steps", choices=("steps", "solve"),
+                    help="steps: oneStep() loop stopped on CPU time (default); "
+                         "solve: HPP's planner.solve() with its wall-clock timeOut")
+    ap.add_argument("--check-samples", type=int, default=2001,
+                    help="re-check this many configurations of the found path (0: no check)")
+    args = ap.parse_args(argv)
+    if args.planner is None:
+        args.planner = "birrt" if args.problem == "ur5-obstacles" else "manipulation"
+    return args
+
+
+def main(argv=None) -> int:
+    ensure_environment()
+    args = parse_args(argv)
+    record = {
+        "problem": args.problem,
+        "planner": args.planner,
+        "validation": args.validation,
+        "step": args.step if args.validation == "discretized" else None,
+        "seed": args.seed,
+        "tolerance": None if args.validation == "discretized" else validation_tolerance(args),
+        "solved": False,
+        "cpu_time_s": None,
+        "wall_time_s": None,
+        "nodes": None,
+        "path_length": None,
+        "error": None,
+        "cpu_budget_s": args.cpu_budget,
+        "solve_mode": args.solve_mode,
+    }
+    if args.problem != "ur5-obstacles":
+        record["projector"] = {"type": "Progressive", "step": args.projector_step}
+    # Keep stdout for the JSON line only: point fd 1 at stderr while HPP runs.
+    sys.stdout.flush()
+    saved_stdout = os.dup(1)
+    os.dup2(2, 1)
+    rc = 0
+    try:
+        solve(args, record)
+    except ImportError as e:
+        record["error"] = f"cannot import pyhpp ({e}); run with the python of setup_hpp.sh's venv"
+        rc = 2
+    except Exception as e:  # noqa: BLE001 - report every failure as data
+        record["solved"] = False
+        if record.get("cpu_time_s") is None and record.get("cpu_time_used_s") is not None:
+            record["cpu_time_s"] = record["cpu_time_used_s"]
+        record["error"] = f"{type(e).__name__}: {str(e).strip()}"
+        traceback.print_exc(file=sys.stderr)
+    finally:
+        sys.stderr.flush()
+        os.dup2(saved_stdout, 1)
+        os.close(saved_stdout)
+    for key, value in list(record.items()):  # JSON has no NaN/inf
+        if isinstance(value, float) and not math.isfinite(value):
+            record[key] = None
+    sys.stdout.write(json.dumps(record) + "\n")
+    sys.stdout.flush()
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,130 @@
+"""Static collision checking of configurations.
+
+A :class:`CollisionChecker` owns one pinocchio ``Data`` and one ``GeometryData``; it is
+not thread-safe (make one per thread). Checks go straight to
+:func:`pinocchio.computeCollisions`; the only Python work per configuration is the call
+itself, plus, for certified validation, reading the distance lower bounds that coal
+computes with every collision call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from foliation.model.composite import CollisionPair, CompositeRobot
+
+__all__ = ["CollisionChecker", "CollisionReport"]
+
+
+@dataclass(frozen=True)
+class CollisionReport:
+    """A collision found in a configuration.
+
+    Attributes:
+        pair: the colliding pair (geometry and link names).
+        penetration: coal's distance lower bound for the pair (<= 0 in contact), metres.
+    """
+
+    pair: CollisionPair
+    penetration: float
+
+    def __str__(self) -> str:
+        return f"collision between {self.pair.first} and {self.pair.second}"
+
+
+class CollisionChecker:
+    """Collision checks of configurations of a composite robot.
+
+    Args:
+        robot: the composite robot.
+        active: optional boolean mask over ``robot.collision_pairs``; only active pairs
+            are checked (default: all).
+
+    Attributes:
+        calls: number of collision calls made so far (one per configuration).
+    """
+
+    def __init__(self, robot: CompositeRobot, active: Sequence[bool] | None = None):
+        self.robot = robot
+        self._model = robot.model
+        self._gmodel = robot.collision_model
+        self._data = robot.model.createData()
+        self._gdata = pin.GeometryData(robot.collision_model)
+        # wrappers kept once: reading an attribute through them is ~0.1 us
+        self._results = list(self._gdata.collisionResults)
+        self.pairs = robot.collision_pairs
+        self._active = np.ones(len(self.pairs), dtype=bool)
+        self._active_idx = np.arange(len(self.pairs))
+        if active is not None:
+            self.set_active(active)
+        self.calls = 0
+
+    @property
+    def active(self) -> np.ndarray:
+        """Boolean mask of checked pairs (a copy)."""
+        return self._active.copy()
+
+    def set_active(self, active: Sequence[bool]) -> None:
+        """Choose which pairs are checked (boolean mask over ``collision_pairs``)."""
+        a = np.asarray(active, dtype=bool).reshape(-1)
+        if a.shape != (len(self.pairs),):
+            raise ValueError(f"active mask must have {len(self.pairs)} entries, got {a.shape}")
+        self._active = a.copy()
+        for k, on in enumerate(a):
+            if on:
+                self._gdata.activateCollisionPair(k)
+            else:
+                self._gdata.deactivateCollisionPair(k)
+        self._active_idx = np.nonzero(a)[0]
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """Whether ``q`` is in collision (stops at the first colliding pair)."""
+        self.calls += 1
+        return bool(pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True))
+
+    def check(self, q: np.ndarray) -> CollisionReport | None:
+        """``None`` if ``q`` is collision free, else a report naming the first colliding pair."""
+        if not self.in_collision(q):
+            return None
+        return self._first_report()
+
+    def _first_report(self) -> CollisionReport:
+        for k in np.nonzero(self._active)[0]:
+            r = self._results[k]
+            if r.isCollision():
+                return CollisionReport(self.pairs[k], float(r.distance_lower_bound))
+        raise AssertionError("pinocchio reported a collision in no active pair")  # pragma: no cover
+
+    def all_collisions(self, q: np.ndarray) -> list[CollisionReport]:
+        """Every active colliding pair in ``q`` (checks all pairs)."""
+        self.calls += 1
+        pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, False)
+        out = []
+        for k in np.nonzero(self._active)[0]:
+            r = self._results[k]
+            if r.isCollision():
+                out.append(CollisionReport(self.pairs[k], float(r.distance_lower_bound)))
+        return out
+
+    def distance_lower_bounds(self, q: np.ndarray) -> tuple[CollisionReport | None, np.ndarray]:
+        """Check ``q`` and return coal's distance lower bound of every active pair.
+
+        Returns:
+            ``(report, bounds)``: ``report`` is ``None`` when collision free, and then
+            ``bounds`` (shape ``(n_active,)``, metres, in the order of the active pairs)
+            are lower bounds of the exact distances of the pairs. On collision ``bounds``
+            is empty.
+        """
+        self.calls += 1
+        if pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True):
+            return self._first_report(), np.empty(0)
+        res = self._results
+        return None, np.array([res[k].distance_lower_bound for k in self._active_idx])
+
+    def active_indices(self) -> np.ndarray:
+        """Indices (into ``collision_pairs``) of the active pairs, in order."""
+        return self._active_idx.copy()

@@ -1,0 +1,445 @@
+"""The configuration space of a composite robot, as a Lie group.
+
+A configuration ``q`` is a float64 array of shape ``(nq,)``; a tangent vector ``v`` one of
+shape ``(nv,)``. The space is the Cartesian product of one Lie group per joint, evaluated
+by pinocchio's C++ Lie group classes:
+
+=============  ======================  ==========  ===========================
+joint type     group                   q           v
+=============  ======================  ==========  ===========================
+revolute       R                       angle       angular velocity
+prismatic      R                       position    velocity
+continuous     SO(2)                   cos, sin    angular velocity
+planar         R^2 x SO(2)             x, y, c, s  vx, vy (world), wz
+freeflyer      R^3 x SO(3)             x, y, z,    vx, vy, vz (world),
+                                       qx, qy,     wx, wy, wz (body)
+                                       qz, qw
+spherical      SO(3)                   quaternion  body angular velocity
+=============  ======================  ==========  ===========================
+
+Free-flyers use R^3 x SO(3), not SE(3): interpolation moves the origin on a straight line
+and slerps the rotation. Pinocchio's own kinematic Jacobians use SE(3)'s body-frame
+translation velocity; :meth:`ConfigurationSpace.tangent_to_model` converts between the
+two conventions.
+
+**Distance.** ``distance(q0, q1) = || w * difference(q0, q1) ||_2`` with one weight per
+tangent coordinate: 1 for translations, and for a rotation the largest distance from the
+joint to a point of the bodies it carries (see :mod:`foliation.model.reach`), so that a
+distance approximates, in metres, how far the robot's bodies travel. Paths are
+parameterized by this distance. Override with :meth:`ConfigurationSpace.set_weights`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from foliation.errors import BoundsError, ConfigurationError, UnknownNameError
+
+__all__ = ["JointInfo", "ConfigurationSpace", "JOINT_TYPES", "QUATERNION_SLACK"]
+
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "planar", "freeflyer", "spherical")
+
+QUATERNION_SLACK = 1e-4
+"""Default bounds of quaternion and (cos, sin) coordinates are [-1 - slack, 1 + slack]."""
+
+_NORM_TOL = 1e-6
+
+_SHORTNAMES = {
+    "JointModelRX": "revolute", "JointModelRY": "revolute", "JointModelRZ": "revolute",
+    "JointModelRevoluteUnaligned": "revolute",
+    "JointModelRUBX": "continuous", "JointModelRUBY": "continuous", "JointModelRUBZ": "continuous",
+    "JointModelRevoluteUnboundedUnaligned": "continuous",
+    "JointModelPX": "prismatic", "JointModelPY": "prismatic", "JointModelPZ": "prismatic",
+    "JointModelPrismaticUnaligned": "prismatic",
+    "JointModelPlanar": "planar", "JointModelFreeFlyer": "freeflyer",
+    "JointModelSpherical": "spherical",
+}
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """Where a joint lives in configuration and tangent vectors.
+
+    Attributes:
+        name: joint name with its model prefix, e.g. ``ur5/shoulder_pan_joint``.
+        type: one of :data:`JOINT_TYPES`.
+        id: index of the joint in the pinocchio model.
+        q_offset, nq: slice ``q[q_offset:q_offset + nq]``.
+        v_offset, nv: slice ``v[v_offset:v_offset + nv]``.
+    """
+
+    name: str
+    type: str
+    id: int
+    q_offset: int
+    nq: int
+    v_offset: int
+    nv: int
+
+    @property
+    def q_slice(self) -> slice:
+        return slice(self.q_offset, self.q_offset + self.nq)
+
+    @property
+    def v_slice(self) -> slice:
+        return slice(self.v_offset, self.v_offset + self.nv)
+
+
+def _joint_group(kind: str):
+    lg = pin.liegroups
+    return {
+        "revolute": None, "prismatic": None,
+        "continuous": lg.SO2(),
+        "planar": lg.R2() * lg.SO2(),
+        "freeflyer": lg.R3() * lg.SO3(),
+        "spherical": lg.SO3(),
+    }[kind]
+
+
+class ConfigurationSpace:
+    """Lie group of configurations of a pinocchio model, with joint bounds and weights.
+
+    Args:
+        model: the pinocchio model (kept by reference, read only).
+        weights: distance weights, shape ``(nv,)``; default: 1 everywhere (the composite
+            robot supplies reach-based weights).
+
+    Bounds start as the model's position limits, with quaternion and (cos, sin)
+    coordinates in [-1 - slack, 1 + slack]. Infinite bounds are allowed until sampling.
+    Not thread-safe (bounds and weights are mutable).
+    """
+
+    def __init__(self, model: pin.Model, weights: np.ndarray | None = None):
+        self.model = model
+        self.nq = int(model.nq)
+        self.nv = int(model.nv)
+        joints = []
+        for j in range(1, model.njoints):
+            jm = model.joints[j]
+            kind = _SHORTNAMES.get(jm.shortname())
+            if kind is None:
+                raise ConfigurationError(
+                    f"joint {model.names[j]!r} has unsupported type {jm.shortname()}; "
+                    f"supported: {', '.join(JOINT_TYPES)}")
+            joints.append(JointInfo(model.names[j], kind, j, jm.idx_q, jm.nq, jm.idx_v, jm.nv))
+        self.joints: tuple[JointInfo, ...] = tuple(joints)
+        self._by_name = {ji.name: ji for ji in joints}
+        # Cartesian product of per-joint groups, consecutive vector spaces merged
+        group = None
+        run = 0
+
+        def flush(g, n):
+            if n == 0:
+                return g
+            r = pin.liegroups.Rn(n)
+            return r if g is None else g * r
+
+        for ji in joints:
+            jg = _joint_group(ji.type)
+            if jg is None:
+                run += 1
+                continue
+            group = flush(group, run)
+            run = 0
+            group = jg if group is None else group * jg
+        group = flush(group, run)
+        if group is None:
+            group = pin.liegroups.Rn(0)
+        self.group = group
+        self._quat_blocks = [(ji.q_offset + (3 if ji.type == "freeflyer" else 0))
+                             for ji in joints if ji.type in ("freeflyer", "spherical")]
+        self._so2_blocks = [(ji.q_offset + (2 if ji.type == "planar" else 0))
+                            for ji in joints if ji.type in ("continuous", "planar")]
+        unit = np.zeros(self.nq, dtype=bool)
+        for o in self._quat_blocks:
+            unit[o:o + 4] = True
+        for o in self._so2_blocks:
+            unit[o:o + 2] = True
+        self._unit_mask = unit
+        lo = np.array(model.lowerPositionLimit, dtype=float)
+        hi = np.array(model.upperPositionLimit, dtype=float)
+        lo[unit] = -1.0 - QUATERNION_SLACK
+        hi[unit] = 1.0 + QUATERNION_SLACK
+        self._lower = lo
+        self._upper = hi
+        self._weights = np.ones(self.nv) if weights is None else self._check_weights(weights)
+
+    # -- layout ---------------------------------------------------------------------------
+    def joint(self, name: str) -> JointInfo:
+        """Layout of joint ``name``; raises :class:`UnknownNameError` with close matches."""
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise UnknownNameError("joint", name, self._by_name) from None
+
+    @property
+    def joint_names(self) -> list[str]:
+        return [j.name for j in self.joints]
+
+    # -- bounds ---------------------------------------------------------------------------
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds, shape ``(nq,)`` (a copy)."""
+        return self._lower.copy()
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds, shape ``(nq,)`` (a copy)."""
+        return self._upper.copy()
+
+    def set_bounds(self, joint: str, bounds: Sequence[float]) -> None:
+        """Set the bounds of one joint as interleaved ``[min, max, min, max, ...]`` pairs.
+
+        A joint takes ``2 * nq`` numbers (a free-flyer 14: x, y, z, qx, qy, qz, qw), or for
+        a free-flyer 6 numbers (translation only) and for a planar joint 4 (x, y only).
+        Bounds may be wider than the URDF limits.
+
+        Raises:
+            BoundsError: wrong count, NaN, or min > max.
+        """
+        ji = self.joint(joint)
+        b = np.asarray(bounds, dtype=float).reshape(-1)
+        allowed = {2 * ji.nq}
+        if ji.type == "freeflyer":
+            allowed.add(6)
+        if ji.type == "planar":
+            allowed.add(4)
+        if b.size not in allowed:
+            raise BoundsError(
+                f"joint {joint!r} ({ji.type}) takes {' or '.join(str(a) for a in sorted(allowed))} "
+                f"bounds as [min, max, ...] pairs, got {b.size}")
+        if np.any(np.isnan(b)):
+            raise BoundsError(f"joint {joint!r}: bounds contain NaN: {list(b)}")
+        lo, hi = b[0::2], b[1::2]
+        bad = np.nonzero(lo > hi)[0]
+        if bad.size:
+            k = int(bad[0])
+            raise BoundsError(f"joint {joint!r}: inverted bounds for coordinate {k}: "
+                              f"min {lo[k]} > max {hi[k]}")
+        s = slice(ji.q_offset, ji.q_offset + lo.size)
+        self._lower[s] = lo
+        self._upper[s] = hi
+
+    def joint_bounds(self, joint: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` of one joint's coordinates."""
+        ji = self.joint(joint)
+        return self._lower[ji.q_slice].copy(), self._upper[ji.q_slice].copy()
+
+    # -- weights --------------------------------------------------------------------------
+    @property
+    def weights(self) -> np.ndarray:
+        """Distance weights, shape ``(nv,)`` (a copy)."""
+        return self._weights.copy()
+
+    def _check_weights(self, w) -> np.ndarray:
+        w = np.asarray(w, dtype=float).reshape(-1)
+        if w.shape != (self.nv,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ConfigurationError(f"weights must be {self.nv} finite positive numbers, got {list(w)}")
+        return w.copy()
+
+    def set_weights(self, weights: Sequence[float]) -> None:
+        """Replace the distance weights (shape ``(nv,)``, positive)."""
+        self._weights = self._check_weights(weights)
+
+    # -- checks ---------------------------------------------------------------------------
+    def check(self, q, what: str = "configuration") -> np.ndarray:
+        """Return ``q`` as a float64 array after checking it; raise otherwise.
+
+        Checks the size, finiteness and unit norm of quaternions and (cos, sin) pairs
+        (tolerance 1e-6). Bounds are not checked here (see :meth:`within_bounds`).
+
+        Raises:
+            ConfigurationError: the message says what is wrong and where.
+        """
+        try:
+            a = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"{what} must be a vector of {self.nq} numbers") from None
+        if a.shape != (self.nq,):
+            raise ConfigurationError(f"{what} must have {self.nq} coordinates "
+                                     f"({self._layout_hint()}), got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            k = int(np.nonzero(~np.isfinite(a))[0][0])
+            raise ConfigurationError(f"{what} coordinate {k} ({self._coord_name(k)}) is {a[k]}")
+        for o in self._quat_blocks:
+            n = float(np.linalg.norm(a[o:o + 4]))
+            if abs(n - 1.0) > _NORM_TOL:
+                raise ConfigurationError(
+                    f"{what}: quaternion of {self._coord_name(o)} (coordinates {o}..{o + 3}, "
+                    f"x y z w) has norm {n:.9g}, expected 1 (use normalize())")
+        for o in self._so2_blocks:
+            n = float(np.hypot(a[o], a[o + 1]))
+            if abs(n - 1.0) > _NORM_TOL:
+                raise ConfigurationError(
+                    f"{what}: (cos, sin) of {self._coord_name(o)} has norm {n:.9g}, expected 1")
+        return a
+
+    def check_tangent(self, v, what: str = "tangent vector") -> np.ndarray:
+        a = np.asarray(v, dtype=float)
+        if a.shape != (self.nv,) or not np.all(np.isfinite(a)):
+            raise ConfigurationError(f"{what} must be {self.nv} finite numbers, got shape {a.shape}")
+        return a
+
+    def _coord_name(self, k: int) -> str:
+        for ji in self.joints:
+            if ji.q_offset <= k < ji.q_offset + ji.nq:
+                return f"joint {ji.name}" + (f"[{k - ji.q_offset}]" if ji.nq > 1 else "")
+        return "?"
+
+    def _layout_hint(self) -> str:
+        parts = [f"{ji.name}: {ji.nq}" for ji in self.joints[:8]]
+        if len(self.joints) > 8:
+            parts.append("...")
+        return ", ".join(parts)
+
+    def within_bounds(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        """Whether every coordinate of ``q`` lies within bounds (up to ``tol``)."""
+        return bool(np.all(q >= self._lower - tol) and np.all(q <= self._upper + tol))
+
+    def bounds_violation(self, q: np.ndarray, tol: float = 1e-9) -> str | None:
+        """``None`` if within bounds, else a message naming the first violated coordinate."""
+        bad = np.nonzero((q < self._lower - tol) | (q > self._upper + tol))[0]
+        if bad.size == 0:
+            return None
+        k = int(bad[0])
+        return (f"{self._coord_name(k)} = {q[k]:.6g} outside bounds "
+                f"[{self._lower[k]:.6g}, {self._upper[k]:.6g}]")
+
+    # -- Lie group operations -------------------------------------------------------------
+    def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``q (+) v``: move from ``q`` along tangent vector ``v`` for unit time."""
+        return self.group.integrate(q, v)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """``q1 (-) q0``: the tangent vector ``v`` with ``integrate(q0, v) == q1``."""
+        return self.group.difference(q0, q1)
+
+    def interpolate(self, q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
+        """Point at fraction ``u`` in [0, 1] of the geodesic from ``q0`` to ``q1``."""
+        return self.group.interpolate(q0, q1, u)
+
+    def distance(self, q0: np.ndarray, q1: np.ndarray) -> float:
+        """Weighted distance ``|| w * difference(q0, q1) ||`` (metres of body travel)."""
+        d = self.group.difference(q0, q1) * self._weights
+        return float(np.sqrt(d.dot(d)))
+
+    def distances(self, q: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        """Weighted distances from ``q`` to each row of ``qs`` (shape ``(n, nq)``)."""
+        d = np.array([self.group.difference(q, x) for x in qs]) * self._weights
+        return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+    def normalize(self, q: np.ndarray) -> np.ndarray:
+        """A copy of ``q`` with unit quaternions and (cos, sin) pairs."""
+        return self.group.normalize(np.array(q, dtype=float))
+
+    def is_normalized(self, q: np.ndarray, tol: float = _NORM_TOL) -> bool:
+        for o in self._quat_blocks:
+            if abs(np.linalg.norm(q[o:o + 4]) - 1.0) > tol:
+                return False
+        for o in self._so2_blocks:
+            if abs(np.hypot(q[o], q[o + 1]) - 1.0) > tol:
+                return False
+        return True
+
+    def neutral(self) -> np.ndarray:
+        """Neutral configuration: zeros, identity rotations, clipped into the bounds."""
+        q = np.array(self.group.neutral, dtype=float)
+        free = ~self._unit_mask
+        q[free] = np.clip(q[free], self._lower[free], self._upper[free])
+        return q
+
+    def random(self, rng: np.random.Generator, max_tries: int = 100) -> np.ndarray:
+        """A configuration drawn uniformly within bounds.
+
+        Vector coordinates are uniform in their bounds; rotations are uniform (unit
+        quaternions from normalized Gaussian 4-vectors, angles uniform in [-pi, pi]),
+        redrawn if outside the bounds.
+
+        Args:
+            rng: the random generator (the only source of randomness).
+
+        Raises:
+            BoundsError: a coordinate to sample has infinite bounds, or a rotation's
+                bounds admit almost no rotation.
+        """
+        free = ~self._unit_mask
+        lo, hi = self._lower[free], self._upper[free]
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            k = int(np.nonzero(free)[0][np.nonzero(~(np.isfinite(lo) & np.isfinite(hi)))[0][0]])
+            raise BoundsError(f"cannot sample: {self._coord_name(k)} has infinite bounds; "
+                              "set them (set_bounds or the problem's `bounds`)")
+        q = np.empty(self.nq)
+        q[free] = rng.uniform(lo, hi)
+        for o in self._quat_blocks:
+            for _ in range(max_tries):
+                x = rng.standard_normal(4)
+                x /= np.linalg.norm(x)
+                if np.all(x >= self._lower[o:o + 4]) and np.all(x <= self._upper[o:o + 4]):
+                    break
+                if np.all(-x >= self._lower[o:o + 4]) and np.all(-x <= self._upper[o:o + 4]):
+                    x = -x
+                    break
+            else:
+                raise BoundsError(f"cannot sample a rotation of {self._coord_name(o)} within its bounds")
+            q[o:o + 4] = x
+        for o in self._so2_blocks:
+            for _ in range(max_tries):
+                a = rng.uniform(-np.pi, np.pi)
+                x = np.array([np.cos(a), np.sin(a)])
+                if np.all(x >= self._lower[o:o + 2]) and np.all(x <= self._upper[o:o + 2]):
+                    break
+            else:
+                raise BoundsError(f"cannot sample an angle of {self._coord_name(o)} within its bounds")
+            q[o:o + 2] = x
+        return q
+
+    def clamp(self, q: np.ndarray) -> np.ndarray:
+        """A copy of ``q`` with vector coordinates clipped into bounds."""
+        out = np.array(q, dtype=float)
+        free = ~self._unit_mask
+        out[free] = np.clip(out[free], self._lower[free], self._upper[free])
+        return out
+
+    # -- tangent conventions --------------------------------------------------------------
+    def tangent_to_model(self, q: np.ndarray) -> list[tuple[slice, np.ndarray]]:
+        """Blocks converting this space's tangent vectors to pinocchio's model tangent.
+
+        For free-flyer and planar joints, the translation velocity of this space is in
+        the world frame while pinocchio's is in the joint frame: ``v_model = R^T v``.
+        Returns ``[(v_slice_of_translation, R^T), ...]``; a Jacobian ``J_model`` of
+        pinocchio becomes ``J_model[:, s] @ R^T`` in this space.
+        """
+        out = []
+        for ji in self.joints:
+            if ji.type == "freeflyer":
+                R = pin.Quaternion(q[ji.q_offset + 6], *q[ji.q_offset + 3:ji.q_offset + 6]).matrix()
+                out.append((slice(ji.v_offset, ji.v_offset + 3), R.T))
+            elif ji.type == "planar":
+                c, s = q[ji.q_offset + 2], q[ji.q_offset + 3]
+                out.append((slice(ji.v_offset, ji.v_offset + 2), np.array([[c, s], [-s, c]])))
+        return out
+
+
+def reach_weights(space: ConfigurationSpace, reach: np.ndarray, floor: float = 1e-2) -> np.ndarray:
+    """Distance weights from a reach matrix (see :mod:`foliation.model.reach`).
+
+    Translations weigh 1; a rotation weighs the largest reach of the joint over the
+    geometries it carries (at least ``floor`` metres, so that the distance stays a
+    metric for joints that carry no geometry).
+    """
+    w = np.ones(space.nv)
+    for ji in space.joints:
+        r = max(float(reach[ji.id].max()) if reach.shape[1] else 0.0, floor)
+        if not np.isfinite(r):
+            r = 1.0
+        if ji.type in ("revolute", "continuous", "spherical"):
+            w[ji.v_slice] = r
+        elif ji.type == "freeflyer":
+            w[ji.v_offset + 3:ji.v_offset + 6] = r
+        elif ji.type == "planar":
+            w[ji.v_offset + 2] = r
+    return w

@@ -1,0 +1,108 @@
+"""Exceptions raised by foliation.
+
+Every error the library raises on misuse derives from :class:`FoliationError`, so a
+caller can catch the whole family at once. Outcomes (a planner that runs out of time, a
+projection that does not converge) are not errors: they are returned as result objects
+with a status.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+__all__ = [
+    "FoliationError",
+    "ModelError",
+    "UnknownNameError",
+    "ConfigurationError",
+    "BoundsError",
+    "ProblemFileError",
+    "PathFileError",
+    "PlanningError",
+    "MissingExtraError",
+    "close_matches",
+]
+
+
+class FoliationError(Exception):
+    """Root of all errors raised by foliation."""
+
+
+class ModelError(FoliationError):
+    """A model file is missing, unreadable or inconsistent."""
+
+
+class UnknownNameError(FoliationError, KeyError):
+    """A joint, frame, model, state or other named item does not exist.
+
+    The message lists close matches among the valid names.
+    """
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str]):
+        self.kind = kind
+        self.name = name
+        self.valid = sorted(valid)
+        super().__init__(kind, name)
+
+    def __str__(self) -> str:
+        msg = f"unknown {self.kind} {self.name!r}"
+        matches = close_matches(self.name, self.valid)
+        if matches:
+            msg += "; did you mean " + ", ".join(repr(m) for m in matches) + "?"
+        elif self.valid:
+            shown = self.valid[:12]
+            more = "" if len(self.valid) <= 12 else f" (and {len(self.valid) - 12} more)"
+            msg += "; valid names: " + ", ".join(shown) + more
+        else:
+            msg += f"; there is no {self.kind} at all"
+        return msg
+
+
+class ConfigurationError(FoliationError, ValueError):
+    """A configuration or tangent vector has the wrong size, NaN, or an unnormalized
+    quaternion."""
+
+
+class BoundsError(FoliationError, ValueError):
+    """Joint bounds are inverted, infinite where they must be finite, or of the wrong
+    size."""
+
+
+class ProblemFileError(FoliationError):
+    """A problem file is malformed: unknown key, wrong type, missing file."""
+
+
+class PathFileError(FoliationError):
+    """A path or trajectory file is malformed or does not match its problem."""
+
+
+class PlanningError(FoliationError):
+    """A planning query is ill-posed (for instance a start configuration in collision)."""
+
+
+class MissingExtraError(FoliationError, ImportError):
+    """An optional dependency is not installed; the message names the extra."""
+
+    def __init__(self, module: str, extra: str):
+        self.module = module
+        self.extra = extra
+        super().__init__(
+            f"this feature needs the optional module {module!r}: "
+            f"install it with `pip install 'foliation[{extra}]'`"
+        )
+
+
+def close_matches(name: str, valid: Iterable[str], n: int = 3) -> list[str]:
+    """Return up to ``n`` names of ``valid`` close to ``name``, best first.
+
+    Matches on the whole name and on the part after the last ``/`` (so that
+    ``shoulder_pan_joint`` finds ``ur5/shoulder_pan_joint``).
+    """
+    valid = list(valid)
+    found = difflib.get_close_matches(name, valid, n=n, cutoff=0.6)
+    tails = {v.rsplit("/", 1)[-1]: v for v in valid}
+    for t in difflib.get_close_matches(name.rsplit("/", 1)[-1], list(tails), n=n, cutoff=0.6):
+        if tails[t] not in found:
+            found.append(tails[t])
+    return found[:n]

@@ -1,0 +1,14 @@
+"""Configuration and path validation: discretized and certified continuous."""
+
+from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
+from foliation.validation.validators import (
+    CertifiedValidator,
+    DiscretizedValidator,
+    PathValidator,
+    validate_configuration,
+)
+
+__all__ = [
+    "FailureReason", "PathValidationResult", "ValidationFailure", "PathValidator",
+    "DiscretizedValidator", "CertifiedValidator", "validate_configuration",
+]

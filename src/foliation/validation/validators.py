@@ -1,0 +1,231 @@
+"""Path validation: discretized and certified continuous.
+
+Both validators return the valid prefix of a path and a report of the first failure
+(:class:`~foliation.validation.result.PathValidationResult`). A path vector is validated
+piece by piece, in order.
+
+**Discretized** validation checks configurations every ``step`` of path parameter
+(first and last included). It can miss an obstacle thinner than what a body sweeps in one
+step.
+
+**Certified** validation proves straight paths collision free. For each collision pair
+(bodies A and B) coal returns, with every collision call, a lower bound ``d`` of their
+distance. Along a straight path ``q(u) = interpolate(q0, q1, u)``, ``u`` in [0, 1], every
+point of A moves relative to B at most at speed
+
+    V_AB = sum over joints j between A and B (not shared by both chains) of
+           |rotation speed of j| * reach(j, body) + |translation speed of j|
+
+per unit of ``u``, where ``reach(j, body)`` bounds the distance from joint ``j`` to any
+point of the body, whatever the configuration (:mod:`foliation.model.reach`), and joint
+speeds are the norms of the constant tangent vector ``difference(q0, q1)`` restricted to
+the joint (angular speed of a slerp, speed of a translation). The distance of the pair
+therefore stays positive for ``|u' - u| < d / V_AB``. The validator checks ``q(0)``, jumps
+to ``u + min_pairs d / V_AB``, and repeats until it passes ``u = 1`` or finds a collision.
+
+**Guarantee.** For a straight path on which it returns ``valid``, no pair of checked
+bodies touches at any parameter, however thin the obstacles: exact for the collision
+geometry that coal sees (meshes as given, primitives exact), relying only on coal's
+lower bounds being below the true distances. A pair closer than ``min_clearance`` is
+reported as ``CLEARANCE`` (the path is refused, conservatively). Paths that are not
+straight (constrained paths) are certified piecewise between their interpolation
+points, which certifies the piecewise-straight path through those points.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+from foliation.collision.checker import CollisionChecker
+from foliation.configuration.space import ConfigurationSpace
+from foliation.model.composite import CompositeRobot
+from foliation.model.reach import ancestors, geometry_reach
+from foliation.paths.path import Path, PathVector, StraightPath
+from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
+
+__all__ = ["PathValidator", "DiscretizedValidator", "CertifiedValidator", "validate_configuration"]
+
+
+def validate_configuration(space: ConfigurationSpace, checker: CollisionChecker, q: np.ndarray,
+                           t: float = 0.0) -> ValidationFailure | None:
+    """``None`` if ``q`` is within bounds and collision free, else the failure."""
+    msg = space.bounds_violation(q)
+    if msg is not None:
+        return ValidationFailure(FailureReason.BOUNDS, t, q, None, msg)
+    rep = checker.check(q)
+    if rep is not None:
+        return ValidationFailure(FailureReason.COLLISION, t, q, rep, str(rep))
+    return None
+
+
+class PathValidator(abc.ABC):
+    """Validates paths; subclasses implement :meth:`_validate_piece` for non-vector paths."""
+
+    def __init__(self, space: ConfigurationSpace, checker: CollisionChecker):
+        self.space = space
+        self.checker = checker
+
+    def validate(self, path: Path) -> PathValidationResult:
+        """Validate ``path`` from its start; return the valid prefix and the first failure."""
+        calls0 = self.checker.calls
+        pieces = path.paths if isinstance(path, PathVector) else [path]
+        offset = 0.0
+        for piece in pieces:
+            ok_until, failure = self._validate_piece(piece)
+            if failure is not None:
+                t = offset + ok_until
+                failure = ValidationFailure(failure.reason, offset + failure.t, failure.q,
+                                            failure.collision, failure.message)
+                return PathValidationResult(False, t, path.extract(0.0, t), failure,
+                                            self.checker.calls - calls0)
+            offset += piece.length
+        return PathValidationResult(True, path.length, path, None, self.checker.calls - calls0)
+
+    @abc.abstractmethod
+    def _validate_piece(self, path: Path) -> tuple[float, ValidationFailure | None]:
+        """``(valid_until, failure)`` for one piece (parameters local to the piece)."""
+
+
+class DiscretizedValidator(PathValidator):
+    """Checks configurations every ``step`` of path parameter, ends included.
+
+    Args:
+        step: parameter step (weighted distance, roughly metres of body travel).
+    """
+
+    def __init__(self, space: ConfigurationSpace, checker: CollisionChecker, step: float = 0.05):
+        super().__init__(space, checker)
+        if not step > 0:
+            raise ValueError(f"discretization step must be positive, got {step}")
+        self.step = float(step)
+
+    def _validate_piece(self, path: Path):
+        L = path.length
+        n = max(int(np.ceil(L / self.step - 1e-12)), 1)
+        last_ok = 0.0
+        for i in range(n + 1):
+            t = L * i / n
+            q = path(t)
+            f = validate_configuration(self.space, self.checker, q, t)
+            if f is not None:
+                return last_ok, f
+            last_ok = t
+        return L, None
+
+
+class CertifiedValidator(PathValidator):
+    """Continuous validation that certifies straight paths collision free.
+
+    Args:
+        robot: the composite robot (for the reach bounds).
+        min_clearance: distance (m) under which a pair is treated as touching.
+        max_checks: collision calls allowed per straight piece before giving up
+            (reported as ``CLEARANCE``).
+    """
+
+    def __init__(self, robot: CompositeRobot, space: ConfigurationSpace, checker: CollisionChecker,
+                 min_clearance: float = 1e-4, max_checks: int = 100_000):
+        super().__init__(space, checker)
+        if not min_clearance > 0:
+            raise ValueError(f"min_clearance must be positive, got {min_clearance}")
+        self.min_clearance = float(min_clearance)
+        self.max_checks = int(max_checks)
+        model = robot.model
+        reach = geometry_reach(model, robot.collision_model)
+        nj = model.njoints
+        rot = np.zeros((nj, space.nv))
+        trans = np.zeros((nj, space.nv))
+        for ji in space.joints:
+            j, o = ji.id, ji.v_offset
+            if ji.type in ("revolute", "continuous", "spherical"):
+                rot[j, o:o + ji.nv] = 1
+            elif ji.type == "prismatic":
+                trans[j, o] = 1
+            elif ji.type == "freeflyer":
+                trans[j, o:o + 3] = 1
+                rot[j, o + 3:o + 6] = 1
+            elif ji.type == "planar":
+                trans[j, o:o + 2] = 1
+                rot[j, o + 2] = 1
+        self._rot_sel = rot
+        self._trans_sel = trans
+        pairs = robot.collision_pairs
+        A_rot = np.zeros((len(pairs), nj))
+        A_trans = np.zeros((len(pairs), nj))
+        for k, p in enumerate(pairs):
+            ga = robot.collision_model.getGeometryId(p.first)
+            gb = robot.collision_model.getGeometryId(p.second)
+            anc_a, anc_b = ancestors(model, p.first_joint), ancestors(model, p.second_joint)
+            common = set(anc_a) & set(anc_b)
+            for anc, g in ((anc_a, ga), (anc_b, gb)):
+                for j in anc:
+                    if j in common:
+                        continue
+                    A_rot[k, j] = reach[j, g]
+                    A_trans[k, j] = 1.0
+        self._A_rot_all = A_rot
+        self._A_trans_all = A_trans
+
+    def velocity_bounds(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """Upper bounds of each active pair's relative speed per unit of ``u`` (m)."""
+        dq = self.space.difference(q0, q1)
+        d2 = dq * dq
+        w_rot = np.sqrt(self._rot_sel @ d2)
+        w_trans = np.sqrt(self._trans_sel @ d2)
+        idx = self.checker.active_indices()
+        return self._A_rot_all[idx] @ w_rot + self._A_trans_all[idx] @ w_trans
+
+    def _validate_piece(self, path: Path):
+        if isinstance(path, StraightPath):
+            return self._validate_straight(path)
+        # a non-straight piece: certify the straight segments between its samples
+        knots = getattr(path, "knots", None)
+        if knots is None:
+            raise TypeError(f"certified validation needs straight pieces, got {type(path).__name__}")
+        t_knots, q_knots = knots()
+        for i in range(len(t_knots) - 1):
+            seg = StraightPath(self.space, q_knots[i], q_knots[i + 1])
+            ok, f = self._validate_straight(seg)
+            if f is not None:
+                scale = (t_knots[i + 1] - t_knots[i]) / seg.length if seg.length > 0 else 0.0
+                return t_knots[i] + ok * scale, ValidationFailure(
+                    f.reason, t_knots[i] + f.t * scale, f.q, f.collision, f.message)
+        return path.length, None
+
+    def _validate_straight(self, path: StraightPath):
+        q0, q1, L = path.q0, path.q1, path.length
+        for t, q in ((0.0, q0), (L, q1)):
+            msg = self.space.bounds_violation(q)
+            if msg is not None:
+                return 0.0, ValidationFailure(FailureReason.BOUNDS, t, q, None, msg)
+        V = self.velocity_bounds(q0, q1)
+        moving = V > 0
+        Vm = V[moving]
+        u = 0.0
+        last_ok = 0.0
+        for _ in range(self.max_checks):
+            q = q0 if u == 0.0 else self.space.interpolate(q0, q1, u)
+            rep, lb = self.checker.distance_lower_bounds(q)
+            if rep is not None:
+                return last_ok * L, ValidationFailure(FailureReason.COLLISION, u * L, q, rep, str(rep))
+            last_ok = u
+            if Vm.size == 0:
+                return L, None
+            lbm = lb[moving]
+            k = int(np.argmin(lbm / Vm))
+            if lbm[k] < self.min_clearance:
+                pair = self.checker.pairs[self.checker.active_indices()[moving][k]]
+                from foliation.collision.checker import CollisionReport
+                rep = CollisionReport(pair, float(lbm[k]))
+                return last_ok * L, ValidationFailure(
+                    FailureReason.CLEARANCE, u * L, q, rep,
+                    f"{pair.first} and {pair.second} closer than {self.min_clearance:g} m "
+                    f"({lbm[k]:.3g} m)")
+            u += lbm[k] / Vm[k]
+            if u >= 1.0:
+                return L, None
+        return last_ok * L, ValidationFailure(
+            FailureReason.CLEARANCE, last_ok * L, path(last_ok * L), None,
+            f"gave up after {self.max_checks} collision checks on one straight path")
