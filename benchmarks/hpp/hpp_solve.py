@@ -39,7 +39,7 @@ SCENES_FALLBACK = os.path.normpath(
     os.path.join(REPO_ROOT, "..", "shared", "reference", "hpp-practicals", "urdf")
 )
 
-PROBLEMS = ("ur5-obstacles", "grasp-ball")
+PROBLEMS = ("ur5-obstacles", "grasp-ball", "grasp-ball-in-box")
 PLANNERS = ("birrt", "diffusing", "manipulation")
 VALIDATIONS = ("discretized", "dichotomy", "progressive")
 _ENV_FLAG = "_FOLIATION_HPP_ENV_READY"
@@ -153,14 +153,13 @@ def build_ur5_obstacles(args):
     }
 
 
-def build_grasp_ball(args):
+def _load_ur5_ball_ground(name: str, with_box: bool):
+    """UR5 with gripper (anchored), the ball (free flyer), the ground, optionally the box."""
     import numpy as np
-    import pinocchio as pin
     from pinocchio import SE3
-    import pyhpp.core as core
-    from pyhpp.manipulation import Device, Graph, Problem, ProgressiveProjector, urdf
+    from pyhpp.manipulation import Device, urdf
 
-    robot = Device("ur5-pokeball")
+    robot = Device(name)
     rd = robots_dir()
     urdf.loadModel(
         robot, 0, "ur5", "anchor",
@@ -179,49 +178,58 @@ def build_grasp_ball(args):
         robot, 0, "ground", "anchor",
         scene_file("ground.urdf"), scene_file("ground.srdf"), SE3.Identity(),
     )
+    if with_box:
+        # The open box of the course: four thin walls, loaded at identity then moved (as the
+        # course script does) so that the box is centred on (0.3, 0, 0.04).
+        urdf.loadModel(robot, 0, "box", "anchor", scene_file("box.urdf"), "", SE3.Identity())
+        gm = robot.geomModel()  # a reference: changing a placement changes HPP's model
+        centres = {0: (0.34, 0, 0.04), 1: (0.26, 0, 0.04), 2: (0.3, 0.04, 0.04),
+                   3: (0.3, -0.04, 0.04)}
+        for k, xyz in centres.items():
+            gid = gm.getGeometryId(f"box/base_link_{k}")
+            gm.geometryObjects[gid].placement = SE3(np.eye(3), np.array(xyz, dtype=float))
+    return robot
 
-    problem = Problem(robot)
-    problem.addConfigValidation("CollisionValidation")
-    problem.addConfigValidation("JointBoundValidation")
-    problem.errorThreshold = 1e-4
-    problem.maxIterProjection = 40
 
-    # createTransformationConstraint(name, joint1, joint2, frame1, frame2, mask) constrains
-    # (joint1 * frame1)^-1 (joint2 * frame2); with frame2 = identity, frame1 is the pose of
-    # joint2 in joint1 (the world when joint1 is ""). The one-SE3 overload puts the SE3 in
-    # frame2 instead (unlike the CORBA ProblemSolver): do not use it.
-    ident = SE3.Identity()
-    ball_in_wrist = pin.XYZQUATToSE3(np.array([0.0, 0.137, 0.0, 0.5, 0.5, -0.5, 0.5]))
-    ball_on_ground = pin.XYZQUATToSE3(np.array([0.0, 0.0, 0.025, 0.0, 0.0, 0.0, 1.0]))
-    grasp = problem.createTransformationConstraint(
-        "grasp", "ur5/wrist_3_joint", "pokeball/root_joint", ball_in_wrist, ident, [True] * 6
-    )
-    placement = problem.createTransformationConstraint(
-        "placement", "", "pokeball/root_joint", ball_on_ground, ident,
-        [False, False, True, True, True, False],
-    )
-    complement = problem.createTransformationConstraint(
-        "placement/complement", "", "pokeball/root_joint", ball_on_ground, ident,
-        [True, True, False, False, False, True],
-    )
-    problem.setConstantRightHandSide(placement, True)
-    problem.setConstantRightHandSide(complement, False)
+def _transformation(problem, name, joint1, joint2, xyzquat, mask, constant=True):
+    """Pose of joint2 in the frame of joint1 ("" = world), x y z qx qy qz qw, masked rows.
 
+    createTransformationConstraint(name, joint1, joint2, frame1, frame2, mask) constrains
+    (joint1 * frame1)^-1 (joint2 * frame2); with frame2 = identity, frame1 is the pose of
+    joint2 in joint1. Its one-SE3 overload puts the SE3 in frame2 instead (unlike the CORBA
+    ProblemSolver's createTransformationConstraint): do not use it.
+    """
+    import numpy as np
+    import pinocchio as pin
+
+    c = problem.createTransformationConstraint(
+        name, joint1, joint2, pin.XYZQUATToSE3(np.array(xyzquat, dtype=float)),
+        pin.SE3.Identity(), list(mask),
+    )
+    problem.setConstantRightHandSide(c, constant)
+    return c
+
+
+def _manipulation_problem(args, robot, states, transitions, constraints_of):
+    """Problem + constraint graph. states: [(name, [constraints])], most restrictive first;
+    transitions: [(name, from, to, containing state, [own constraints])], weight 1."""
+    import pyhpp.core as core
+    from pyhpp.manipulation import Graph, ProgressiveProjector
+
+    problem = constraints_of["problem"]
     graph = Graph("graph", robot, problem)
-    # Order matters: a configuration belongs to the first state whose constraints it meets.
-    s_grasp = graph.createState("grasp", False, 0)
-    s_place = graph.createState("placement", False, 0)
-    transit = graph.createTransition(s_place, s_place, "transit", 1, s_place)
-    grasp_ball = graph.createTransition(s_place, s_grasp, "grasp-ball", 1, s_place)
-    graph.createTransition(s_grasp, s_grasp, "transfer", 1, s_grasp)
-    graph.createTransition(s_grasp, s_place, "release-ball", 1, s_grasp)
-    graph.addNumericalConstraintsToState(s_place, [placement])
-    graph.addNumericalConstraintsToState(s_grasp, [grasp])
-    graph.addNumericalConstraintsToTransition(transit, [complement])
-    graph.addNumericalConstraintsToTransition(grasp_ball, [complement])
+    made = {}
+    for rank, (name, _) in enumerate(states):
+        # Higher priority first; creation order is the same order.
+        made[name] = graph.createState(name, False, len(states) - rank)
+    for name, cons in states:
+        graph.addNumericalConstraintsToState(made[name], [constraints_of[c] for c in cons])
+    for name, src, dst, inside, cons in transitions:
+        t = graph.createTransition(made[src], made[dst], name, 1, made[inside])
+        if cons:
+            graph.addNumericalConstraintsToTransition(t, [constraints_of[c] for c in cons])
     graph.maxIterations(40)
     graph.errorThreshold(1e-4)
-
     # Path validation and projector before graph.initialize(): the transitions build their
     # own validations from the problem's.
     problem.pathValidation(make_path_validation(core, robot, args))
@@ -230,26 +238,131 @@ def build_grasp_ball(args):
     )
     graph.initialize()
     problem.constraintGraph(graph)
+    return graph, made
 
-    q0 = np.array([0, -1.57, 1.57, 0, 0, 0, 0.3, 0, 0.025, 0, 0, 0, 1], dtype=float)
-    ok_i, q_init, err_i = graph.applyStateConstraints(s_place, q0)
+
+def _new_manipulation_problem(robot):
+    from pyhpp.manipulation import Problem
+
+    problem = Problem(robot)
+    # A new pyhpp Problem checks nothing until these are added, and its projection
+    # parameters start uninitialised.
+    problem.addConfigValidation("CollisionValidation")
+    problem.addConfigValidation("JointBoundValidation")
+    problem.errorThreshold = 1e-4
+    problem.maxIterProjection = 40
+    return problem
+
+
+BALL_IN_GRIPPER = (0.0, 0.137, 0.0, 0.5, 0.5, -0.5, 0.5)  # ball in ur5/wrist_3_joint
+BALL_ON_GROUND = (0.0, 0.0, 0.025, 0.0, 0.0, 0.0, 1.0)
+Q0_GRASP_BALL = (0, -1.57, 1.57, 0, 0, 0, 0.3, 0, 0.025, 0, 0, 0, 1)
+
+
+def _init_and_goal(graph, state, goal_ball_y=0.2):
+    import numpy as np
+
+    q0 = np.array(Q0_GRASP_BALL, dtype=float)
+    ok_i, q_init, err_i = graph.applyStateConstraints(state, q0)
     qg = q0.copy()
-    qg[7] = 0.2
-    ok_g, q_goal, err_g = graph.applyStateConstraints(s_place, qg)
+    qg[7] = goal_ball_y
+    ok_g, q_goal, err_g = graph.applyStateConstraints(state, qg)
     if not (ok_i and ok_g):
         raise RuntimeError(f"projection onto placement failed (errors {err_i}, {err_g})")
-    return {
-        "robot": robot,
+    return np.array(q_init), np.array(q_goal)
+
+
+def build_grasp_ball(args):
+    robot = _load_ur5_ball_ground("ur5-pokeball", with_box=False)
+    problem = _new_manipulation_problem(robot)
+    F, T = False, True
+    cons = {
         "problem": problem,
-        "graph": graph,
-        "q_init": np.array(q_init),
-        "q_goal": np.array(q_goal),
-        "planners": ("manipulation",),
+        "grasp": _transformation(problem, "grasp", "ur5/wrist_3_joint", "pokeball/root_joint",
+                                 BALL_IN_GRIPPER, [T] * 6),
+        "placement": _transformation(problem, "placement", "", "pokeball/root_joint",
+                                     BALL_ON_GROUND, [F, F, T, T, T, F]),
+        "placement/complement": _transformation(
+            problem, "placement/complement", "", "pokeball/root_joint", BALL_ON_GROUND,
+            [T, T, F, F, F, T], constant=False),
+    }
+    states = [("grasp", ["grasp"]), ("placement", ["placement"])]
+    transitions = [
+        ("transit", "placement", "placement", "placement", ["placement/complement"]),
+        ("grasp-ball", "placement", "grasp", "placement", ["placement/complement"]),
+        ("transfer", "grasp", "grasp", "grasp", []),
+        ("release-ball", "grasp", "placement", "grasp", []),
+    ]
+    graph, made = _manipulation_problem(args, robot, states, transitions, cons)
+    q_init, q_goal = _init_and_goal(graph, made["placement"])
+    return {
+        "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
+        "q_goal": q_goal, "planners": ("manipulation",),
         "collision_pairs": len(robot.geomModel().collisionPairs),
     }
 
 
-BUILDERS = {"ur5-obstacles": build_ur5_obstacles, "grasp-ball": build_grasp_ball}
+def build_grasp_ball_in_box(args):
+    """The harder course exercise: the ball starts in the open box; five-state graph."""
+    robot = _load_ur5_ball_ground("ur5-pokeball-box", with_box=True)
+    problem = _new_manipulation_problem(robot)
+    F, T = False, True
+    ball = "pokeball/root_joint"
+    cons = {
+        "problem": problem,
+        "grasp": _transformation(problem, "grasp", "ur5/wrist_3_joint", ball,
+                                 BALL_IN_GRIPPER, [T] * 6),
+        "placement": _transformation(problem, "placement", "", ball, BALL_ON_GROUND,
+                                     [F, F, T, T, T, F]),
+        "placement/complement": _transformation(
+            problem, "placement/complement", "", ball, BALL_ON_GROUND, [T, T, F, F, F, T],
+            constant=False),
+        # Gripper 6.3 cm further back along the approach axis than in the grasp.
+        "gripper-above-ball": _transformation(
+            problem, "gripper-above-ball", "ur5/wrist_3_joint", ball,
+            (0.0, 0.2, 0.0, 0.5, 0.5, -0.5, 0.5), [T] * 6),
+        # Ball held 10 cm above the ground, level (z, rx, ry), x, y, rz free.
+        "ball-above-ground": _transformation(
+            problem, "ball-above-ground", "", ball, (0.3, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0),
+            [F, F, T, T, T, F]),
+        "ball-above-ground/complement": _transformation(
+            problem, "ball-above-ground/complement", "", ball,
+            (0.3, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0), [T, T, F, F, F, T], constant=False),
+    }
+    states = [  # most restrictive first
+        ("grasp-placement", ["grasp", "placement"]),
+        ("gripper-above-ball", ["placement", "gripper-above-ball"]),
+        ("ball-above-ground", ["grasp", "ball-above-ground"]),
+        ("placement", ["placement"]),
+        ("grasp", ["grasp"]),
+    ]
+    pc, bc = ["placement/complement"], ["ball-above-ground/complement"]
+    transitions = [
+        ("transit", "placement", "placement", "placement", pc),
+        ("approach-ball", "placement", "gripper-above-ball", "placement", pc),
+        ("move-gripper-away", "gripper-above-ball", "placement", "placement", pc),
+        ("grasp-ball", "gripper-above-ball", "grasp-placement", "placement", pc),
+        ("move-gripper-up", "grasp-placement", "gripper-above-ball", "placement", pc),
+        ("take-ball-up", "grasp-placement", "ball-above-ground", "grasp", bc),
+        ("put-ball-down", "ball-above-ground", "grasp-placement", "grasp", bc),
+        ("take-ball-away", "ball-above-ground", "grasp", "grasp", []),
+        ("approach-ground", "grasp", "ball-above-ground", "grasp", []),
+        ("transfer", "grasp", "grasp", "grasp", []),
+    ]
+    graph, made = _manipulation_problem(args, robot, states, transitions, cons)
+    q_init, q_goal = _init_and_goal(graph, made["placement"])
+    return {
+        "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
+        "q_goal": q_goal, "planners": ("manipulation",),
+        "collision_pairs": len(robot.geomModel().collisionPairs),
+    }
+
+
+BUILDERS = {
+    "ur5-obstacles": build_ur5_obstacles,
+    "grasp-ball": build_grasp_ball,
+    "grasp-ball-in-box": build_grasp_ball_in_box,
+}
 
 
 def make_planner(name: str, problem):
@@ -389,8 +502,8 @@ def parse_args(argv=None):
                     help="default: birrt for ur5-obstacles, manipulation for grasp problems")
     ap.add_argument("--validation", default="discretized", choices=VALIDATIONS)
     ap.add_argument("--step", type=float, default=0.05,
-                    help="discretization step of the discretized validation (ignored by "
-                         "dichotomy/progressive, which are continuous with tolerance 0)")
+                    help="discretization step of the discretized validation (ignored by the "
+                         "continuous dichotomy/progressive validations, see --tolerance)")
     ap.add_argument("--tolerance", type=float, default=None,
                     help="tolerance of the continuous validations (default: 0 for dichotomy, "
                          "1e-3 for progressive, which refuses 0)")

@@ -1,0 +1,1 @@
+"""The ``foliation`` command line."""

@@ -164,6 +164,10 @@ class ConfigurationSpace:
         hi = np.array(model.upperPositionLimit, dtype=float)
         lo[unit] = -1.0 - QUATERNION_SLACK
         hi[unit] = 1.0 + QUATERNION_SLACK
+        # pinocchio marks unlimited coordinates (free-flyer translations) with +-DBL_MAX
+        big = np.finfo(float).max
+        lo[lo <= -big] = -np.inf
+        hi[hi >= big] = np.inf
         self._lower = lo
         self._upper = hi
         self._weights = np.ones(self.nv) if weights is None else self._check_weights(weights)
@@ -334,7 +338,8 @@ class ConfigurationSpace:
 
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """A copy of ``q`` with unit quaternions and (cos, sin) pairs."""
-        return self.group.normalize(np.array(q, dtype=float))
+        # (the Python binding of LieGroup.normalize neither returns nor writes its result)
+        return pin.normalize(self.model, np.array(q, dtype=float))
 
     def is_normalized(self, q: np.ndarray, tol: float = _NORM_TOL) -> bool:
         for o in self._quat_blocks:

@@ -38,7 +38,7 @@ import abc
 
 import numpy as np
 
-from foliation.collision.checker import CollisionChecker
+from foliation.collision.checker import CollisionChecker, CollisionReport
 from foliation.configuration.space import ConfigurationSpace
 from foliation.model.composite import CompositeRobot
 from foliation.model.reach import ancestors, geometry_reach
@@ -121,13 +121,19 @@ class CertifiedValidator(PathValidator):
     Args:
         robot: the composite robot (for the reach bounds).
         min_clearance: distance (m) under which a pair is treated as touching.
+        backoff: on failure, the valid prefix ends where the failing pair is about
+            ``backoff`` metres of relative travel before the failure (but never before the
+            path's start), so that planners do not leave nodes touching obstacles.
         max_checks: collision calls allowed per straight piece before giving up
             (reported as ``CLEARANCE``).
     """
 
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace, checker: CollisionChecker,
-                 min_clearance: float = 1e-4, max_checks: int = 100_000):
+                 min_clearance: float = 1e-4, backoff: float = 0.01, max_checks: int = 100_000):
         super().__init__(space, checker)
+        if not backoff >= 0:
+            raise ValueError(f"backoff must be >= 0, got {backoff}")
+        self.backoff = float(backoff)
         if not min_clearance > 0:
             raise ValueError(f"min_clearance must be positive, got {min_clearance}")
         self.min_clearance = float(min_clearance)
@@ -194,6 +200,11 @@ class CertifiedValidator(PathValidator):
                     f.reason, t_knots[i] + f.t * scale, f.q, f.collision, f.message)
         return path.length, None
 
+    def _back(self, u: float, speed: float) -> float:
+        if speed <= 0 or u <= 0:
+            return u
+        return max(0.0, u - self.backoff / speed)
+
     def _validate_straight(self, path: StraightPath):
         q0, q1, L = path.q0, path.q1, path.length
         for t, q in ((0.0, q0), (L, q1)):
@@ -209,7 +220,9 @@ class CertifiedValidator(PathValidator):
             q = q0 if u == 0.0 else self.space.interpolate(q0, q1, u)
             rep, lb = self.checker.distance_lower_bounds(q)
             if rep is not None:
-                return last_ok * L, ValidationFailure(FailureReason.COLLISION, u * L, q, rep, str(rep))
+                k = int(np.searchsorted(self.checker.active_indices(), rep.pair.index))
+                back = self._back(last_ok, V[k] if k < V.size else 0.0)
+                return back * L, ValidationFailure(FailureReason.COLLISION, u * L, q, rep, str(rep))
             last_ok = u
             if Vm.size == 0:
                 return L, None
@@ -217,9 +230,8 @@ class CertifiedValidator(PathValidator):
             k = int(np.argmin(lbm / Vm))
             if lbm[k] < self.min_clearance:
                 pair = self.checker.pairs[self.checker.active_indices()[moving][k]]
-                from foliation.collision.checker import CollisionReport
                 rep = CollisionReport(pair, float(lbm[k]))
-                return last_ok * L, ValidationFailure(
+                return self._back(last_ok, Vm[k]) * L, ValidationFailure(
                     FailureReason.CLEARANCE, u * L, q, rep,
                     f"{pair.first} and {pair.second} closer than {self.min_clearance:g} m "
                     f"({lbm[k]:.3g} m)")

@@ -1,0 +1,3 @@
+from foliation.cli.main import entry_point
+
+entry_point()

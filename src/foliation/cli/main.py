@@ -1,0 +1,184 @@
+"""The ``foliation`` command.
+
+Subcommands: ``solve``, ``check``, ``examples``. Exit codes: 0 solved (or valid), 1 not
+solved within the budget (or invalid path), 2 bad input. Results go to stdout or to the
+``--output`` file, logs and progress to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+from foliation.errors import FoliationError
+
+__all__ = ["main", "entry_point"]
+
+log = logging.getLogger("foliation")
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # exit 2 with usage, as argparse does, but never a traceback
+        self.print_usage(sys.stderr)
+        raise _BadInput(f"{self.prog}: error: {message}")
+
+
+class _BadInput(Exception):
+    pass
+
+
+def _positive(kind):
+    def conv(s):
+        try:
+            v = kind(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"expected a positive number, got {s!r}")
+        return v
+    return conv
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="foliation", description="Manipulation and motion planning.")
+    p.add_argument("-v", "--verbose", action="store_true", help="debug logs on stderr")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    s = sub.add_parser("solve", help="solve a problem file or bundled example")
+    s.add_argument("problem", help="problem file (YAML) or bundled example name")
+    s.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    s.add_argument("--time-limit", type=_positive(float), help="seconds (overrides the file)")
+    s.add_argument("--clock", choices=("cpu", "wall"), help="what the time limit counts")
+    s.add_argument("--planner", help="planner name (overrides the file): birrt, diffusing, prm")
+    s.add_argument("--validation", choices=("certified", "discretized"),
+                   help="path validation method (overrides the file)")
+    s.add_argument("--step", type=_positive(float), help="discretized validation step")
+    s.add_argument("--output", "-o", help="path file to write (default: stdout)")
+    s.add_argument("--sample-step", type=_positive(float), default=0.01,
+                   help="path parameter step of the samples in the path file (default 0.01)")
+    s.add_argument("--no-shortcut", action="store_true", help="skip path optimization")
+    s.add_argument("--roadmap", action="store_true", help="include the roadmap in the path file")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    c = sub.add_parser("check", help="re-validate a path file against its problem")
+    c.add_argument("problem", help="problem file or bundled example name")
+    c.add_argument("pathfile", help="path file written by `foliation solve`")
+    sub.add_parser("examples", help="list the bundled examples")
+    return p
+
+
+def _progress_printer(quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return None
+
+    def show(ev):
+        sys.stderr.write(f"\r{ev.elapsed_s:7.2f} s  {ev.iterations:7d} it  {ev.nodes:6d} nodes  "
+                         f"{ev.components:4d} cc")
+        sys.stderr.flush()
+    return show
+
+
+def _cmd_examples(args) -> int:
+    from foliation.problems.problem import bundled_examples, load_problem
+
+    for name, path in bundled_examples().items():
+        desc = load_problem(path).description
+        print(f"{name}\t{desc.splitlines()[0] if desc else ''}")
+    return EXIT_OK
+
+
+def _cmd_solve(args) -> int:
+    from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
+    from foliation.planners.rrt import make_planner
+    from foliation.problems.pathfile import path_document, write_path_file
+    from foliation.problems.problem import load_problem, resolve_problem
+
+    spec = load_problem(resolve_problem(args.problem))
+    opts = spec.planner.options
+    kw = {}
+    if args.time_limit is not None:
+        kw["time_limit"] = args.time_limit
+    if args.clock is not None:
+        kw["clock"] = args.clock
+    if kw:
+        opts = replace(opts, **kw)
+    validation = spec.validation
+    if args.validation is not None:
+        validation = replace(validation, method=args.validation)
+    if args.step is not None:
+        validation = replace(validation, step=args.step)
+    problem = spec.build(validation)
+    planner = make_planner(args.planner or spec.planner.name, problem, opts,
+                           _progress_printer(args.quiet))
+    rng = np.random.default_rng(args.seed)
+    result = planner.solve(rng)
+    if _progress_printer(args.quiet):
+        sys.stderr.write("\n")
+    path = result.path
+    extra = {}
+    if path is not None:
+        extra["length_before_optimization"] = path.length
+        if spec.shortcut_iterations > 0 and not args.no_shortcut:
+            import time
+            t0 = time.process_time()
+            path = random_shortcut(problem, path, rng, ShortcutOptions(spec.shortcut_iterations))
+            extra["optimization_cpu_time_s"] = time.process_time() - t0
+        extra["length"] = path.length
+    doc = path_document(problem.space, spec.name, result, path, problem.q_init, problem.q_goals,
+                        args.sample_step, args.seed,
+                        str(spec.source) if spec.source else None, extra, args.roadmap)
+    s = result.stats
+    log.info("%s: %s in %.3f s CPU (%.3f s wall), %d iterations, %d nodes%s", spec.name,
+             result.status.value, s.cpu_time_s, s.wall_time_s, s.iterations, s.nodes,
+             f", length {path.length:.4g}" if path is not None else "")
+    if args.output:
+        write_path_file(doc, args.output)
+    else:
+        json.dump(doc, sys.stdout)
+        sys.stdout.write("\n")
+    return EXIT_OK if result.solved else EXIT_FAILED
+
+
+def _cmd_check(args) -> int:
+    from foliation.problems.check import check_path
+    from foliation.problems.pathfile import read_path_file
+    from foliation.problems.problem import load_problem, resolve_problem
+
+    spec = load_problem(resolve_problem(args.problem))
+    doc = read_path_file(args.pathfile)
+    problem = spec.build()
+    res = check_path(problem, doc, args.pathfile)
+    print(f"{args.pathfile}: {res.message}")
+    return EXIT_OK if res.valid else EXIT_FAILED
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit code (never raises on bad input)."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except _BadInput as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="foliation: %(message)s", stream=sys.stderr)
+    try:
+        return {"solve": _cmd_solve, "check": _cmd_check, "examples": _cmd_examples}[args.command](args)
+    except FoliationError as exc:
+        print(f"foliation: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("foliation: interrupted", file=sys.stderr)
+        return 130
+
+
+def entry_point() -> None:
+    sys.exit(main())

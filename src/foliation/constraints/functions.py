@@ -1,0 +1,595 @@
+"""Differentiable functions of the configuration, with analytic Jacobians.
+
+A numerical constraint (lecture: *Numerical constraints*) is built on a function
+
+.. math:: f : \\mathcal{C} \\to \\mathbb{R}^m, \\qquad f \\in C^1,
+
+evaluated on a configuration ``q`` of shape ``(nq,)``. Its Jacobian has shape ``(m, nv)``
+and is expressed in the tangent convention of
+:class:`~foliation.configuration.ConfigurationSpace` (free-flyers are R^3 x SO(3): world
+translation velocity, body angular velocity), not in pinocchio's SE(3) convention:
+pinocchio's frame Jacobians are converted with
+:meth:`~foliation.configuration.ConfigurationSpace.tangent_to_model`. So, to first order,
+
+.. math:: f(q \\oplus v) = f(q) + J(q)\\, v .
+
+**Output space.** Every function here has values in the vector space R^m: right-hand
+sides are compared by subtraction. The only exception is the *twist angle* row of
+:class:`RelativeTransformation` (one rotation row selected), an angle whose difference
+with a right-hand side is wrapped into (-pi, pi] by
+:class:`~foliation.constraints.ImplicitConstraint` (see :attr:`DifferentiableFunction.periodic`).
+
+**Kinematics.** Functions that read frame placements say so (``needs_kinematics``). When
+called through :meth:`~DifferentiableFunction.value` / :meth:`~DifferentiableFunction.jacobian`
+they compute the kinematics in their own pinocchio ``Data``; the solver instead computes
+the kinematics once per iteration for all its functions and calls the private hooks
+``_value`` / ``_value_jacobian``. Not thread-safe (each function owns one ``Data``).
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from foliation.configuration.space import ConfigurationSpace
+from foliation.errors import FoliationError, UnknownNameError
+
+__all__ = [
+    "ConstraintError",
+    "DifferentiableFunction",
+    "RelativeTransformation",
+    "Transformation",
+    "RelativePosition",
+    "Position",
+    "RelativeOrientation",
+    "Orientation",
+    "LockedJoint",
+    "FunctionFromCallables",
+    "frame_id",
+]
+
+_LOCAL = pin.ReferenceFrame.LOCAL
+
+
+class ConstraintError(FoliationError, ValueError):
+    """A constraint or solver is misused: wrong sizes, inconsistent comparison types or
+    right-hand sides, a constant right-hand side that is asked to change."""
+
+
+def frame_id(model: pin.Model, name: str | None) -> int | None:
+    """Index of frame ``name`` in ``model``; ``None`` for the world (``None``, ``"world"``,
+    ``"universe"``).
+
+    Raises:
+        UnknownNameError: no such frame (the message lists close matches).
+    """
+    if name is None or name in ("world", "universe"):
+        return None
+    if not model.existFrame(name):
+        raise UnknownNameError("frame", name, [f.name for f in model.frames])
+    return int(model.getFrameId(name))
+
+
+def _se3(M) -> pin.SE3:
+    if M is None:
+        return pin.SE3.Identity()
+    if isinstance(M, pin.SE3):
+        return pin.SE3(M)
+    a = np.asarray(M, dtype=float).reshape(-1)
+    if a.shape != (7,):
+        raise ConstraintError(f"a pose is a pinocchio.SE3 or [x, y, z, qx, qy, qz, qw], got {list(a)}")
+    n = np.linalg.norm(a[3:])
+    if abs(n - 1.0) > 1e-6:
+        raise ConstraintError(f"quaternion of pose {list(a)} is not normalized (norm {n:.6g})")
+    return pin.XYZQUATToSE3(a)
+
+
+def _is_identity(M: pin.SE3) -> bool:
+    return bool(np.allclose(M.rotation, np.eye(3), atol=1e-15) and np.allclose(M.translation, 0, atol=1e-15))
+
+
+def _free_joints_in_support(space: ConfigurationSpace, frame_ids: Sequence[int]) -> list[tuple[slice, int, str]]:
+    """Free-flyer and planar joints carrying one of the frames: ``(v_slice, q_offset, type)``."""
+    model = space.model
+    joints = set()
+    for f in frame_ids:
+        j = int(model.frames[f].parentJoint)
+        while j > 0:
+            joints.add(j)
+            j = int(model.parents[j])
+    out = []
+    for ji in space.joints:
+        if ji.id in joints and ji.type == "freeflyer":
+            out.append((slice(ji.v_offset, ji.v_offset + 3), ji.q_offset, "freeflyer"))
+        elif ji.id in joints and ji.type == "planar":
+            out.append((slice(ji.v_offset, ji.v_offset + 2), ji.q_offset, "planar"))
+    return out
+
+
+def _to_space_tangent(jac: np.ndarray, q: np.ndarray, blocks) -> None:
+    """In place: pinocchio model-tangent columns -> this space's tangent (see module doc)."""
+    for s, o, kind in blocks:
+        if kind == "freeflyer":
+            x, y, z, w = q[o + 3], q[o + 4], q[o + 5], q[o + 6]
+            # R^T of the unit quaternion (x, y, z, w)
+            RT = np.array([
+                [1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)],
+                [2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)],
+                [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)],
+            ])
+        else:
+            c, sn = q[o + 2], q[o + 3]
+            RT = np.array([[c, sn], [-sn, c]])
+        jac[:, s] = jac[:, s] @ RT
+
+
+class DifferentiableFunction(abc.ABC):
+    """A differentiable map ``f: C -> R^m`` with its Jacobian in the space's tangent.
+
+    Subclasses implement the two private hooks; the public methods check ``q`` and
+    compute the kinematics.
+
+    Attributes:
+        space: the configuration space (its pinocchio model is ``space.model``).
+        m: output size.
+        nv: input tangent size (``space.nv``).
+        name: a name for messages and reports.
+        periodic: bool array ``(m,)``; rows whose value is an angle compared modulo 2 pi.
+        needs_kinematics: whether the hooks read frame placements and Jacobians from
+            the ``Data`` they are given.
+    """
+
+    needs_kinematics: bool = True
+
+    def __init__(self, space: ConfigurationSpace, m: int, name: str):
+        self.space = space
+        self.model = space.model
+        self.nv = space.nv
+        self.m = int(m)
+        self.name = str(name)
+        self.periodic = np.zeros(self.m, dtype=bool)
+        self._data: pin.Data | None = None
+
+    # -- public API ---------------------------------------------------------------------
+    def value(self, q: np.ndarray) -> np.ndarray:
+        """``f(q)``, shape ``(m,)``."""
+        q = self.space.check(q)
+        data = self._own_data()
+        if self.needs_kinematics:
+            pin.framesForwardKinematics(self.model, data, q)
+        out = np.empty(self.m)
+        self._value(q, data, out)
+        return out
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """``df/dq`` in the space's tangent, shape ``(m, nv)``."""
+        return self.value_and_jacobian(q)[1]
+
+    def value_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(f(q), J(q))`` with shapes ``(m,)`` and ``(m, nv)``, kinematics computed once."""
+        q = self.space.check(q)
+        data = self._own_data()
+        if self.needs_kinematics:
+            pin.computeJointJacobians(self.model, data, q)
+            pin.updateFramePlacements(self.model, data)
+        out = np.empty(self.m)
+        jac = np.zeros((self.m, self.nv))
+        self._value_jacobian(q, data, out, jac)
+        return out, jac
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        return self.value(q)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r}, m={self.m})"
+
+    def _own_data(self) -> pin.Data:
+        if self._data is None:
+            self._data = self.model.createData()
+        return self._data
+
+    # -- hooks ----------------------------------------------------------------------------
+    @abc.abstractmethod
+    def _value(self, q: np.ndarray, data: pin.Data, out: np.ndarray) -> None:
+        """Write ``f(q)`` into ``out`` (``(m,)``). ``data`` holds frame placements at ``q``
+        (``framesForwardKinematics``) if ``needs_kinematics``."""
+
+    @abc.abstractmethod
+    def _value_jacobian(self, q: np.ndarray, data: pin.Data, out: np.ndarray, jac: np.ndarray) -> None:
+        """Write ``f(q)`` into ``out`` and the Jacobian into ``jac`` (``(m, nv)``, every entry).
+        ``data`` holds ``computeJointJacobians`` and ``updateFramePlacements`` at ``q``."""
+
+
+_MASK_NAMES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def _check_mask(mask, n: int) -> np.ndarray:
+    m = np.asarray(mask, dtype=bool).reshape(-1)
+    if m.shape != (n,):
+        raise ConstraintError(f"mask must have {n} booleans, got {list(np.asarray(mask).reshape(-1))}")
+    return m
+
+
+class RelativeTransformation(DifferentiableFunction):
+    """Pose of a frame relative to another: translation and rotation rows, masked.
+
+    With ``T1 = oMf1 * offset1`` and ``T2 = oMf2 * offset2`` (``oMf`` the world pose of a
+    frame; the world itself when the frame is ``None`` or ``"world"``), let
+    ``M = T1^-1 T2 = (R, u)``. Then ``u = R1^T (t2 - t1)`` is the position of ``T2`` in
+    ``T1`` and the value is the selected rows of ``(u, r(R))``: translation and a rotation
+    vector, as in the lecture (not the SE(3) logarithm).
+
+    **Rotation rows.** The rotation coordinates ``r(R)`` depend on how many rotation rows
+    the mask selects, so that the selected rows are smooth where it matters:
+
+    * all three (``rx, ry, rz``): the rotation vector ``log3(R)`` (angle in [0, pi]).
+      Smooth for angles below pi; at angle pi ``log3`` jumps from ``pi n`` to ``-pi n``.
+      Its norm is continuous, so ``r = 0`` constraints and Newton steps (invariant when a
+      row and its Jacobian change sign together) are unaffected; to constrain a pose to
+      an arbitrary target, put the target in ``offset1`` and compare to zero rather than
+      subtracting ``log3`` of the target as a right-hand side.
+    * two (say ``rx, ry``, the free axis being z): the *swing* of the swing-twist
+      decomposition ``R = R_swing(s) R_twist(psi)`` about the free axis, ``s`` being the
+      rotation vector of the smallest rotation that takes the free axis ``e_z`` onto
+      ``R e_z``. With ``a = R e_z``: ``s = atan2(|a_xy|, a_z) / |a_xy| * (-a_y, a_x)``.
+      It vanishes exactly on rotations about z, whatever their angle, and is smooth
+      everywhere except where ``R e_z = -e_z`` (the frame upside down). This is the
+      placement case (rows ``z, rx, ry``): ``log3`` rows ``rx, ry`` would instead flip sign
+      each time the yaw of the object passes pi.
+    * one (say ``rz``): the twist angle ``psi`` of the same decomposition,
+      ``2 atan2(quat_z, quat_w)`` wrapped into (-pi, pi]; an angle, marked ``periodic``
+      (right-hand sides are compared modulo 2 pi). Smooth except at the upside-down
+      singularity. Together, ``(s, psi)`` are coordinates of SO(3) around the identity.
+
+    All three choices agree with ``log3`` to first order at the identity.
+
+    Args:
+        space: configuration space of the model.
+        frame1: name of the reference frame, or ``None`` / ``"world"``.
+        frame2: name of the moving frame, or ``None`` / ``"world"``.
+        offset1, offset2: :class:`pinocchio.SE3` (or [x, y, z, qx, qy, qz, qw]) fixed in
+            frame 1 and 2.
+        mask: 6 booleans selecting rows ``x, y, z, rx, ry, rz`` (metres, radians).
+        name: defaults to ``"frame1/frame2"`` and the selected rows.
+
+    Example:
+        >>> # tool frame on a target pose T (value 0 when reached)
+        >>> f = Transformation(space, "ur5/tool0", offset1=T)  # doctest: +SKIP
+    """
+
+    def __init__(self, space: ConfigurationSpace, frame1: str | None, frame2: str | None,
+                 offset1=None, offset2=None, mask: Sequence[bool] = (True,) * 6,
+                 name: str | None = None):
+        model = space.model
+        self._f1 = frame_id(model, frame1)
+        self._f2 = frame_id(model, frame2)
+        if self._f1 is None and self._f2 is None:
+            raise ConstraintError("a relative transformation needs at least one frame that is not the world")
+        mask = _check_mask(mask, 6)
+        if not mask.any():
+            raise ConstraintError("the mask selects no row")
+        self.mask = mask
+        self.frame1 = frame1 if self._f1 is not None else None
+        self.frame2 = frame2 if self._f2 is not None else None
+        self._o1 = _se3(offset1)
+        self._o2 = _se3(offset2)
+        self._A1 = None if _is_identity(self._o1) else self._o1.inverse().action
+        self._A2 = None if _is_identity(self._o2) else self._o2.inverse().action
+        self._T1inv = self._o1.inverse()  # used when frame1 is the world
+        self._tsel = np.nonzero(mask[:3])[0]
+        rsel = np.nonzero(mask[3:])[0]
+        self._rsel = rsel
+        nr = rsel.size
+        if nr == 3:
+            self._rot_mode = "log3"
+        elif nr == 2:
+            self._rot_mode = "swing"
+            k = int(({0, 1, 2} - set(int(x) for x in rsel)).pop())
+            i, j = (k + 1) % 3, (k + 2) % 3
+            self._k, self._i, self._j = k, i, j
+            self._swing_i_first = i < j  # output rows in ascending axis order
+        elif nr == 1:
+            self._rot_mode = "twist"
+            k = int(rsel[0])
+            self._k, self._i, self._j = k, (k + 1) % 3, (k + 2) % 3
+        else:
+            self._rot_mode = None
+        self._nt = self._tsel.size
+        if name is None:
+            rows = ",".join(n for n, b in zip(_MASK_NAMES, mask) if b)
+            name = f"{frame1 or 'world'}/{frame2 or 'world'}[{rows}]"
+        super().__init__(space, int(mask.sum()), name)
+        if self._rot_mode == "twist":
+            self.periodic[-1] = True
+        self._blocks = _free_joints_in_support(space, [f for f in (self._f1, self._f2) if f is not None])
+
+    @property
+    def offset1(self) -> pin.SE3:
+        return pin.SE3(self._o1)
+
+    @property
+    def offset2(self) -> pin.SE3:
+        return pin.SE3(self._o2)
+
+    def placement(self, q: np.ndarray) -> pin.SE3:
+        """``M = T1^-1 T2`` at ``q`` (all six coordinates, a copy)."""
+        q = self.space.check(q)
+        data = self._own_data()
+        pin.framesForwardKinematics(self.model, data, q)
+        return self._M(data)
+
+    def _M(self, data) -> pin.SE3:
+        if self._f2 is None:
+            T2 = self._o2
+        else:
+            T2 = data.oMf[self._f2] * self._o2
+        if self._f1 is None:
+            return self._T1inv * T2
+        return (data.oMf[self._f1] * self._o1).actInv(T2)
+
+    def _rot_value(self, R: np.ndarray, out: np.ndarray) -> None:
+        mode = self._rot_mode
+        if mode == "log3":
+            out[:] = pin.log3(R)
+        elif mode == "swing":
+            s = self._swing(R)[0]
+            out[:] = s if self._swing_i_first else s[::-1]
+        elif mode == "twist":
+            out[0] = self._twist(R)[0]
+
+    def _swing(self, R: np.ndarray):
+        i, j, k = self._i, self._j, self._k
+        a = R[:, k]
+        ai, aj, ak = a[i], a[j], a[k]
+        rho = np.hypot(ai, aj)
+        phi = np.arctan2(rho, ak)
+        if phi < 1e-3:
+            p2 = phi * phi
+            c = 1.0 + p2 / 6.0
+            h = -2.0 / 3.0 - p2 / 5.0
+        else:
+            c = phi / rho
+            h = (ak * rho - phi) / (rho * rho * rho)
+        return np.array([-c * aj, c * ai]), c, h, a
+
+    def _twist(self, R: np.ndarray):
+        qx, qy, qz, qw = pin.Quaternion(R).coeffs()
+        v = (qx, qy, qz)
+        w = qw
+        vk = v[self._k]
+        psi = 2.0 * np.arctan2(vk, w)
+        if psi > np.pi:
+            psi -= 2 * np.pi
+        elif psi <= -np.pi:
+            psi += 2 * np.pi
+        return psi, w, v
+
+    def _value(self, q, data, out):
+        M = self._M(data)
+        nt = self._nt
+        if nt:
+            out[:nt] = M.translation[self._tsel]
+        if self._rot_mode is not None:
+            self._rot_value(M.rotation, out[nt:])
+
+    def _value_jacobian(self, q, data, out, jac):
+        model = self.model
+        M = self._M(data)
+        # body velocity of M = T1^-1 T2 (6 x nv), in the pinocchio model tangent
+        if self._f2 is not None:
+            J = pin.getFrameJacobian(model, data, self._f2, _LOCAL)
+            if self._A2 is not None:
+                J = self._A2 @ J
+        else:
+            J = None
+        if self._f1 is not None:
+            J1 = pin.getFrameJacobian(model, data, self._f1, _LOCAL)
+            A = M.inverse().action
+            if self._A1 is not None:
+                A = A @ self._A1
+            J = -(A @ J1) if J is None else J - A @ J1
+        R = M.rotation
+        nt = self._nt
+        if nt:
+            out[:nt] = M.translation[self._tsel]
+            jac[:nt] = R[self._tsel] @ J[:3]
+        mode = self._rot_mode
+        if mode is not None:
+            Jw = J[3:]
+            ro = out[nt:]
+            rj = jac[nt:]
+            if mode == "log3":
+                ro[:] = pin.log3(R)
+                rj[:] = pin.Jlog3(R) @ Jw
+            elif mode == "swing":
+                i, j, k = self._i, self._j, self._k
+                s, c, h, a = self._swing(R)
+                # da = -R [e_k]x w = R[:, i] w_j - R[:, j] w_i
+                Ja = np.outer(R[:, i], Jw[j]) - np.outer(R[:, j], Jw[i])
+                dc = h * (a[i] * Ja[i] + a[j] * Ja[j]) - Ja[k]
+                Js_i = -c * Ja[j] - a[j] * dc
+                Js_j = c * Ja[i] + a[i] * dc
+                if self._swing_i_first:
+                    ro[0], ro[1] = s[0], s[1]
+                    rj[0], rj[1] = Js_i, Js_j
+                else:
+                    ro[0], ro[1] = s[1], s[0]
+                    rj[0], rj[1] = Js_j, Js_i
+            else:
+                i, j, k = self._i, self._j, self._k
+                psi, w, v = self._twist(R)
+                vi, vj, vk = v[i], v[j], v[k]
+                n2 = w * w + vk * vk
+                ro[0] = psi
+                rj[0] = Jw[k] + ((w * vi + vk * vj) * Jw[j] + (vk * vi - w * vj) * Jw[i]) / n2
+        if self._blocks:
+            _to_space_tangent(jac, q, self._blocks)
+
+
+class Transformation(RelativeTransformation):
+    """Absolute pose of a frame: :class:`RelativeTransformation` with the world as frame 1.
+
+    ``value = rows of (R1^T (t2 - t1), r(R1^T R2))`` with ``T1 = offset1`` (a fixed pose in
+    the world, for instance a target) and ``T2 = oMf * offset2``.
+    """
+
+    def __init__(self, space: ConfigurationSpace, frame: str, offset1=None, offset2=None,
+                 mask: Sequence[bool] = (True,) * 6, name: str | None = None):
+        super().__init__(space, None, frame, offset1, offset2, mask, name)
+
+
+class RelativePosition(RelativeTransformation):
+    """Position of ``frame2 * offset2`` in ``frame1 * offset1`` (rows x, y, z of ``mask``)."""
+
+    def __init__(self, space: ConfigurationSpace, frame1: str | None, frame2: str | None,
+                 offset1=None, offset2=None, mask: Sequence[bool] = (True,) * 3,
+                 name: str | None = None):
+        m = _check_mask(mask, 3)
+        super().__init__(space, frame1, frame2, offset1, offset2, tuple(m) + (False,) * 3, name)
+
+
+class Position(RelativePosition):
+    """World position of ``frame * offset2`` expressed in the fixed pose ``offset1``."""
+
+    def __init__(self, space: ConfigurationSpace, frame: str, offset1=None, offset2=None,
+                 mask: Sequence[bool] = (True,) * 3, name: str | None = None):
+        super().__init__(space, None, frame, offset1, offset2, mask, name)
+
+
+class RelativeOrientation(RelativeTransformation):
+    """Rotation rows ``rx, ry, rz`` (``mask``) of ``frame1 * offset1`` to ``frame2 * offset2``;
+    see :class:`RelativeTransformation` for the coordinates used."""
+
+    def __init__(self, space: ConfigurationSpace, frame1: str | None, frame2: str | None,
+                 offset1=None, offset2=None, mask: Sequence[bool] = (True,) * 3,
+                 name: str | None = None):
+        m = _check_mask(mask, 3)
+        super().__init__(space, frame1, frame2, offset1, offset2, (False,) * 3 + tuple(m), name)
+
+
+class Orientation(RelativeOrientation):
+    """Orientation of ``frame * offset2`` relative to the fixed rotation of ``offset1``."""
+
+    def __init__(self, space: ConfigurationSpace, frame: str, offset1=None, offset2=None,
+                 mask: Sequence[bool] = (True,) * 3, name: str | None = None):
+        super().__init__(space, None, frame, offset1, offset2, mask, name)
+
+
+def _joint_group(kind: str):
+    lg = pin.liegroups
+    return {
+        "revolute": lg.R1(), "prismatic": lg.R1(),
+        "continuous": lg.SO2(),
+        "planar": lg.R2() * lg.SO2(),
+        "freeflyer": lg.R3() * lg.SO3(),
+        "spherical": lg.SO3(),
+    }[kind]
+
+
+class LockedJoint(DifferentiableFunction):
+    """Configuration of one joint relative to a value, in the joint's Lie group.
+
+    ``f(q) = difference(value, q_joint)`` (``q_joint (-) value``), shape ``(nv_joint,)``: zero
+    when the joint is at ``value``. The Jacobian is the identity on the joint's tangent
+    slice for vector and SO(2) joints; for rotations in SO(3) it is the exact
+    ``Jlog3`` of the rotation difference (identity at the locked value).
+
+    Args:
+        space: configuration space.
+        joint: joint name.
+        value: the joint's configuration, shape ``(nq_joint,)`` (default: its value in
+            ``space.neutral()``).
+    """
+
+    needs_kinematics = False
+
+    def __init__(self, space: ConfigurationSpace, joint: str, value: Sequence[float] | None = None,
+                 name: str | None = None):
+        ji = space.joint(joint)
+        self.joint = ji
+        self._group = _joint_group(ji.type)
+        super().__init__(space, ji.nv, name or f"locked {ji.name}")
+        self._qs = ji.q_slice
+        self._vs = ji.v_slice
+        self._exact = ji.type in ("freeflyer", "spherical", "planar")
+        self.set_value(space.neutral()[ji.q_slice] if value is None else value)
+
+    @property
+    def locked_value(self) -> np.ndarray:
+        """The joint configuration the function measures from (a copy)."""
+        return self._value0.copy()
+
+    def set_value(self, value: Sequence[float]) -> None:
+        v = np.asarray(value, dtype=float).reshape(-1)
+        if v.shape != (self.joint.nq,) or not np.all(np.isfinite(v)):
+            raise ConstraintError(f"locked value of joint {self.joint.name!r} must be {self.joint.nq} "
+                                  f"finite numbers, got {list(v)}")
+        v = v.copy()
+        kind = self.joint.type
+        unit = {"freeflyer": slice(3, 7), "spherical": slice(0, 4), "planar": slice(2, 4),
+                "continuous": slice(0, 2)}.get(kind)
+        if unit is not None:
+            n = np.linalg.norm(v[unit])
+            if not n > 0:
+                raise ConstraintError(f"locked value of joint {self.joint.name!r} has a zero "
+                                      "quaternion or (cos, sin) pair")
+            v[unit] /= n
+        self._value0 = v
+
+    def _value(self, q, data, out):
+        out[:] = self._group.difference(self._value0, q[self._qs])
+
+    def _value_jacobian(self, q, data, out, jac):
+        qj = q[self._qs]
+        out[:] = self._group.difference(self._value0, qj)
+        jac[:] = 0.0
+        if self._exact:
+            jac[:, self._vs] = self._group.dDifference(self._value0, qj, pin.ARG1)
+        else:
+            jac[:, self._vs] = np.eye(self.m)
+
+
+class FunctionFromCallables(DifferentiableFunction):
+    """A function from user callables.
+
+    Args:
+        space: configuration space.
+        value: ``value(q) -> (m,)``.
+        jacobian: ``jacobian(q) -> (m, nv)``, in the space's tangent convention.
+        m: output size.
+        name: a name.
+        periodic: optional bool mask ``(m,)`` of angle rows.
+    """
+
+    needs_kinematics = False
+
+    def __init__(self, space: ConfigurationSpace, value: Callable[[np.ndarray], np.ndarray],
+                 jacobian: Callable[[np.ndarray], np.ndarray], m: int, name: str = "function",
+                 periodic: Sequence[bool] | None = None):
+        if not callable(value) or not callable(jacobian):
+            raise ConstraintError("value and jacobian must be callables of q")
+        if int(m) < 1:
+            raise ConstraintError(f"output size m must be positive, got {m}")
+        super().__init__(space, m, name)
+        self._f = value
+        self._df = jacobian
+        if periodic is not None:
+            self.periodic = _check_mask(periodic, self.m)
+
+    def _value(self, q, data, out):
+        v = np.asarray(self._f(q), dtype=float).reshape(-1)
+        if v.shape != (self.m,):
+            raise ConstraintError(f"function {self.name!r}: value(q) returned shape {v.shape}, "
+                                  f"expected ({self.m},)")
+        out[:] = v
+
+    def _value_jacobian(self, q, data, out, jac):
+        self._value(q, data, out)
+        J = np.asarray(self._df(q), dtype=float)
+        if J.shape != (self.m, self.nv):
+            raise ConstraintError(f"function {self.name!r}: jacobian(q) returned shape {J.shape}, "
+                                  f"expected ({self.m}, {self.nv})")
+        jac[:] = J

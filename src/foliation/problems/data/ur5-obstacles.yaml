@@ -1,0 +1,18 @@
+schema: 1
+name: ur5-obstacles
+description: >-
+  The motion planning exercise of the HPP course: a UR5 moves its arm from one side of a
+  wall to the other, between two pillars, above a table.
+models:
+  - name: ur5
+    urdf: package://example-robot-data/robots/ur_description/urdf/ur5_joint_limited_robot.urdf
+    srdf: package://example-robot-data/robots/ur_description/srdf/ur5_joint_limited_robot.srdf
+  - {name: obstacles, urdf: scenes/obstacles.urdf, kind: environment}
+  - {name: table, urdf: scenes/table.urdf, kind: environment}
+  - {name: wall, urdf: scenes/wall.urdf, kind: environment}
+initial: [0.2, -1.57, -1.8, 0, 0.8, 0]
+goals:
+  - [1.57, -1.57, -1.8, 0, 0.8, 0]
+planner: {name: birrt, time_limit: 30, clock: cpu}
+validation: {method: certified}
+optimization: {shortcut_iterations: 50}

@@ -1,0 +1,154 @@
+"""The path file: a JSON description of a planned path that other tools can read.
+
+Schema 1 (all configurations are lists of floats in ``layout`` order, quaternions x, y,
+z, w; path parameters ``t`` are in the weighted distance of the configuration space)::
+
+    {
+      "schema": 1,
+      "problem": "ur5-obstacles",            # problem name
+      "problem_file": "/abs/path.yaml",      # file it was solved from, if any
+      "solved": true,
+      "seed": 0,
+      "layout": [{"name": "ur5/shoulder_pan_joint", "type": "revolute",
+                  "q_offset": 0, "nq": 1, "nv": 1}, ...],
+      "q_init": [...], "q_goals": [[...]],
+      "waypoints": [[...], ...],             # segment ends: path = straight segments between them
+      "segments": [{"t0": 0.0, "t1": 0.42}, ...],
+      "length": 1.93,
+      "samples": {"step": 0.01, "t": [...], "q": [[...], ...]},   # first and last included
+      "stats": {"wall_time_s": ..., "cpu_time_s": ..., "iterations": ..., "nodes": ...,
+                "collision_checks": ..., "components": ..., "length_before_optimization": ...},
+      "roadmap": {"nodes": [[...], ...], "edges": [[i, j], ...]}  # only with --roadmap
+    }
+
+An unsolved run writes ``solved: false`` with empty ``waypoints``, ``segments`` and
+``samples``, and its statistics. Files are written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from foliation.configuration.space import ConfigurationSpace
+from foliation.errors import PathFileError
+from foliation.paths.path import Path as GeoPath
+from foliation.paths.path import PathVector, StraightPath
+from foliation.planners.result import PlanningResult
+from foliation.problems.atomic import write_text_atomic
+
+__all__ = ["PATH_SCHEMA", "layout_of", "path_document", "write_path_file", "read_path_file",
+           "path_from_document"]
+
+PATH_SCHEMA = 1
+
+
+def layout_of(space: ConfigurationSpace) -> list[dict[str, Any]]:
+    """One entry per joint in configuration order."""
+    return [{"name": j.name, "type": j.type, "q_offset": j.q_offset, "nq": j.nq, "nv": j.nv}
+            for j in space.joints]
+
+
+def _fl(a) -> list[float]:
+    return [float(x) for x in np.asarray(a).reshape(-1)]
+
+
+def path_document(space: ConfigurationSpace, problem_name: str, result: PlanningResult | None,
+                  path: GeoPath | None, q_init, q_goals: Sequence, sample_step: float = 0.01,
+                  seed: int | None = None, problem_file: str | None = None,
+                  extra_stats: dict | None = None, roadmap: bool = False) -> dict[str, Any]:
+    """Build the path file document (see the module docstring)."""
+    if not sample_step > 0:
+        raise ValueError(f"sample step must be positive, got {sample_step}")
+    doc: dict[str, Any] = {
+        "schema": PATH_SCHEMA, "problem": problem_name, "problem_file": problem_file,
+        "solved": path is not None, "seed": seed, "layout": layout_of(space),
+        "q_init": _fl(q_init), "q_goals": [_fl(g) for g in q_goals],
+    }
+    waypoints, segments, ts, qs = [], [], [], []
+    if path is not None:
+        pieces = path.paths if isinstance(path, PathVector) else [path]
+        t = 0.0
+        waypoints.append(_fl(pieces[0].initial))
+        for p in pieces:
+            waypoints.append(_fl(p.end))
+            segments.append({"t0": t, "t1": t + p.length})
+            t += p.length
+        tt, qq = path.sample(sample_step)
+        ts, qs = _fl(tt), [_fl(q) for q in qq]
+    doc["waypoints"] = waypoints
+    doc["segments"] = segments
+    doc["length"] = float(path.length) if path is not None else None
+    doc["samples"] = {"step": float(sample_step), "t": ts, "q": qs}
+    stats: dict[str, Any] = {}
+    if result is not None:
+        s = result.stats
+        stats = {"status": result.status.value, "wall_time_s": s.wall_time_s,
+                 "cpu_time_s": s.cpu_time_s, "iterations": s.iterations, "nodes": s.nodes,
+                 "collision_checks": s.collision_checks, "components": s.components}
+    if extra_stats:
+        stats.update(extra_stats)
+    doc["stats"] = stats
+    if roadmap and result is not None:
+        rm = result.roadmap
+        doc["roadmap"] = {"nodes": [_fl(q) for q in rm.configurations],
+                          "edges": [[e.start, e.end] for e in rm.edges]}
+    return doc
+
+
+def write_path_file(doc: dict[str, Any], path: str | Path) -> None:
+    """Write a path file atomically."""
+    write_text_atomic(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+
+
+def read_path_file(path: str | Path) -> dict[str, Any]:
+    """Read and structurally check a path file.
+
+    Raises:
+        PathFileError: missing file, invalid JSON, unknown schema, missing keys.
+    """
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise PathFileError(f"{p}: path file not found") from None
+    except (OSError, json.JSONDecodeError) as exc:
+        raise PathFileError(f"{p}: not a readable JSON path file: {exc}") from None
+    if not isinstance(doc, dict):
+        raise PathFileError(f"{p}: expected a JSON object")
+    if doc.get("schema") != PATH_SCHEMA:
+        raise PathFileError(f"{p}: unsupported path file schema {doc.get('schema')!r} "
+                            f"(expected {PATH_SCHEMA})")
+    for key in ("layout", "q_init", "q_goals", "waypoints", "segments", "samples", "solved"):
+        if key not in doc:
+            raise PathFileError(f"{p}: missing key {key!r}")
+    return doc
+
+
+def path_from_document(space: ConfigurationSpace, doc: dict[str, Any], source: str = "path file"
+                       ) -> PathVector:
+    """The path of a path file: straight segments between consecutive waypoints.
+
+    Raises:
+        PathFileError: the layout does not match the space, or a waypoint is malformed.
+    """
+    layout = layout_of(space)
+    if doc["layout"] != layout:
+        names = [j["name"] for j in doc["layout"]] if isinstance(doc["layout"], list) else doc["layout"]
+        raise PathFileError(f"{source}: its layout ({names}) does not match the problem's "
+                            f"({[j['name'] for j in layout]})")
+    wps = doc["waypoints"]
+    if len(wps) < 2:
+        raise PathFileError(f"{source}: a solved path needs at least 2 waypoints, got {len(wps)}")
+    qs = []
+    for i, w in enumerate(wps):
+        try:
+            qs.append(space.check(w, f"waypoint {i}"))
+        except Exception as exc:  # noqa: BLE001 - reported with the file name
+            raise PathFileError(f"{source}: {exc}") from None
+    return PathVector(space, [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])])

@@ -1,0 +1,110 @@
+"""Shared fixtures: the two reference scenes of the foundation layer.
+
+* ``ur5-obstacles``: the joint-limited UR5 with its SRDF, and three obstacle models
+  (``obstacles``, ``table``, ``wall``) anchored at the origin as ``environment``.
+* ``ur5-pokeball``: the UR5 with gripper, a pokeball on a free-flyer (``object``) and the
+  ground (``environment``); the ball's translation is bounded to
+  x, y in [-0.4, 0.4], z in [-0.1, 2].
+
+Robots are built once per session (loading meshes is the slow part); configuration
+spaces are cheap, and tests that change bounds or weights build their own with
+:func:`make_space`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from foliation.configuration import ConfigurationSpace, reach_weights
+from foliation.model import CompositeRobot, ModelSpec, geometry_reach
+from foliation.model.resources import bundled_scenes_dir
+
+UR = "package://example-robot-data/robots/ur_description/"
+UR5_URDF = UR + "urdf/ur5_joint_limited_robot.urdf"
+UR5_SRDF = UR + "srdf/ur5_joint_limited_robot.srdf"
+UR5_GRIPPER_URDF = UR + "urdf/ur5_gripper.urdf"
+UR5_GRIPPER_SRDF = UR + "srdf/ur5_gripper.srdf"
+SCENES = bundled_scenes_dir()
+
+BALL_JOINT = "pokeball/root_joint"
+BALL_TRANSLATION_BOUNDS = (-0.4, 0.4, -0.4, 0.4, -0.1, 2.0)
+
+# A 2 mm thick plate, close to the UR5 (written by the ``thin_plate_robot`` fixture).
+PLATE_URDF = """<?xml version="1.0"?>
+<robot name="plate">
+  <link name="plate_link">
+    <collision>
+      <origin xyz="{x} {y} {z}"/>
+      <geometry><box size="{sx} {sy} {sz}"/></geometry>
+    </collision>
+  </link>
+</robot>
+"""
+PLATE_THICKNESS = 0.002
+
+
+def ur5_obstacles_specs() -> list[ModelSpec]:
+    specs = [ModelSpec("ur5", UR5_URDF, UR5_SRDF)]
+    specs += [ModelSpec(name, SCENES / f"{name}.urdf", kind="environment")
+              for name in ("obstacles", "table", "wall")]
+    return specs
+
+
+def ur5_pokeball_specs() -> list[ModelSpec]:
+    return [
+        ModelSpec("ur5", UR5_GRIPPER_URDF, UR5_GRIPPER_SRDF),
+        ModelSpec("pokeball", SCENES / "pokeball.urdf", SCENES / "pokeball.srdf",
+                  root_joint="freeflyer", kind="object"),
+        ModelSpec("ground", SCENES / "ground.urdf", SCENES / "ground.srdf", kind="environment"),
+    ]
+
+
+def make_space(robot: CompositeRobot) -> ConfigurationSpace:
+    """A configuration space with reach-based distance weights (and the ball's bounds)."""
+    space = ConfigurationSpace(robot.model)
+    space.set_weights(reach_weights(space, geometry_reach(robot.model, robot.collision_model)))
+    if BALL_JOINT in space.joint_names:
+        space.set_bounds(BALL_JOINT, BALL_TRANSLATION_BOUNDS)
+    return space
+
+
+@pytest.fixture(scope="session")
+def ur5_obstacles() -> CompositeRobot:
+    return CompositeRobot.build(ur5_obstacles_specs())
+
+
+@pytest.fixture(scope="session")
+def ur5_pokeball() -> CompositeRobot:
+    return CompositeRobot.build(ur5_pokeball_specs())
+
+
+@pytest.fixture(scope="session")
+def ur5_obstacles_space(ur5_obstacles) -> ConfigurationSpace:
+    """Shared, read only: do not change its bounds or weights."""
+    return make_space(ur5_obstacles)
+
+
+@pytest.fixture(scope="session")
+def pokeball_space(ur5_pokeball) -> ConfigurationSpace:
+    """Shared, read only: do not change its bounds or weights."""
+    return make_space(ur5_pokeball)
+
+
+@pytest.fixture(scope="session")
+def thin_plate_robot(tmp_path_factory) -> CompositeRobot:
+    """The UR5 and one 2 mm thick vertical plate 0.4 m in front of its base."""
+    folder: Path = tmp_path_factory.mktemp("plate")
+    urdf = folder / "plate.urdf"
+    urdf.write_text(PLATE_URDF.format(x=0.4, y=0.0, z=0.35, sx=PLATE_THICKNESS, sy=0.8, sz=0.7))
+    return CompositeRobot.build([
+        ModelSpec("ur5", UR5_URDF, UR5_SRDF),
+        ModelSpec("plate", urdf, kind="environment"),
+    ])
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
