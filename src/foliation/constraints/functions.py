@@ -324,6 +324,8 @@ class RelativeTransformation(DifferentiableFunction):
     def _M(self, data) -> pin.SE3:
         if self._f2 is None:
             T2 = self._o2
+        elif self._A2 is None:
+            T2 = data.oMf[self._f2]
         else:
             T2 = data.oMf[self._f2] * self._o2
         if self._f1 is None:
@@ -393,9 +395,12 @@ class RelativeTransformation(DifferentiableFunction):
             J = -(A @ J1) if J is None else J - A @ J1
         R = M.rotation
         nt = self._nt
-        if nt:
+        if nt == 3:
+            out[:3] = M.translation
+            np.matmul(R, J[:3], out=jac[:3])
+        elif nt:
             out[:nt] = M.translation[self._tsel]
-            jac[:nt] = R[self._tsel] @ J[:3]
+            np.matmul(R[self._tsel], J[:3], out=jac[:nt])
         mode = self._rot_mode
         if mode is not None:
             Jw = J[3:]
@@ -403,7 +408,7 @@ class RelativeTransformation(DifferentiableFunction):
             rj = jac[nt:]
             if mode == "log3":
                 ro[:] = pin.log3(R)
-                rj[:] = pin.Jlog3(R) @ Jw
+                np.matmul(pin.Jlog3(R), Jw, out=rj)
             elif mode == "swing":
                 i, j, k = self._i, self._j, self._k
                 s, c, h, a = self._swing(R)

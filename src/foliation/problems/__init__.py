@@ -1,0 +1,28 @@
+"""Problem files (strict, versioned YAML), path files (JSON) and bundled examples."""
+
+from foliation.problems.check import CheckResult, check_path
+from foliation.problems.pathfile import (
+    PATH_SCHEMA,
+    path_document,
+    path_from_document,
+    read_path_file,
+    write_path_file,
+)
+from foliation.problems.problem import (
+    SCHEMA_VERSION,
+    PlannerSettings,
+    ProblemSpec,
+    ValidationSettings,
+    bundled_examples,
+    dump_problem,
+    load_problem,
+    parse_problem,
+    resolve_problem,
+)
+
+__all__ = [
+    "ProblemSpec", "PlannerSettings", "ValidationSettings", "SCHEMA_VERSION", "PATH_SCHEMA",
+    "load_problem", "dump_problem", "parse_problem", "resolve_problem", "bundled_examples",
+    "path_document", "write_path_file", "read_path_file", "path_from_document", "check_path",
+    "CheckResult",
+]

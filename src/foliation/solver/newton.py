@@ -1,0 +1,645 @@
+"""Newton-Raphson projection of a configuration onto numerical constraints.
+
+Lecture, *Projecting configuration on constraint*: from ``q0``, iterate
+
+.. math:: q \\leftarrow q \\oplus \\left(-\\alpha\\, J(q)^{+} (f(q) - f_0)\\right)
+
+until the worst residual row (inf norm) is below ``error_threshold``. Here:
+
+* ``J^+`` is a damped least-squares pseudo-inverse ``J^T (J J^T + lambda I)^-1`` solved by
+  LAPACK's Cholesky (``dposv``) on the small ``m x m`` system, or a rank-thresholded SVD
+  pseudo-inverse (``dgesdd``);
+* the step ``alpha`` follows a schedule (:class:`LineSearch`): constant 0.95 (the
+  lecture), increasing from 0.2 to 0.95, or Armijo backtracking on ``||e||^2``;
+* every iterate is clamped into the joint bounds; the Jacobian columns of coordinates
+  held at a bound by the step are zeroed and the step recomputed;
+* constraints may come in **priority levels**: level ``k`` is solved in the kernel of the
+  levels before it (``dq += (J_k N)^+ (-e_k - J_k dq)``, ``N`` the kernel projector);
+* inequality rows (``SUPERIOR``, ``INFERIOR``) take part only while violated;
+* **explicit constraints** (:class:`~foliation.constraints.ExplicitPose`) are substituted:
+  their outputs are recomputed from the inputs before each evaluation, the implicit
+  Jacobians are composed with the outputs' derivatives (chain rule) and the output
+  columns removed, so Newton iterates on the remaining variables only.
+
+A projection that does not converge is an outcome (:class:`ProjectionResult` with a
+:class:`ProjectionStatus`), not an error; wrong shapes raise.
+
+The solver owns a pinocchio ``Data`` and work buffers: it is not thread-safe.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from foliation.configuration.space import ConfigurationSpace
+from foliation.constraints.explicit import ExplicitPose
+from foliation.constraints.functions import ConstraintError
+from foliation.constraints.implicit import ImplicitConstraint
+
+__all__ = ["LineSearch", "PseudoInverse", "SolverOptions", "ProjectionStatus", "ProjectionResult",
+           "Solver"]
+
+_dposv = lapack.dposv
+_dgesdd = lapack.dgesdd
+
+
+class LineSearch(enum.Enum):
+    """Step length schedule of the Newton iterations."""
+
+    CONSTANT = "constant"
+    """``alpha`` at every step (0.95 in the lecture)."""
+    INCREASING = "increasing"
+    """``alpha_0 = alpha_start``, ``alpha_{k+1} = alpha - alpha_rate (alpha - alpha_k)``: small
+    cautious steps first (0.2), then up to ``alpha`` (0.95)."""
+    ARMIJO = "armijo"
+    """Backtracking from 1, halving until ``||e||^2`` decreases by the Armijo factor."""
+
+
+class PseudoInverse(enum.Enum):
+    """How ``J^+ e`` is computed."""
+
+    DAMPED = "damped"
+    """``J^T (J J^T + damping I)^-1 e`` (Cholesky); robust near singularities."""
+    SVD = "svd"
+    """Moore-Penrose pseudo-inverse dropping singular values below
+    ``rank_threshold * s_max``."""
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Options of :class:`Solver`."""
+
+    error_threshold: float = 1e-4
+    """Success when every residual row is at most this in absolute value (inf norm; metres
+    and radians)."""
+    max_iterations: int = 40
+    """Newton steps allowed."""
+    line_search: LineSearch = LineSearch.CONSTANT
+    """Step schedule."""
+    alpha: float = 0.95
+    """Constant step, and the limit of the increasing schedule, in (0, 1]."""
+    alpha_start: float = 0.2
+    """First step of the increasing schedule, in (0, alpha]."""
+    alpha_rate: float = 0.8
+    """Increasing schedule: ``alpha_{k+1} = alpha - alpha_rate (alpha - alpha_k)``, in [0, 1)."""
+    armijo_c: float = 1e-4
+    """Armijo sufficient decrease: ``||e(q+)||^2 <= (1 - 2 c alpha) ||e(q)||^2``, in (0, 0.5)."""
+    armijo_min_alpha: float = 1.0 / 256
+    """Backtracking gives up (status ``INFEASIBLE``) below this step, in (0, 1)."""
+    pseudo_inverse: PseudoInverse = PseudoInverse.DAMPED
+    """Pseudo-inverse method."""
+    damping: float = 1e-6
+    """Damping ``lambda`` of the damped least squares (>= 0; > 0 with inequality rows)."""
+    rank_threshold: float = 1e-8
+    """SVD: relative threshold of the singular values kept, in [0, 1)."""
+    stop_on_error_increase: bool = True
+    """Constant and increasing schedules: stop (status ``ERROR_INCREASED``) as soon as the
+    squared error of the first unsatisfied priority level increases."""
+    check_bounds: bool = True
+    """Report ``INFEASIBLE`` when the converged configuration is out of bounds (only the
+    outputs of explicit constraints can be: the other coordinates are clamped)."""
+
+    def __post_init__(self):
+        if not (self.error_threshold > 0 and np.isfinite(self.error_threshold)):
+            raise ConstraintError(f"error_threshold must be positive, got {self.error_threshold}")
+        if not (isinstance(self.max_iterations, int) and self.max_iterations >= 0):
+            raise ConstraintError(f"max_iterations must be an integer >= 0, got {self.max_iterations!r}")
+        if not isinstance(self.line_search, LineSearch):
+            raise ConstraintError(f"line_search must be a LineSearch, got {self.line_search!r}")
+        if not isinstance(self.pseudo_inverse, PseudoInverse):
+            raise ConstraintError(f"pseudo_inverse must be a PseudoInverse, got {self.pseudo_inverse!r}")
+        if not 0 < self.alpha <= 1:
+            raise ConstraintError(f"alpha must be in (0, 1], got {self.alpha}")
+        if not 0 < self.alpha_start <= self.alpha:
+            raise ConstraintError(f"alpha_start must be in (0, alpha={self.alpha}], got {self.alpha_start}")
+        if not 0 <= self.alpha_rate < 1:
+            raise ConstraintError(f"alpha_rate must be in [0, 1), got {self.alpha_rate}")
+        if not 0 < self.armijo_c < 0.5:
+            raise ConstraintError(f"armijo_c must be in (0, 0.5), got {self.armijo_c}")
+        if not 0 < self.armijo_min_alpha < 1:
+            raise ConstraintError(f"armijo_min_alpha must be in (0, 1), got {self.armijo_min_alpha}")
+        if not (self.damping >= 0 and np.isfinite(self.damping)):
+            raise ConstraintError(f"damping must be >= 0, got {self.damping}")
+        if not 0 <= self.rank_threshold < 1:
+            raise ConstraintError(f"rank_threshold must be in [0, 1), got {self.rank_threshold}")
+
+
+class ProjectionStatus(enum.Enum):
+    """Outcome of a projection."""
+
+    SUCCESS = "success"
+    """Every constraint satisfied within ``error_threshold`` (and within bounds)."""
+    MAX_ITERATIONS = "max_iterations"
+    """Not converged within ``max_iterations``."""
+    ERROR_INCREASED = "error_increased"
+    """A step increased the error (``stop_on_error_increase``)."""
+    INFEASIBLE = "infeasible"
+    """No descent possible: the Newton step vanished (local minimum of the error, or every
+    useful joint at a bound), Armijo backtracking failed, or the converged configuration
+    is out of bounds."""
+
+
+@dataclass(frozen=True)
+class ProjectionResult:
+    """Result of :meth:`Solver.solve`.
+
+    Attributes:
+        status: the outcome.
+        q: the last iterate, shape ``(nq,)`` (the projection when ``status`` is SUCCESS).
+        residual: worst residual row at ``q`` (inf norm).
+        iterations: Newton steps taken.
+    """
+
+    status: ProjectionStatus
+    q: np.ndarray
+    residual: float
+    iterations: int
+
+    @property
+    def success(self) -> bool:
+        return self.status is ProjectionStatus.SUCCESS
+
+
+class _Rhs:
+    """Parsed right-hand side: implicit rows and one SE3 per explicit constraint."""
+
+    __slots__ = ("implicit", "explicit", "zero")
+
+    def __init__(self, implicit: np.ndarray, explicit: list):
+        self.implicit = implicit
+        self.explicit = explicit
+        self.zero = not bool(np.any(implicit))
+
+
+class Solver:
+    """Newton-Raphson projector onto implicit constraints, with explicit substitution.
+
+    Args:
+        space: configuration space (its model is used for kinematics).
+        constraints: implicit constraints.
+        explicit: explicit constraints, substituted in order (an input of one may be the
+            output of an earlier one). Outputs must be distinct.
+        priorities: one integer per implicit constraint (default all 0); lower is solved
+            first, higher levels in the kernel of the lower ones.
+        options: :class:`SolverOptions`.
+
+    The solver copies the right-hand sides of its constraints when built and owns them
+    from then on (:attr:`rhs`, :meth:`set_rhs`, :meth:`set_rhs_from_configuration`); a
+    right-hand side can also be passed per call to :meth:`solve`. Its flat layout is the
+    implicit rows in order, then 7 numbers ([x, y, z, qx, qy, qz, qw] of
+    ``T_frame_object``) per explicit constraint.
+
+    Example:
+        >>> solver = Solver(space, [ImplicitConstraint(Transformation(space, "ur5/tool0",
+        ...                                                            offset1=T_target))])  # doctest: +SKIP
+        >>> res = solver.solve(q0)  # doctest: +SKIP
+        >>> res.success, res.iterations  # doctest: +SKIP
+    """
+
+    def __init__(self, space: ConfigurationSpace, constraints: Sequence[ImplicitConstraint] = (),
+                 *, explicit: Sequence[ExplicitPose] = (), priorities: Sequence[int] | None = None,
+                 options: SolverOptions | None = None):
+        self.space = space
+        self.model = space.model
+        self.options = SolverOptions() if options is None else options
+        if not isinstance(self.options, SolverOptions):
+            raise ConstraintError(f"options must be SolverOptions, got {type(self.options).__name__}")
+        constraints = list(constraints)
+        explicit = list(explicit)
+        for c in constraints:
+            if not isinstance(c, ImplicitConstraint):
+                raise ConstraintError(f"constraints must be ImplicitConstraint, got {type(c).__name__} "
+                                      "(explicit constraints go in `explicit=`)")
+            if c.function.space is not space and c.function.nv != space.nv:
+                raise ConstraintError(f"constraint {c.name!r} is defined on another configuration space")
+        for e in explicit:
+            if not isinstance(e, ExplicitPose):
+                raise ConstraintError(f"explicit constraints must be ExplicitPose, got {type(e).__name__}")
+        outs = [e.joint.name for e in explicit]
+        if len(set(outs)) != len(outs):
+            raise ConstraintError(f"two explicit constraints set the same joint: {outs}")
+        if priorities is None:
+            priorities = [0] * len(constraints)
+        priorities = [int(p) for p in priorities]
+        if len(priorities) != len(constraints):
+            raise ConstraintError(f"{len(priorities)} priorities for {len(constraints)} constraints")
+        order = sorted(range(len(constraints)), key=lambda k: priorities[k])  # stable
+        self._order = order
+        self.constraints: tuple[ImplicitConstraint, ...] = tuple(constraints)
+        self.explicit: tuple[ExplicitPose, ...] = tuple(explicit)
+        self.priorities = tuple(priorities)
+        # stacked layout, in priority order
+        items, levels, rhs, per, sup, inf = [], [], [], [], [], []
+        r = 0
+        self._constraint_rows: list[slice] = [slice(0, 0)] * len(constraints)
+        for lvl in sorted(set(priorities)):
+            start = r
+            for k in order:
+                if priorities[k] != lvl:
+                    continue
+                c = constraints[k]
+                sl = slice(r, r + c.m)
+                self._constraint_rows[k] = sl
+                items.append((c.function, sl))
+                rhs.append(c.rhs)
+                per.append(c._periodic)
+                sup.append(c._sup)
+                inf.append(c._inf)
+                r += c.m
+            levels.append(slice(start, r))
+        self.m = r
+        self._items = items
+        self._levels = levels
+        cat = (lambda xs, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(0, dtype=dt))
+        self._periodic = cat(per, bool)
+        self._sup = cat(sup, bool)
+        self._inf = cat(inf, bool)
+        self._any_periodic = bool(self._periodic.any())
+        self._any_ineq = bool(self._sup.any() or self._inf.any())
+        # fixed parts of the rhs: which constraints are parameterizable
+        self._param_rows = np.zeros(self.m, dtype=bool)
+        for k, c in enumerate(constraints):
+            if not c.constant_rhs:
+                eq = ~(c._zero | c._sup | c._inf)
+                self._param_rows[self._constraint_rows[k]] = eq
+        self._rhs = _Rhs(cat(rhs, float) if rhs else np.zeros(0),
+                         [e.T_frame_object for e in explicit])
+        self._kin = any(f.needs_kinematics for f, _ in items)
+        self._data = self.model.createData()
+        self._V = np.zeros(self.m)
+        self._J = np.zeros((self.m, space.nv))
+        self._out_mask = np.zeros(space.nv, dtype=bool)
+        for e in explicit:
+            self._out_mask[e.v_slice] = True
+        self._eye_m = np.eye(self.m)
+        # bounded coordinates with their tangent index (vector coordinates only)
+        bq, bv = [], []
+        for ji in space.joints:
+            if ji.type in ("revolute", "prismatic"):
+                bq.append(ji.q_offset)
+                bv.append(ji.v_offset)
+            elif ji.type == "freeflyer":
+                bq += [ji.q_offset + i for i in range(3)]
+                bv += [ji.v_offset + i for i in range(3)]
+            elif ji.type == "planar":
+                bq += [ji.q_offset, ji.q_offset + 1]
+                bv += [ji.v_offset, ji.v_offset + 1]
+        bq = np.array(bq, dtype=int)
+        bv = np.array(bv, dtype=int)
+        keep = ~self._out_mask[bv] if bv.size else np.zeros(0, dtype=bool)
+        self._bq = bq[keep]
+        self._bv = bv[keep]
+        self._lam = {}
+
+    # -- right-hand sides -----------------------------------------------------------------
+    @property
+    def rhs_size(self) -> int:
+        return self.m + 7 * len(self.explicit)
+
+    @property
+    def rhs(self) -> np.ndarray:
+        """Flat right-hand side, shape ``(rhs_size,)`` (a copy)."""
+        return self._flatten(self._rhs)
+
+    def _flatten(self, rhs: _Rhs) -> np.ndarray:
+        parts = [rhs.implicit] + [pin.SE3ToXYZQUAT(T) for T in rhs.explicit]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def _parse_rhs(self, rhs) -> _Rhs:
+        if isinstance(rhs, _Rhs):
+            return rhs
+        r = np.asarray(rhs, dtype=float).reshape(-1)
+        if r.shape != (self.rhs_size,) or not np.all(np.isfinite(r)):
+            raise ConstraintError(f"right-hand side must be {self.rhs_size} finite numbers "
+                                  f"({self.m} implicit rows + 7 per explicit constraint), got shape {r.shape}")
+        imp = r[:self.m].copy()
+        for k, c in enumerate(self.constraints):
+            sl = self._constraint_rows[k]
+            c._check_rhs(imp[sl])
+        Ts = []
+        for i, e in enumerate(self.explicit):
+            x = r[self.m + 7 * i:self.m + 7 * i + 7].copy()
+            n = np.linalg.norm(x[3:])
+            if abs(n - 1) > 1e-6:
+                raise ConstraintError(f"right-hand side of {e.name!r}: quaternion norm {n:.6g}, expected 1")
+            Ts.append(pin.XYZQUATToSE3(x))
+        return _Rhs(imp, Ts)
+
+    def set_rhs(self, rhs: np.ndarray) -> None:
+        """Set every right-hand side from a flat vector (see the class doc for the layout).
+
+        Raises:
+            ConstraintError: wrong size, or a change of a constant right-hand side.
+        """
+        new = self._parse_rhs(rhs)
+        fixed = ~self._param_rows
+        if np.any(np.abs(new.implicit[fixed] - self._rhs.implicit[fixed]) > 0):
+            raise ConstraintError("set_rhs changes the right-hand side of a constraint that is constant")
+        for e, T0, T1 in zip(self.explicit, self._rhs.explicit, new.explicit):
+            if e.constant_rhs and not T0.isApprox(T1, 1e-12):
+                raise ConstraintError(f"set_rhs changes the constant right-hand side of {e.name!r}")
+        self._rhs = new
+
+    def rhs_from_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Flat right-hand side of the leaf through ``q``: parameterizable rows get ``f(q)``,
+        constant ones keep theirs. Does not change the solver."""
+        q = self.space.check(q)
+        imp = self._rhs.implicit.copy()
+        if self._param_rows.any():
+            for k, c in enumerate(self.constraints):
+                if not c.constant_rhs:
+                    sl = self._constraint_rows[k]
+                    imp[sl] = c.rhs_from_configuration(q)
+                    # keep the solver's own values on non-equality rows
+                    keep = ~self._param_rows[sl]
+                    imp[sl][keep] = self._rhs.implicit[sl][keep]
+        Ts = [e.rhs_from_configuration(q) if not e.constant_rhs else pin.SE3(T)
+              for e, T in zip(self.explicit, self._rhs.explicit)]
+        return self._flatten(_Rhs(imp, Ts))
+
+    def set_rhs_from_configuration(self, q: np.ndarray) -> None:
+        """Set the parameterizable right-hand sides from ``q`` (the leaf through ``q``)."""
+        self._rhs = self._parse_rhs(self.rhs_from_configuration(q))
+
+    # -- evaluation -----------------------------------------------------------------------
+    def _apply_explicit(self, q: np.ndarray, rhs: _Rhs) -> None:
+        model, data = self.model, self._data
+        for e, T in zip(self.explicit, rhs.explicit):
+            if e._fid is not None:
+                pin.forwardKinematics(model, data, q)
+                pin.updateFramePlacement(model, data, e._fid)
+            q[e.q_slice] = e._output(data, T)
+
+    def _evaluate(self, q: np.ndarray, rhs: _Rhs, jacobian: bool) -> np.ndarray:
+        """Residual vector at ``q`` (outputs of explicit constraints already applied);
+        with ``jacobian``, ``self._J`` holds the reduced Jacobian. Returns ``self._V``."""
+        model, data = self.model, self._data
+        V, J = self._V, self._J
+        if jacobian:
+            if self._kin or self.explicit:
+                pin.computeJointJacobians(model, data, q)
+                pin.updateFramePlacements(model, data)
+            for f, sl in self._items:
+                f._value_jacobian(q, data, V[sl], J[sl])
+        else:
+            if self._kin:
+                pin.framesForwardKinematics(model, data, q)
+            for f, sl in self._items:
+                f._value(q, data, V[sl])
+        if not rhs.zero:
+            V -= rhs.implicit
+        if self._any_periodic:
+            p = self._periodic
+            V[p] = (V[p] + np.pi) % (2 * np.pi) - np.pi
+        if self._any_ineq:
+            inactive = (self._sup & (V > 0)) | (self._inf & (V < 0))
+            V[inactive] = 0.0
+            if jacobian:
+                J[inactive] = 0.0
+        if jacobian and self.explicit and self.m:
+            for e, T in zip(reversed(self.explicit), reversed(rhs.explicit)):
+                Jo = J[:, e.v_slice].copy()
+                J[:, e.v_slice] = 0.0
+                Jg = e._jacobian(q, data, T)
+                if Jg is not None:
+                    J += Jo @ Jg
+        return V
+
+    def _pinv_solve(self, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``A^+ b`` for a small ``A`` (rows x nv)."""
+        if self.options.pseudo_inverse is PseudoInverse.DAMPED:
+            H = A @ A.T
+            H += self._lambda_eye(H.shape[0])
+            _, y, info = _dposv(H, b, overwrite_a=1)
+            if info != 0:
+                return self._svd_solve(A, b)
+            return A.T @ y
+        return self._svd_solve(A, b)
+
+    def _lambda_eye(self, n: int) -> np.ndarray:
+        L = self._lam.get(n)
+        if L is None:
+            d = self.options.damping
+            L = self._lam[n] = np.eye(n) * (d if d > 0 else 1e-12)
+        return L
+
+    def _svd_solve(self, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        u, s, vt, info = _dgesdd(A, full_matrices=0)
+        if info != 0 or s.size == 0 or s[0] <= 0:
+            return np.zeros(A.shape[1])
+        keep = s > max(self.options.rank_threshold, 1e-14) * s[0]
+        return vt[keep].T @ ((u[:, keep].T @ b) / s[keep])
+
+    def _pinv_matrix(self, A: np.ndarray) -> np.ndarray:
+        """``A^+ A`` (nv x nv), the projector onto the row space of ``A``."""
+        opts = self.options
+        if opts.pseudo_inverse is PseudoInverse.DAMPED:
+            H = A @ A.T
+            H += self._lambda_eye(H.shape[0])
+            _, Y, info = _dposv(H, A, overwrite_a=1)
+            if info == 0:
+                return A.T @ Y
+        u, s, vt, info = _dgesdd(A, full_matrices=0)
+        if info != 0 or s.size == 0 or s[0] <= 0:
+            return np.zeros((A.shape[1], A.shape[1]))
+        keep = s > max(opts.rank_threshold, 1e-14) * s[0]
+        return vt[keep].T @ vt[keep]
+
+    def _direction(self, J: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """``J^+ e`` with priority levels (the Newton step is ``-alpha`` times it)."""
+        levels = self._levels
+        if len(levels) == 1:
+            return self._pinv_solve(J, e)
+        dq = np.zeros(J.shape[1])
+        N = None
+        last = len(levels) - 1
+        for k, sl in enumerate(levels):
+            Jk = J[sl]
+            if Jk.shape[0] == 0:
+                continue
+            A = Jk if N is None else Jk @ N
+            rk = e[sl] - Jk @ dq
+            dq += self._pinv_solve(A, rk)
+            if k < last:
+                P = self._pinv_matrix(A)
+                N = (np.eye(J.shape[1]) - P) if N is None else N - P
+        return dq
+
+    def _saturated_direction(self, J: np.ndarray, e: np.ndarray, sat, bv) -> np.ndarray:
+        """``J^+ e`` with the columns of coordinates that the step would push further out
+        of their bounds zeroed (``sat``: masks from :meth:`_clamp`)."""
+        dq = self._direction(J, e)
+        if sat is not None:
+            below, above = sat
+            d = dq[bv]
+            push = (below & (d > 0)) | (above & (d < 0))  # the step is -alpha dq
+            if push.any():
+                cols = bv[push]
+                J[:, cols] = 0.0
+                dq = self._direction(J, e)
+                dq[cols] = 0.0
+        return dq
+
+    def _level_sq(self, V: np.ndarray) -> list[float]:
+        return [float(V[sl] @ V[sl]) for sl in self._levels]
+
+    # -- public API -----------------------------------------------------------------------
+    def solve(self, q0: np.ndarray, rhs: np.ndarray | None = None) -> ProjectionResult:
+        """Project ``q0`` onto the constraints.
+
+        Args:
+            q0: start configuration, shape ``(nq,)``.
+            rhs: flat right-hand side for this call only (default: the solver's).
+
+        Returns:
+            A :class:`ProjectionResult` (never raises on non-convergence).
+
+        Raises:
+            ConfigurationError: ``q0`` has the wrong shape, NaN or unnormalized quaternions.
+            ConstraintError: ``rhs`` has the wrong size.
+        """
+        q = np.array(self.space.check(q0, "start configuration"), dtype=float)
+        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+        return self._solve(q, r)
+
+    def _bounds(self):
+        """Bounded vector coordinates (not outputs of explicit constraints): q indices, v
+        indices, lower and upper bounds (read from the space at each call)."""
+        bq = self._bq
+        return bq, self._bv, self.space.lower[bq], self.space.upper[bq]
+
+    @staticmethod
+    def _clamp(q: np.ndarray, bq, lo, hi):
+        """Clamp in place; ``(at_lower, at_upper)`` masks if any coordinate is at a bound."""
+        x = q[bq]
+        below = x <= lo
+        above = x >= hi
+        if below.any() or above.any():
+            q[bq] = np.minimum(np.maximum(x, lo), hi)
+            return below, above
+        return None
+
+    def _solve(self, q: np.ndarray, rhs: _Rhs) -> ProjectionResult:
+        opts = self.options
+        integrate = self.space.integrate
+        bq, bv, lo, hi = self._bounds()
+        clamp = self._clamp
+        sat = clamp(q, bq, lo, hi) if bq.size else None
+        thr = opts.error_threshold
+        ls = opts.line_search
+        armijo = ls is LineSearch.ARMIJO
+        alpha = opts.alpha_start if ls is LineSearch.INCREASING else opts.alpha
+        multi = len(self._levels) > 1
+        check_increase = opts.stop_on_error_increase and not armijo
+        prev = None
+        explicit = self.explicit
+        has_rows = self.m > 0
+        it = 0
+        while True:
+            if explicit:
+                self._apply_explicit(q, rhs)
+            e = self._evaluate(q, rhs, True)
+            err = float(np.abs(e).max()) if has_rows else 0.0
+            if err <= thr:
+                return self._final(q, err, it)
+            if it >= opts.max_iterations:
+                return ProjectionResult(ProjectionStatus.MAX_ITERATIONS, q, err, it)
+            if multi:
+                sq = self._level_sq(e)
+                if check_increase and prev is not None:
+                    for k in range(len(self._levels)):
+                        if prev[1][k] > thr:
+                            if sq[k] > prev[0][k]:
+                                return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, err, it)
+                            break
+                prev = (sq, [float(np.abs(e[sl]).max(initial=0.0)) for sl in self._levels])
+                sq = sum(sq)
+            else:
+                sq = float(e @ e)
+                if check_increase and prev is not None and sq > prev:
+                    return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, err, it)
+                prev = sq
+            dq = self._saturated_direction(self._J, e, sat, bv)
+            if not np.abs(dq).max() > 1e-14:
+                return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it)
+            it += 1
+            if armijo:
+                a = 1.0
+                while True:
+                    qt = integrate(q, -a * dq)
+                    sat_t = clamp(qt, bq, lo, hi) if bq.size else None
+                    if explicit:
+                        self._apply_explicit(qt, rhs)
+                    et = self._evaluate(qt, rhs, False)
+                    if float(et @ et) <= (1.0 - 2.0 * opts.armijo_c * a) * sq:
+                        break
+                    a *= 0.5
+                    if a < opts.armijo_min_alpha:
+                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it - 1)
+                q, sat = qt, sat_t
+            else:
+                q = integrate(q, -alpha * dq)
+                sat = clamp(q, bq, lo, hi) if bq.size else None
+                if ls is LineSearch.INCREASING:
+                    alpha = opts.alpha - opts.alpha_rate * (opts.alpha - alpha)
+
+    def _final(self, q: np.ndarray, err: float, it: int) -> ProjectionResult:
+        if self.explicit and self.options.check_bounds and not self.space.within_bounds(q):
+            return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it)
+        return ProjectionResult(ProjectionStatus.SUCCESS, q, err, it)
+
+    def newton_step(self, q: np.ndarray, rhs=None, alpha: float | None = None) -> tuple[np.ndarray, float]:
+        """One Newton step from ``q``: ``(q_next, error_at_q)`` (``q_next`` has explicit
+        outputs applied and is clamped to the bounds). Used by the global path projector."""
+        q = np.array(self.space.check(q), dtype=float)
+        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+        return self._newton_step(q, r, self.options.alpha if alpha is None else alpha)
+
+    def _newton_step(self, q: np.ndarray, rhs: _Rhs, alpha: float) -> tuple[np.ndarray, float]:
+        bq, bv, lo, hi = self._bounds()
+        sat = self._clamp(q, bq, lo, hi) if bq.size else None
+        if self.explicit:
+            self._apply_explicit(q, rhs)
+        e = self._evaluate(q, rhs, True)
+        err = float(np.abs(e).max()) if self.m else 0.0
+        if err <= self.options.error_threshold:
+            return q, err
+        dq = self._saturated_direction(self._J, e, sat, bv)
+        qn = self.space.integrate(q, -alpha * dq)
+        if bq.size:
+            self._clamp(qn, bq, lo, hi)
+        if self.explicit:
+            self._apply_explicit(qn, rhs)
+        return qn, err
+
+    def residual(self, q: np.ndarray, rhs=None) -> np.ndarray:
+        """Stacked residual of the implicit constraints at ``q`` (explicit outputs taken
+        from ``q`` as they are), shape ``(m,)`` in priority order."""
+        q = self.space.check(q)
+        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+        return self._evaluate(np.array(q, dtype=float), r, False).copy()
+
+    def error(self, q: np.ndarray, rhs=None) -> float:
+        """Worst residual at ``q`` over implicit rows and explicit constraints (inf norm)."""
+        q = self.space.check(q)
+        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+        v = self._evaluate(np.array(q, dtype=float), r, False)
+        err = float(np.max(np.abs(v), initial=0.0))
+        for e, T in zip(self.explicit, r.explicit):
+            err = max(err, e.error(q, T))
+        return err
+
+    def is_satisfied(self, q: np.ndarray, tol: float | None = None, rhs=None) -> bool:
+        """Whether ``q`` satisfies every constraint within ``tol`` (default:
+        ``error_threshold``)."""
+        return self.error(q, rhs) <= (self.options.error_threshold if tol is None else tol)
+
+    def __repr__(self) -> str:
+        return (f"Solver({len(self.constraints)} implicit ({self.m} rows, {len(self._levels)} levels), "
+                f"{len(self.explicit)} explicit)")

@@ -1,0 +1,120 @@
+"""The command line: exit codes, path files, check."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from foliation.cli.main import main
+from foliation.problems import resolve_problem
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "path.json"
+    rc = main(["solve", "ur5-obstacles", "--seed", "1", "--time-limit", "60", "-o", str(out), "-q"])
+    assert rc == 0
+    return out
+
+
+def test_solve_writes_documented_path_file(solved):
+    doc = json.loads(solved.read_text())
+    assert doc["schema"] == 1 and doc["solved"] is True and doc["problem"] == "ur5-obstacles"
+    assert [j["name"] for j in doc["layout"]][0] == "ur5/shoulder_pan_joint"
+    assert {j["type"] for j in doc["layout"]} == {"revolute"}
+    s = doc["samples"]
+    assert s["step"] == 0.01 and s["t"][0] == 0.0 and s["t"][-1] == pytest.approx(doc["length"])
+    assert len(s["t"]) == len(s["q"]) and len(doc["segments"]) == len(doc["waypoints"]) - 1
+    for key in ("wall_time_s", "cpu_time_s", "iterations", "nodes", "collision_checks"):
+        assert key in doc["stats"]
+    assert doc["stats"]["length"] <= doc["stats"]["length_before_optimization"] + 1e-12
+
+
+def test_check_accepts_solution(solved, capsys):
+    assert main(["check", "ur5-obstacles", str(solved)]) == 0
+    assert "valid" in capsys.readouterr().out
+
+
+def test_check_rejects_jump(solved, tmp_path, capsys):
+    doc = json.loads(solved.read_text())
+    k = len(doc["samples"]["q"]) // 2
+    doc["samples"]["q"][k][0] += 0.3
+    bad = tmp_path / "jump.json"
+    bad.write_text(json.dumps(doc))
+    assert main(["check", "ur5-obstacles", str(bad)]) == 1
+    assert "discontinuity" in capsys.readouterr().out
+
+
+def test_check_rejects_collision(solved, tmp_path, capsys):
+    doc = json.loads(solved.read_text())
+    # move an intermediate waypoint into the wall, and rebuild consistent samples
+    from foliation.paths import PathVector, StraightPath
+    from foliation.problems import load_problem
+    from foliation.problems.pathfile import path_document
+
+    pb = load_problem(resolve_problem("ur5-obstacles")).build()
+    wps = [np.array(w) for w in doc["waypoints"]]
+    wps.insert(1, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    path = PathVector(pb.space, [StraightPath(pb.space, a, b) for a, b in zip(wps[:-1], wps[1:])])
+    bad_doc = path_document(pb.space, "ur5-obstacles", None, path, pb.q_init, pb.q_goals)
+    bad = tmp_path / "collision.json"
+    bad.write_text(json.dumps(bad_doc))
+    assert main(["check", "ur5-obstacles", str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert "segment 0" in out and ("collision" in out or "clearance" in out)
+
+
+def test_examples_lists(capsys):
+    assert main(["examples"]) == 0
+    assert "ur5-obstacles" in capsys.readouterr().out
+
+
+def _problem_copy(tmp_path, edit):
+    src = resolve_problem("ur5-obstacles")
+    d = yaml.safe_load(src.read_text())
+    for m in d["models"]:
+        if not m["urdf"].startswith("package://"):
+            m["urdf"] = str(src.parent / m["urdf"])
+    edit(d)
+    p = tmp_path / "p.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return str(p)
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda d: d.update(bogus=1), "unknown key 'bogus'"),
+    (lambda d: d.update(initial=[0, 0]), "6 coordinates"),
+    (lambda d: d.update(initial=[0.0] * 6), "initial configuration is invalid"),
+    (lambda d: d.update(goals=[[0.0] * 6]), "goal configuration 0 is invalid"),
+])
+def test_bad_input_exits_2(tmp_path, capsys, edit, message):
+    rc = main(["solve", _problem_copy(tmp_path, edit), "-q"])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and "Traceback" not in err
+
+
+def test_missing_files_exit_2(tmp_path, capsys):
+    assert main(["solve", str(tmp_path / "none.yaml")]) == 2
+    assert main(["check", "ur5-obstacles", str(tmp_path / "none.json")]) == 2
+    assert main(["solve"]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_unsolved_exits_1(tmp_path):
+    out = tmp_path / "p.json"
+    p = _problem_copy(tmp_path, lambda d: d["planner"].update(max_iterations=1))
+    assert main(["solve", p, "-o", str(out), "-q"]) == 1
+    assert json.loads(out.read_text())["solved"] is False
+
+
+def test_step_by_step_example_runs():
+    import runpy
+    import sys
+    from pathlib import Path
+
+    ex = Path(__file__).parent.parent / "examples" / "01_step_by_step_birrt.py"
+    mod = runpy.run_path(str(ex))
+    assert mod["main"](["--seed", "0"]) == 0

@@ -1,0 +1,103 @@
+"""Problem files: strict parsing, errors naming key and file, round trip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from foliation.errors import FoliationError, ProblemFileError
+from foliation.problems import bundled_examples, dump_problem, load_problem, resolve_problem
+
+
+def write(tmp_path, doc, name="p.yaml"):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(doc))
+    return p
+
+
+@pytest.fixture
+def doc():
+    src = resolve_problem("ur5-obstacles")
+    d = yaml.safe_load(src.read_text())
+    for m in d["models"]:
+        if not m["urdf"].startswith("package://"):
+            m["urdf"] = str(src.parent / m["urdf"])
+    return d
+
+
+def test_bundled_examples_listed():
+    assert "ur5-obstacles" in bundled_examples()
+
+
+def test_unknown_key_names_key_and_file(tmp_path, doc):
+    doc["plannr"] = {"name": "birrt"}
+    p = write(tmp_path, doc)
+    with pytest.raises(ProblemFileError) as e:
+        load_problem(p)
+    assert "plannr" in str(e.value) and str(p) in str(e.value) and "planner" in str(e.value)
+
+
+def test_unknown_nested_key(tmp_path, doc):
+    doc["models"][0]["rootjoint"] = "anchor"
+    with pytest.raises(ProblemFileError, match=r"models\[0\].*rootjoint.*root_joint"):
+        load_problem(write(tmp_path, doc))
+
+
+def test_wrong_schema(tmp_path, doc):
+    doc["schema"] = 99
+    with pytest.raises(ProblemFileError, match="schema"):
+        load_problem(write(tmp_path, doc))
+
+
+def test_wrong_configuration_size(tmp_path, doc):
+    doc["initial"] = [0.2, -1.57, -1.8]
+    spec = load_problem(write(tmp_path, doc))
+    with pytest.raises(FoliationError, match=r"initial.*6 coordinates"):
+        spec.build()
+
+
+def test_configuration_by_joint_name(tmp_path, doc):
+    doc["initial"] = {"ur5/shoulder_pan_joint": 0.2, "ur5/shoulder_lift_joint": -1.57,
+                      "ur5/elbow_joint": -1.8, "ur5/wrist_2_joint": 0.8}
+    pb = load_problem(write(tmp_path, doc)).build()
+    np.testing.assert_allclose(pb.q_init, [0.2, -1.57, -1.8, 0, 0.8, 0])
+
+
+def test_unknown_joint_name_suggests(tmp_path, doc):
+    doc["initial"] = {"ur5/shoulder_pan": 0.2}
+    with pytest.raises(FoliationError, match="shoulder_pan_joint"):
+        load_problem(write(tmp_path, doc)).build()
+
+
+def test_missing_urdf(tmp_path, doc):
+    doc["models"][1]["urdf"] = "nowhere/obstacles.urdf"
+    with pytest.raises(FoliationError, match="nowhere/obstacles.urdf"):
+        load_problem(write(tmp_path, doc)).build()
+
+
+def test_relative_paths_are_relative_to_file(tmp_path):
+    src = resolve_problem("ur5-obstacles")
+    spec = load_problem(src)
+    sub = tmp_path / "a" / "b"
+    dump_problem(spec, sub / "copy.yaml")
+    text = (sub / "copy.yaml").read_text()
+    assert "scenes/wall.urdf" in text and "../" in text  # rewritten relative to the new folder
+    again = load_problem(sub / "copy.yaml")
+    pb = again.build()
+    assert pb.robot.collision_model.ngeoms == spec.build().robot.collision_model.ngeoms
+
+
+def test_round_trip(tmp_path):
+    spec = load_problem(resolve_problem("ur5-obstacles"))
+    dump_problem(spec, tmp_path / "one.yaml")
+    one = load_problem(tmp_path / "one.yaml")
+    dump_problem(one, tmp_path / "two.yaml")
+    assert (tmp_path / "one.yaml").read_text() == (tmp_path / "two.yaml").read_text()
+    assert one.planner == spec.planner and one.validation == spec.validation
+    assert list(one.initial) == list(spec.initial) and one.goals == spec.goals
+
+
+def test_missing_file():
+    with pytest.raises(ProblemFileError, match="no such problem file"):
+        resolve_problem("/no/such/problem.yaml")
