@@ -80,8 +80,11 @@ class SolverOptions:
     and radians)."""
     max_iterations: int = 40
     """Newton steps allowed."""
-    line_search: LineSearch = LineSearch.CONSTANT
-    """Step schedule."""
+    line_search: LineSearch = LineSearch.ARMIJO
+    """Step schedule. Armijo (the default) takes full Newton steps when they decrease the
+    error (quadratic convergence near the solution) at no extra cost: the trial point's
+    evaluation is reused by the next iteration. ``CONSTANT`` with ``alpha=0.95`` is the
+    lecture's algorithm."""
     alpha: float = 0.95
     """Constant step, and the limit of the increasing schedule, in (0, 1]."""
     alpha_start: float = 0.2
@@ -274,6 +277,8 @@ class Solver:
         self._data = self.model.createData()
         self._V = np.zeros(self.m)
         self._J = np.zeros((self.m, space.nv))
+        # (function, value rows view, Jacobian rows view)
+        self._views = [(f, self._V[sl], self._J[sl]) for f, sl in items]
         self._out_mask = np.zeros(space.nv, dtype=bool)
         for e in explicit:
             self._out_mask[e.v_slice] = True
@@ -293,8 +298,14 @@ class Solver:
         bq = np.array(bq, dtype=int)
         bv = np.array(bv, dtype=int)
         keep = ~self._out_mask[bv] if bv.size else np.zeros(0, dtype=bool)
-        self._bq = bq[keep]
-        self._bv = bv[keep]
+        bq, bv = bq[keep], bv[keep]
+        self._bv = bv
+        # a contiguous run of coordinates is read through a view (cheaper than an index)
+        if bq.size and np.array_equal(bq, np.arange(bq[0], bq[0] + bq.size)):
+            self._bq = slice(int(bq[0]), int(bq[0]) + bq.size)
+        else:
+            self._bq = bq
+        self._nb = int(bq.size)
         self._lam = {}
 
     # -- right-hand sides -----------------------------------------------------------------
@@ -385,13 +396,13 @@ class Solver:
             if self._kin or self.explicit:
                 pin.computeJointJacobians(model, data, q)
                 pin.updateFramePlacements(model, data)
-            for f, sl in self._items:
-                f._value_jacobian(q, data, V[sl], J[sl])
+            for f, v, jv in self._views:
+                f._value_jacobian(q, data, v, jv)
         else:
             if self._kin:
                 pin.framesForwardKinematics(model, data, q)
-            for f, sl in self._items:
-                f._value(q, data, V[sl])
+            for f, v, _ in self._views:
+                f._value(q, data, v)
         if not rhs.zero:
             V -= rhs.implicit
         if self._any_periodic:
@@ -512,15 +523,15 @@ class Solver:
         """Bounded vector coordinates (not outputs of explicit constraints): q indices, v
         indices, lower and upper bounds (read from the space at each call)."""
         bq = self._bq
-        return bq, self._bv, self.space.lower[bq], self.space.upper[bq]
+        return bq, self._bv, self.space.lower[bq].copy(), self.space.upper[bq].copy()
 
     @staticmethod
     def _clamp(q: np.ndarray, bq, lo, hi):
         """Clamp in place; ``(at_lower, at_upper)`` masks if any coordinate is at a bound."""
         x = q[bq]
-        below = x <= lo
-        above = x >= hi
-        if below.any() or above.any():
+        if (x <= lo).any() or (x >= hi).any():
+            below = x <= lo
+            above = x >= hi
             q[bq] = np.minimum(np.maximum(x, lo), hi)
             return below, above
         return None
@@ -529,8 +540,9 @@ class Solver:
         opts = self.options
         integrate = self.space.integrate
         bq, bv, lo, hi = self._bounds()
+        bounded = self._nb > 0
         clamp = self._clamp
-        sat = clamp(q, bq, lo, hi) if bq.size else None
+        sat = clamp(q, bq, lo, hi) if bounded else None
         thr = opts.error_threshold
         ls = opts.line_search
         armijo = ls is LineSearch.ARMIJO
@@ -540,11 +552,14 @@ class Solver:
         prev = None
         explicit = self.explicit
         has_rows = self.m > 0
+        evaluated = False  # the Armijo trial point was evaluated with its Jacobian
         it = 0
         while True:
-            if explicit:
-                self._apply_explicit(q, rhs)
-            e = self._evaluate(q, rhs, True)
+            if not evaluated:
+                if explicit:
+                    self._apply_explicit(q, rhs)
+                e = self._evaluate(q, rhs, True)
+            evaluated = False
             err = float(np.abs(e).max()) if has_rows else 0.0
             if err <= thr:
                 return self._final(q, err, it)
@@ -566,26 +581,27 @@ class Solver:
                     return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, err, it)
                 prev = sq
             dq = self._saturated_direction(self._J, e, sat, bv)
-            if not np.abs(dq).max() > 1e-14:
+            if not float(dq @ dq) > 1e-28:
                 return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it)
             it += 1
             if armijo:
                 a = 1.0
                 while True:
-                    qt = integrate(q, -a * dq)
-                    sat_t = clamp(qt, bq, lo, hi) if bq.size else None
+                    qt = integrate(q, dq * -a)
+                    sat_t = clamp(qt, bq, lo, hi) if bounded else None
                     if explicit:
                         self._apply_explicit(qt, rhs)
-                    et = self._evaluate(qt, rhs, False)
+                    # with the Jacobian: reused by the next iteration when accepted
+                    et = self._evaluate(qt, rhs, True)
                     if float(et @ et) <= (1.0 - 2.0 * opts.armijo_c * a) * sq:
                         break
                     a *= 0.5
                     if a < opts.armijo_min_alpha:
                         return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it - 1)
-                q, sat = qt, sat_t
+                q, sat, e, evaluated = qt, sat_t, et, True
             else:
-                q = integrate(q, -alpha * dq)
-                sat = clamp(q, bq, lo, hi) if bq.size else None
+                q = integrate(q, dq * -alpha)
+                sat = clamp(q, bq, lo, hi) if bounded else None
                 if ls is LineSearch.INCREASING:
                     alpha = opts.alpha - opts.alpha_rate * (opts.alpha - alpha)
 
@@ -603,7 +619,7 @@ class Solver:
 
     def _newton_step(self, q: np.ndarray, rhs: _Rhs, alpha: float) -> tuple[np.ndarray, float]:
         bq, bv, lo, hi = self._bounds()
-        sat = self._clamp(q, bq, lo, hi) if bq.size else None
+        sat = self._clamp(q, bq, lo, hi) if self._nb else None
         if self.explicit:
             self._apply_explicit(q, rhs)
         e = self._evaluate(q, rhs, True)
@@ -612,7 +628,7 @@ class Solver:
             return q, err
         dq = self._saturated_direction(self._J, e, sat, bv)
         qn = self.space.integrate(q, -alpha * dq)
-        if bq.size:
+        if self._nb:
             self._clamp(qn, bq, lo, hi)
         if self.explicit:
             self._apply_explicit(qn, rhs)
