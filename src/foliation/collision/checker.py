@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -62,6 +63,9 @@ class CollisionChecker:
         if active is not None:
             self.set_active(active)
         self.calls = 0
+        self._hulls: dict[int, object] = {}
+        self._dreq = coal.DistanceRequest()
+        self._dres = coal.DistanceResult()
 
     @property
     def active(self) -> np.ndarray:
@@ -124,6 +128,43 @@ class CollisionChecker:
             return self._first_report(), np.empty(0)
         res = self._results
         return None, np.array([res[k].distance_lower_bound for k in self._active_idx])
+
+    def hull_distance(self, pair: int) -> float:
+        """Distance (m) between the convex hulls of pair ``pair``'s geometries, in the
+        configuration of the last check.
+
+        A lower bound of the exact distance (each hull contains its mesh; primitive shapes
+        are their own hull), minus coal's GJK tolerance, and cheap (~5-10 us): GJK on
+        convex shapes instead of a traversal of two meshes. Hulls are built on first use.
+        """
+        cp = self._gmodel.collisionPairs[int(pair)]
+        a, b = cp.first, cp.second
+        ha, hb = self._hull(a), self._hull(b)
+        Ma, Mb = self._gdata.oMg[a], self._gdata.oMg[b]
+        self._dres.clear()
+        d = coal.distance(ha, coal.Transform3s(Ma.rotation, Ma.translation),
+                          hb, coal.Transform3s(Mb.rotation, Mb.translation), self._dreq, self._dres)
+        return float(d) - 1e-6
+
+    def _hull(self, g: int):
+        h = self._hulls.get(g)
+        if h is None:
+            geom = self._gmodel.geometryObjects[g].geometry
+            if isinstance(geom, coal.BVHModelBase):
+                geom.buildConvexHull(False, "Qt")
+                h = geom.convex
+            else:
+                h = geom
+            self._hulls[g] = h
+        return h
+
+    def exact_distance(self, pair: int) -> float:
+        """Exact distance (m) of pair ``pair`` in the configuration of the last check.
+
+        Costs from ~1 us (primitive shapes) to a few ms (two meshes); call it after
+        :meth:`distance_lower_bounds` or :meth:`in_collision`, which place the geometries.
+        """
+        return float(pin.computeDistance(self._gmodel, self._gdata, int(pair)).min_distance)
 
     def active_indices(self) -> np.ndarray:
         """Indices (into ``collision_pairs``) of the active pairs, in order."""

@@ -23,6 +23,14 @@ the joint (angular speed of a slerp, speed of a translation). The distance of th
 therefore stays positive for ``|u' - u| < d / V_AB``. The validator checks ``q(0)``, jumps
 to ``u + min_pairs d / V_AB``, and repeats until it passes ``u = 1`` or finds a collision.
 
+Coal's lower bounds can be far below the true distance (GJK stops as soon as it has
+proven separation): when the pair that limits the step has a bound under ``refine_below``,
+the distance between the convex hulls of its two geometries (a lower bound of their
+distance, since each hull contains its geometry, and cheap: GJK on two convex shapes) is
+computed instead, for at most ``max_refine`` pairs per check. A bound known at ``u`` stays
+valid at ``u'`` minus ``V_AB |u' - u|``, so refined distances keep helping in the
+following checks.
+
 **Guarantee.** For a straight path on which it returns ``valid``, no pair of checked
 bodies touches at any parameter, however thin the obstacles: exact for the collision
 geometry that coal sees (meshes as given, primitives exact), relying only on coal's
@@ -121,6 +129,9 @@ class CertifiedValidator(PathValidator):
     Args:
         robot: the composite robot (for the reach bounds).
         min_clearance: distance (m) under which a pair is treated as touching.
+        refine_below: lower bound (m) under which the limiting pair's convex-hull
+            distance is computed (0 disables refinement).
+        max_refine: hull distances computed per check at most.
         backoff: on failure, the valid prefix ends where the failing pair is about
             ``backoff`` metres of relative travel before the failure (but never before the
             path's start), so that planners do not leave nodes touching obstacles.
@@ -129,8 +140,13 @@ class CertifiedValidator(PathValidator):
     """
 
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace, checker: CollisionChecker,
-                 min_clearance: float = 1e-4, backoff: float = 0.01, max_checks: int = 100_000):
+                 min_clearance: float = 1e-4, backoff: float = 0.01, max_checks: int = 100_000,
+                 refine_below: float = 0.05, max_refine: int = 4):
         super().__init__(space, checker)
+        if not refine_below >= 0 or max_refine < 0:
+            raise ValueError("refine_below must be >= 0 and max_refine >= 0")
+        self.refine_below = float(refine_below)
+        self.max_refine = int(max_refine)
         if not backoff >= 0:
             raise ValueError(f"backoff must be >= 0, got {backoff}")
         self.backoff = float(backoff)
@@ -214,8 +230,11 @@ class CertifiedValidator(PathValidator):
         V = self.velocity_bounds(q0, q1)
         moving = V > 0
         Vm = V[moving]
+        pair_ids = self.checker.active_indices()[moving]
+        floor = np.zeros(Vm.size)      # lower bounds valid at the current u
         u = 0.0
         last_ok = 0.0
+        du = 0.0
         for _ in range(self.max_checks):
             q = q0 if u == 0.0 else self.space.interpolate(q0, q1, u)
             rep, lb = self.checker.distance_lower_bounds(q)
@@ -226,16 +245,27 @@ class CertifiedValidator(PathValidator):
             last_ok = u
             if Vm.size == 0:
                 return L, None
-            lbm = lb[moving]
-            k = int(np.argmin(lbm / Vm))
-            if lbm[k] < self.min_clearance:
-                pair = self.checker.pairs[self.checker.active_indices()[moving][k]]
-                rep = CollisionReport(pair, float(lbm[k]))
+            floor = np.maximum(lb[moving], floor - Vm * du)
+            ratio = floor / Vm
+            k = int(np.argmin(ratio))
+            for _r in range(self.max_refine):
+                if floor[k] >= self.refine_below:
+                    break
+                exact = self.checker.hull_distance(pair_ids[k])
+                if exact <= floor[k]:
+                    break
+                floor[k] = exact
+                ratio[k] = exact / Vm[k]
+                k = int(np.argmin(ratio))
+            if floor[k] < self.min_clearance:
+                pair = self.checker.pairs[pair_ids[k]]
+                rep = CollisionReport(pair, float(floor[k]))
                 return self._back(last_ok, Vm[k]) * L, ValidationFailure(
                     FailureReason.CLEARANCE, u * L, q, rep,
                     f"{pair.first} and {pair.second} closer than {self.min_clearance:g} m "
-                    f"({lbm[k]:.3g} m)")
-            u += lbm[k] / Vm[k]
+                    f"({floor[k]:.3g} m)")
+            du = ratio[k]
+            u += du
             if u >= 1.0:
                 return L, None
         return last_ok * L, ValidationFailure(
