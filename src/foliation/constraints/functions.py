@@ -305,6 +305,8 @@ class RelativeTransformation(DifferentiableFunction):
         if self._rot_mode == "twist":
             self.periodic[-1] = True
         self._blocks = _free_joints_in_support(space, [f for f in (self._f1, self._f2) if f is not None])
+        self._full = bool(mask.all())
+        self._B = np.zeros((6, 6))
 
     @property
     def offset1(self) -> pin.SE3:
@@ -395,6 +397,16 @@ class RelativeTransformation(DifferentiableFunction):
             J = -(A @ J1) if J is None else J - A @ J1
         R = M.rotation
         nt = self._nt
+        if self._full:
+            B = self._B
+            B[:3, :3] = R
+            B[3:, 3:] = pin.Jlog3(R)
+            out[:3] = M.translation
+            out[3:] = pin.log3(R)
+            np.matmul(B, J, out=jac)
+            if self._blocks:
+                _to_space_tangent(jac, q, self._blocks)
+            return
         if nt == 3:
             out[:3] = M.translation
             np.matmul(R, J[:3], out=jac[:3])

@@ -32,6 +32,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
+from math import sqrt
 
 import numpy as np
 import pinocchio as pin
@@ -104,6 +105,12 @@ class SolverOptions:
     stop_on_error_increase: bool = True
     """Constant and increasing schedules: stop (status ``ERROR_INCREASED``) as soon as the
     squared error of the first unsatisfied priority level increases."""
+    stall_iterations: int = 0
+    """Stop (status ``INFEASIBLE``) after this many consecutive iterations that each
+    fail to divide the error by ``1 / stall_ratio``: a likely local minimum, abandoned
+    early. 0 disables the test."""
+    stall_ratio: float = 0.5
+    """See ``stall_iterations``, in (0, 1)."""
     check_bounds: bool = True
     """Report ``INFEASIBLE`` when the converged configuration is out of bounds (only the
     outputs of explicit constraints can be: the other coordinates are clamped)."""
@@ -129,6 +136,10 @@ class SolverOptions:
             raise ConstraintError(f"armijo_min_alpha must be in (0, 1), got {self.armijo_min_alpha}")
         if not (self.damping >= 0 and np.isfinite(self.damping)):
             raise ConstraintError(f"damping must be >= 0, got {self.damping}")
+        if not (isinstance(self.stall_iterations, int) and self.stall_iterations >= 0):
+            raise ConstraintError(f"stall_iterations must be an integer >= 0, got {self.stall_iterations!r}")
+        if not 0 < self.stall_ratio < 1:
+            raise ConstraintError(f"stall_ratio must be in (0, 1), got {self.stall_ratio}")
         if not 0 <= self.rank_threshold < 1:
             raise ConstraintError(f"rank_threshold must be in [0, 1), got {self.rank_threshold}")
 
@@ -448,18 +459,12 @@ class Solver:
         return vt[keep].T @ ((u[:, keep].T @ b) / s[keep])
 
     def _pinv_matrix(self, A: np.ndarray) -> np.ndarray:
-        """``A^+ A`` (nv x nv), the projector onto the row space of ``A``."""
-        opts = self.options
-        if opts.pseudo_inverse is PseudoInverse.DAMPED:
-            H = A @ A.T
-            H += self._lambda_eye(H.shape[0])
-            _, Y, info = _dposv(H, A, overwrite_a=1)
-            if info == 0:
-                return A.T @ Y
+        """``A^+ A`` (nv x nv): the exact orthogonal projector onto the row space of ``A``
+        (SVD with the rank threshold; a damped one would leak into the kernel)."""
         u, s, vt, info = _dgesdd(A, full_matrices=0)
         if info != 0 or s.size == 0 or s[0] <= 0:
             return np.zeros((A.shape[1], A.shape[1]))
-        keep = s > max(opts.rank_threshold, 1e-14) * s[0]
+        keep = s > max(self.options.rank_threshold, 1e-10) * s[0]
         return vt[keep].T @ vt[keep]
 
     def _direction(self, J: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -552,6 +557,12 @@ class Solver:
         prev = None
         explicit = self.explicit
         has_rows = self.m > 0
+        thr2 = thr * thr
+        m_thr2 = self.m * thr2
+        stall_limit = opts.stall_iterations
+        stall_ratio2 = opts.stall_ratio ** 2
+        prev_sq = np.inf
+        slow = 0
         evaluated = False  # the Armijo trial point was evaluated with its Jacobian
         it = 0
         while True:
@@ -560,29 +571,42 @@ class Solver:
                     self._apply_explicit(q, rhs)
                 e = self._evaluate(q, rhs, True)
             evaluated = False
-            err = float(np.abs(e).max()) if has_rows else 0.0
+            # ||e||_2 bounds ||e||_inf: one dot product decides most of the time
+            sq = float(e @ e) if has_rows else 0.0
+            if sq <= thr2:
+                return self._final(q, float(np.abs(e).max()) if has_rows else 0.0, it)
+            err = float(np.abs(e).max()) if sq <= m_thr2 else sqrt(sq / self.m)
             if err <= thr:
                 return self._final(q, err, it)
+            if stall_limit:
+                if sq > stall_ratio2 * prev_sq:
+                    slow += 1
+                    if slow >= stall_limit:
+                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q,
+                                                float(np.abs(e).max()), it)
+                else:
+                    slow = 0
+                prev_sq = sq
             if it >= opts.max_iterations:
-                return ProjectionResult(ProjectionStatus.MAX_ITERATIONS, q, err, it)
+                return ProjectionResult(ProjectionStatus.MAX_ITERATIONS, q, float(np.abs(e).max()), it)
             if multi:
                 sq = self._level_sq(e)
                 if check_increase and prev is not None:
                     for k in range(len(self._levels)):
                         if prev[1][k] > thr:
                             if sq[k] > prev[0][k]:
-                                return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, err, it)
+                                return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q,
+                                                        float(np.abs(e).max()), it)
                             break
                 prev = (sq, [float(np.abs(e[sl]).max(initial=0.0)) for sl in self._levels])
                 sq = sum(sq)
             else:
-                sq = float(e @ e)
                 if check_increase and prev is not None and sq > prev:
-                    return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, err, it)
+                    return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, float(np.abs(e).max()), it)
                 prev = sq
             dq = self._saturated_direction(self._J, e, sat, bv)
             if not float(dq @ dq) > 1e-28:
-                return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it)
+                return ProjectionResult(ProjectionStatus.INFEASIBLE, q, float(np.abs(e).max()), it)
             it += 1
             if armijo:
                 a = 1.0
@@ -591,14 +615,19 @@ class Solver:
                     sat_t = clamp(qt, bq, lo, hi) if bounded else None
                     if explicit:
                         self._apply_explicit(qt, rhs)
-                    # with the Jacobian: reused by the next iteration when accepted
-                    et = self._evaluate(qt, rhs, True)
+                    # the full step is evaluated with its Jacobian (reused by the next
+                    # iteration when accepted, the common case near a solution);
+                    # backtracked steps with values only
+                    full = a == 1.0
+                    et = self._evaluate(qt, rhs, full)
                     if float(et @ et) <= (1.0 - 2.0 * opts.armijo_c * a) * sq:
                         break
                     a *= 0.5
                     if a < opts.armijo_min_alpha:
-                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it - 1)
-                q, sat, e, evaluated = qt, sat_t, et, True
+                        if explicit:
+                            self._apply_explicit(q, rhs)
+                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q, self.error(q, rhs), it - 1)
+                q, sat, e, evaluated = qt, sat_t, et, full
             else:
                 q = integrate(q, dq * -alpha)
                 sat = clamp(q, bq, lo, hi) if bounded else None

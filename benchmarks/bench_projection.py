@@ -1,0 +1,272 @@
+"""Benchmark of Newton projection and path projection (issue: numerical constraints).
+
+Usage::
+
+    python benchmarks/bench_projection.py [--quick] [--seed N] [--output FILE]
+
+Workloads, on the UR5 with gripper and a pokeball on a free-flyer:
+
+a. the tool0 frame onto random reachable poses, from starts within +-0.5 rad of a
+   configuration reaching the pose (target: median < 200 us, success >= 95%);
+b. the grasp state with explicit substitution (ball pose = wrist pose * grasp) from
+   random configurations (target < 50 us);
+c. the grasp-ball transition target: ball in the gripper (6 rows) and on the ground at the
+   leaf of its initial pose (rows z, rx, ry = (0.025, 0, 0) and x, y, rz = (0.3, 0, 0)),
+   from uniformly random arm configurations, all implicit (HPP: 13% success, 1.05 ms
+   median); also with the ball pose substituted (explicit) and the grasp implicit;
+d. transfer paths (implicit grasp) projected by each path projector: time per unit length.
+
+Times are per projection, CPU (``process_time``) and wall clock, excluding the solver's
+construction. Each projection is run ``--repeat`` times (default 3) and the smallest time
+kept, which filters out preemption on a shared machine; medians are over the random
+starts. Writes JSON to ``benchmarks/results/projection.json`` and a markdown table next to
+it, and prints the table.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads only cost
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+try:
+    import foliation  # noqa: F401
+except ImportError:  # running from a source checkout
+    sys.path.insert(0, str(HERE.parent / "src"))
+
+from foliation.configuration import ConfigurationSpace  # noqa: E402
+from foliation.constraints import (  # noqa: E402
+    ComparisonType,
+    ExplicitPose,
+    ImplicitConstraint,
+    Transformation,
+)
+from foliation.model import CompositeRobot, ModelSpec  # noqa: E402
+from foliation.paths.path import StraightPath  # noqa: E402
+from foliation.paths.projectors import (  # noqa: E402
+    DichotomyProjector,
+    GlobalProjector,
+    ProgressiveProjector,
+)
+from foliation.solver import Solver, SolverOptions  # noqa: E402
+
+UR = "package://example-robot-data/robots/ur_description/"
+BALL = "pokeball/root_joint"
+BALL_FRAME = "pokeball/base_link"
+WRIST = "ur5/wrist_3_joint"
+TOOL = "ur5/tool0"
+GRASP = pin.XYZQUATToSE3(np.array([0, 0.137, 0, 0.5, 0.5, -0.5, 0.5]))
+BALL_START = np.array([0.3, 0.0, 0.025, 0, 0, 0, 1.0])
+
+
+def build():
+    robot = CompositeRobot.build([
+        ModelSpec("ur5", UR + "urdf/ur5_gripper.urdf", UR + "srdf/ur5_gripper.srdf"),
+        ModelSpec("pokeball", "package://foliation/scenes/pokeball.urdf", root_joint="freeflyer",
+                  kind="object"),
+    ])
+    space = ConfigurationSpace(robot.model)
+    space.set_bounds(BALL, [-0.4, 0.4, -0.4, 0.4, -0.1, 2])
+    return robot, space
+
+
+def timed(fn, repeat):
+    best_cpu = best_wall = float("inf")
+    out = None
+    for _ in range(repeat):
+        c0, w0 = time.process_time_ns(), time.perf_counter_ns()
+        out = fn()
+        c1, w1 = time.process_time_ns(), time.perf_counter_ns()
+        best_cpu = min(best_cpu, (c1 - c0) * 1e-3)
+        best_wall = min(best_wall, (w1 - w0) * 1e-3)
+    return out, best_cpu, best_wall
+
+
+def summary(name, cpu, wall, ok, iters=None, extra=None):
+    cpu, wall, ok = np.array(cpu), np.array(wall), np.array(ok, dtype=bool)
+    row = {
+        "workload": name,
+        "n": int(ok.size),
+        "success_rate": float(ok.mean()) if ok.size else 0.0,
+        "median_cpu_us": float(np.median(cpu)),
+        "median_wall_us": float(np.median(wall)),
+        "median_cpu_us_success": float(np.median(cpu[ok])) if ok.any() else None,
+        "p90_cpu_us": float(np.percentile(cpu, 90)),
+    }
+    if iters is not None:
+        row["median_iterations"] = float(np.median(iters))
+    if extra:
+        row.update(extra)
+    return row
+
+
+def bench_tool_pose(space, rng, n, repeat):
+    tool = Transformation(space, TOOL)
+    cpu, wall, ok, its = [], [], [], []
+    for _ in range(n):
+        qt = space.random(rng)
+        T = tool.placement(qt)
+        q0 = qt.copy()
+        q0[:6] += rng.uniform(-0.5, 0.5, 6)
+        q0 = space.clamp(q0)
+        solver = Solver(space, [ImplicitConstraint(Transformation(space, TOOL, offset1=T))])
+        res, c, w = timed(lambda: solver.solve(q0), repeat)
+        good = res.success and tool.placement(res.q).isApprox(T, 1e-3)
+        cpu.append(c), wall.append(w), ok.append(good), its.append(res.iterations)
+    return summary("a. UR5 tool0 onto a reachable pose (+-0.5 rad starts)", cpu, wall, ok, its,
+                   {"target_us": 200, "target_success": 0.95})
+
+
+def bench_grasp_explicit(space, rng, n, repeat):
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    solver = Solver(space, explicit=[grasp])
+    check = grasp.implicit()
+    cpu, wall, ok, inb = [], [], [], []
+    for _ in range(n):
+        q0 = space.random(rng)
+        res, c, w = timed(lambda: solver.solve(q0), repeat)
+        cpu.append(c), wall.append(w)
+        ok.append(check.is_satisfied(res.q, 1e-9))
+        inb.append(res.success)
+    return summary("b. UR5 + ball grasp, explicit substitution", cpu, wall, ok, None,
+                   {"target_us": 50, "ball_within_bounds_rate": float(np.mean(inb))})
+
+
+def transition_constraints(space):
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    level = ImplicitConstraint(Transformation(space, BALL_FRAME, mask=[0, 0, 1, 1, 1, 0]),
+                               ComparisonType.EQUALITY, rhs=[0.025, 0, 0])
+    leaf = ImplicitConstraint(Transformation(space, BALL_FRAME, mask=[1, 1, 0, 0, 0, 1]),
+                              ComparisonType.EQUALITY, rhs=[0.3, 0.0, 0.0], constant_rhs=False)
+    return grasp, level, leaf
+
+
+def bench_transition(space, rng, n, repeat, explicit_ball):
+    grasp, level, leaf = transition_constraints(space)
+    if explicit_ball:
+        place = ExplicitPose(space, BALL, None, pin.XYZQUATToSE3(BALL_START))
+        solver = Solver(space, [grasp.implicit()], explicit=[place])
+        name = "c'. grasp-ball target, ball pose substituted, grasp implicit over the arm"
+    else:
+        solver = Solver(space, [grasp.implicit(), level, leaf])
+        name = "c. grasp-ball target (grasp + placement leaf), all implicit"
+    checks = [grasp.implicit(), level, leaf]
+    lo, hi = space.lower[:6], space.upper[:6]
+    cpu, wall, ok, its = [], [], [], []
+    for _ in range(n):
+        q0 = np.r_[rng.uniform(lo, hi), BALL_START]
+        res, c, w = timed(lambda: solver.solve(q0), repeat)
+        good = res.success and all(k.is_satisfied(res.q, 2e-4) for k in checks)
+        cpu.append(c), wall.append(w), ok.append(good), its.append(res.iterations)
+    return summary(name, cpu, wall, ok, its, {"hpp_success": 0.13, "hpp_median_us": 1050})
+
+
+def bench_paths(robot, rng, n, repeat):
+    space = ConfigurationSpace(robot.model)
+    space.set_bounds(BALL, [-2, 2, -2, 2, -2, 2])
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    solver = Solver(space, [grasp.implicit()])
+    paths = []
+    lo, hi = space.lower[:6], space.upper[:6]
+    while len(paths) < n:
+        a = rng.uniform(lo, hi)
+        b = np.clip(a + rng.uniform(-0.3, 0.3, 6), lo, hi)
+        qa = grasp.apply(np.r_[a, np.zeros(6), 1.0])
+        qb = grasp.apply(np.r_[b, np.zeros(6), 1.0])
+        paths.append(StraightPath(space, qa, qb))
+    rows = []
+    for cls in (ProgressiveProjector, DichotomyProjector, GlobalProjector):
+        proj = cls(solver, step=0.05)
+        per_len, cpu, wall, ok, frac, nproj = [], [], [], [], [], []
+        for p in paths:
+            res, c, w = timed(lambda: proj.project(p), max(1, repeat - 1))
+            L = max(p.length, 1e-9)
+            per_len.append(c / L), cpu.append(c), wall.append(w)
+            ok.append(res.complete), frac.append(res.fraction), nproj.append(res.projections)
+        row = summary(f"d. transfer path, {cls.__name__} (step 0.05)", cpu, wall, ok, None, {
+            "median_cpu_us_per_unit_length": float(np.median(per_len)),
+            "median_path_length": float(np.median([p.length for p in paths])),
+            "median_projections": float(np.median(nproj)),
+            "mean_fraction": float(np.mean(frac)),
+        })
+        rows.append(row)
+    return rows
+
+
+def markdown(rows, meta):
+    lines = [f"Projection benchmark ({meta['date']}, {meta['machine']}, seed {meta['seed']}, "
+             f"{'quick' if meta['quick'] else 'full'}; min of {meta['repeat']} runs per start, "
+             "medians over starts)", "",
+             "| workload | n | success | median CPU (us) | median wall (us) | median CPU, successes (us) "
+             "| iterations | notes |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        notes = []
+        if "target_us" in r:
+            notes.append(f"target < {r['target_us']} us")
+        if "target_success" in r:
+            notes.append(f"success >= {r['target_success']:.0%}")
+        if "hpp_success" in r:
+            notes.append(f"HPP: {r['hpp_success']:.0%}, {r['hpp_median_us'] / 1000:.2f} ms")
+        if "ball_within_bounds_rate" in r:
+            notes.append(f"ball within bounds {r['ball_within_bounds_rate']:.0%}")
+        if "median_cpu_us_per_unit_length" in r:
+            notes.append(f"{r['median_cpu_us_per_unit_length'] / 1000:.2f} ms per unit length, "
+                         f"{r['median_projections']:.0f} projections, "
+                         f"length {r['median_path_length']:.2f}")
+        succ_cpu = r["median_cpu_us_success"]
+        lines.append(
+            f"| {r['workload']} | {r['n']} | {r['success_rate']:.0%} | {r['median_cpu_us']:.0f} | "
+            f"{r['median_wall_us']:.0f} | {'-' if succ_cpu is None else f'{succ_cpu:.0f}'} | "
+            f"{r.get('median_iterations', '-')} | {'; '.join(notes)} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer samples")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3, help="runs per start (the fastest is kept)")
+    ap.add_argument("--output", type=Path, default=HERE / "results" / "projection.json")
+    args = ap.parse_args(argv)
+    n = 100 if args.quick else 500
+    n_paths = 10 if args.quick else 40
+    robot, space = build()
+    rng = np.random.default_rng(args.seed)
+    rows = [
+        bench_tool_pose(space, rng, n, args.repeat),
+        bench_grasp_explicit(space, rng, n, args.repeat),
+        bench_transition(space, rng, n, args.repeat, explicit_ball=False),
+        bench_transition(space, rng, n, args.repeat, explicit_ball=True),
+    ]
+    rows += bench_paths(robot, rng, n_paths, args.repeat)
+    meta = {
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cpus, python {platform.python_version()}, "
+                   f"pin {pin.__version__}",
+        "seed": args.seed, "quick": args.quick, "repeat": args.repeat,
+        "load_average": list(os.getloadavg()),
+        "solver_options": {k: (v.name if hasattr(v, "name") else v)
+                           for k, v in SolverOptions().__dict__.items()},
+    }
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps({"meta": meta, "results": rows}, indent=2) + "\n")
+    md = markdown(rows, meta)
+    args.output.with_suffix(".md").write_text(md)
+    sys.stdout.write(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,325 @@
+"""Path projectors: project a path onto constraints and keep its continuous prefix.
+
+Projecting every point of a path with Newton's method may give a discontinuous map
+(lecture, *Discontinuous Projection*: on ``C = R^2`` with ``f(x, y) = y^2 - 1``, points with
+``y < 0`` go to ``y = -1`` and points with ``y > 0`` to ``y = 1``). A path projector
+decides where the projection stays continuous and returns that prefix as a
+:class:`~foliation.paths.constrained.ConstrainedPath` with its checked interpolation
+points.
+
+* :class:`ProgressiveProjector` marches from the start: from each projected point ``q_i``
+  it steers a straight line towards the end of the path, projects the point at ``step``
+  along it, and stops when the projected step jumps (longer than ``max_ratio * step``) or
+  collapses (progress towards the end below ``collapse_ratio * step``).
+* :class:`DichotomyProjector` projects the ends, then midpoints recursively, until
+  consecutive projected points are closer than ``step``; an interval shorter than
+  ``min_length`` whose projected ends are still farther apart is a discontinuity.
+* :class:`GlobalProjector` places interpolation points every ``step`` on the path and
+  iterates Newton on all of them together, one step per point per sweep; the first gap
+  between consecutive points that grows beyond ``max_ratio`` times its initial length
+  (and beyond ``step``) is a discontinuity.
+
+All projectors take the right-hand side of the leaf through the path's start (or an
+explicit one), refuse a start that does not satisfy the constraints, and project a
+:class:`~foliation.paths.PathVector` piece by piece.
+"""
+
+from __future__ import annotations
+
+import abc
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from foliation.paths.constrained import ConstrainedPath
+from foliation.paths.path import Path, PathVector, StraightPath
+from foliation.solver.newton import Solver, _Rhs
+
+__all__ = ["PathProjectionStatus", "PathProjectionResult", "PathProjector", "ProgressiveProjector",
+           "DichotomyProjector", "GlobalProjector"]
+
+
+class PathProjectionStatus(enum.Enum):
+    """Outcome of a path projection."""
+
+    COMPLETE = "complete"
+    """The whole path was projected continuously."""
+    DISCONTINUITY = "discontinuity"
+    """The projection jumps (or, progressive, stops advancing): the prefix before it is
+    returned."""
+    PROJECTION_FAILED = "projection_failed"
+    """A point could not be projected: the prefix before it is returned."""
+    START_NOT_SATISFIED = "start_not_satisfied"
+    """The start of the path does not satisfy the constraints; no path is returned."""
+
+
+@dataclass(frozen=True)
+class PathProjectionResult:
+    """Result of :meth:`PathProjector.project`.
+
+    Attributes:
+        status: the outcome.
+        path: the continuous projected prefix (a :class:`ConstrainedPath`, or a
+            :class:`PathVector` of them for a path vector), ``None`` when the start does
+            not satisfy the constraints. May have length 0.
+        fraction: fraction of the input path that was projected, in [0, 1] (parameter
+            reached over length; progressive: progress of the distance to the end).
+        projections: Newton projections (or, global, Newton steps) computed.
+    """
+
+    status: PathProjectionStatus
+    path: Path | None
+    fraction: float
+    projections: int
+
+    @property
+    def complete(self) -> bool:
+        return self.status is PathProjectionStatus.COMPLETE
+
+
+class PathProjector(abc.ABC):
+    """Base class: checks the start, splits path vectors, assembles the result.
+
+    Args:
+        solver: the Newton solver of the constraints.
+        step: spacing of interpolation points, in path parameter (weighted distance).
+    """
+
+    def __init__(self, solver: Solver, step: float = 0.05):
+        if not (isinstance(solver, Solver)):
+            raise TypeError(f"a path projector needs a Solver, got {type(solver).__name__}")
+        if not step > 0:
+            raise ValueError(f"step must be positive, got {step}")
+        self.solver = solver
+        self.space = solver.space
+        self.step = float(step)
+
+    def project(self, path: Path, rhs: np.ndarray | None = None) -> PathProjectionResult:
+        """Project ``path``; return its continuous projected prefix.
+
+        Args:
+            path: the path to project; its start must satisfy the constraints.
+            rhs: flat right-hand side (default: the leaf through ``path.initial``).
+        """
+        if path.space.nq != self.space.nq:
+            raise ValueError(f"path configurations have {path.space.nq} coordinates, "
+                             f"the solver's space {self.space.nq}")
+        solver = self.solver
+        q0 = path.initial
+        r = solver._parse_rhs(solver.rhs_from_configuration(q0) if rhs is None else rhs)
+        if solver.error(q0, r) > solver.options.error_threshold:
+            return PathProjectionResult(PathProjectionStatus.START_NOT_SATISFIED, None, 0.0, 0)
+        pieces = path.paths if isinstance(path, PathVector) else [path]
+        if not pieces:
+            return PathProjectionResult(PathProjectionStatus.COMPLETE, path, 1.0, 0)
+        out: list[ConstrainedPath] = []
+        total = path.length
+        done = 0.0
+        count = 0
+        status = PathProjectionStatus.COMPLETE
+        start = q0
+        for piece in pieces:
+            st, proj, frac, n = self._project_piece(piece, start, r)
+            count += n
+            out.append(proj)
+            if st is not PathProjectionStatus.COMPLETE:
+                done += frac * piece.length
+                status = st
+                break
+            done += piece.length
+            start = proj.end
+        fraction = done / total if total > 0 else (1.0 if status is PathProjectionStatus.COMPLETE else 0.0)
+        result_path: Path = out[0] if len(out) == 1 else PathVector(self.space, out)
+        return PathProjectionResult(status, result_path, float(min(max(fraction, 0.0), 1.0)), count)
+
+    @abc.abstractmethod
+    def _project_piece(self, path: Path, q0: np.ndarray, rhs: _Rhs
+                       ) -> tuple[PathProjectionStatus, ConstrainedPath, float, int]:
+        """Project one piece whose start projects to ``q0`` (on the constraints).
+
+        Returns ``(status, prefix, fraction of the piece, projections)``."""
+
+    def _solve(self, q: np.ndarray, rhs: _Rhs):
+        return self.solver._solve(np.array(q, dtype=float), rhs)
+
+    def _path(self, inner: Path, rhs: _Rhs, t: list[float], q: list[np.ndarray]) -> ConstrainedPath:
+        return ConstrainedPath(inner, self.solver, rhs, (np.array(t), np.array(q)), self.step)
+
+
+class ProgressiveProjector(PathProjector):
+    """March by ``step``, re-steering from each projected point towards the end.
+
+    The projected path is the concatenation of the straight segments between projected
+    points, each projected (HPP's progressive projector).
+
+    Args:
+        solver: the Newton solver of the constraints.
+        step: march step (weighted distance).
+        max_ratio: a projected step longer than ``max_ratio * step`` is a jump.
+        collapse_ratio: a step whose progress towards the end is below
+            ``collapse_ratio * step`` has collapsed (the projection does not advance).
+    """
+
+    def __init__(self, solver: Solver, step: float = 0.05, max_ratio: float = 2.0,
+                 collapse_ratio: float = 0.1):
+        super().__init__(solver, step)
+        if not max_ratio > 1:
+            raise ValueError(f"max_ratio must be > 1, got {max_ratio}")
+        if not 0 < collapse_ratio < 1:
+            raise ValueError(f"collapse_ratio must be in (0, 1), got {collapse_ratio}")
+        self.max_ratio = float(max_ratio)
+        self.collapse_ratio = float(collapse_ratio)
+
+    def _project_piece(self, path, q0, rhs):
+        space = self.space
+        step = self.step
+        q_end = path.end
+        d_total = space.distance(q0, q_end)
+        qi = q0
+        d = d_total
+        ts, qs = [0.0], [q0]
+        count = 0
+        status = PathProjectionStatus.COMPLETE
+        while True:
+            if d <= 1e-12:
+                break
+            last = d <= step
+            target = q_end if last else space.interpolate(qi, q_end, step / d)
+            res = self._solve(target, rhs)
+            count += 1
+            if not res.success:
+                status = PathProjectionStatus.PROJECTION_FAILED
+                break
+            qn = res.q
+            delta = space.distance(qi, qn)
+            if delta > self.max_ratio * step:
+                status = PathProjectionStatus.DISCONTINUITY
+                break
+            dn = space.distance(qn, q_end)
+            if not last and d - dn < self.collapse_ratio * step:
+                status = PathProjectionStatus.DISCONTINUITY
+                break
+            ts.append(ts[-1] + delta)
+            qs.append(qn)
+            qi, d = qn, dn
+            if last:
+                break
+        segs = [StraightPath(space, qs[k], qs[k + 1], ts[k + 1] - ts[k]) for k in range(len(qs) - 1)]
+        inner = PathVector(space, segs) if segs else StraightPath(space, q0, q0, 0.0)
+        frac = 1.0 if status is PathProjectionStatus.COMPLETE else (
+            1.0 - d / d_total if d_total > 0 else 0.0)
+        return status, self._path(inner, rhs, ts, qs), max(frac, 0.0), count
+
+
+class DichotomyProjector(PathProjector):
+    """Recursive bisection until projected points are closer than ``step``.
+
+    Args:
+        solver: the Newton solver of the constraints.
+        step: largest distance between consecutive projected points.
+        min_length: an interval of path parameter shorter than this whose projected ends
+            are farther than ``step`` is a discontinuity (default ``step / 1000``).
+    """
+
+    def __init__(self, solver: Solver, step: float = 0.05, min_length: float | None = None):
+        super().__init__(solver, step)
+        self.min_length = self.step * 1e-3 if min_length is None else float(min_length)
+        if not 0 < self.min_length <= self.step:
+            raise ValueError(f"min_length must be in (0, step], got {self.min_length}")
+
+    def _project_piece(self, path, q0, rhs):
+        space, step, L = self.space, self.step, path.length
+        count = 0
+        ts, qs = [0.0], [q0]
+
+        def project(t):
+            nonlocal count
+            count += 1
+            r = self._solve(path(t), rhs)
+            return r.q if r.success else None
+
+        q_end = project(L) if L > 0 else q0
+        status = PathProjectionStatus.COMPLETE
+        # iterative bisection, left to right: stack of (b, q_b) right ends still to reach
+        stack = [(L, q_end)]
+        a, qa = 0.0, q0
+        while stack:
+            b, qb = stack[-1]
+            if qb is not None and space.distance(qa, qb) <= step:
+                stack.pop()
+                ts.append(b)
+                qs.append(qb)
+                a, qa = b, qb
+                continue
+            if b - a < self.min_length:
+                status = (PathProjectionStatus.PROJECTION_FAILED if qb is None
+                          else PathProjectionStatus.DISCONTINUITY)
+                break
+            m = 0.5 * (a + b)
+            stack.append((m, project(m)))
+        if L == 0:
+            ts, qs = [0.0], [q0]
+        t_end = ts[-1]
+        inner = path.extract(0.0, t_end) if t_end < L else path
+        frac = 1.0 if status is PathProjectionStatus.COMPLETE else (t_end / L if L > 0 else 0.0)
+        return status, self._path(inner, rhs, ts, qs), frac, count
+
+
+class GlobalProjector(PathProjector):
+    """All interpolation points iterated together; discontinuity from spacing growth.
+
+    Args:
+        solver: the Newton solver of the constraints (its ``max_iterations`` bounds the
+            sweeps, its ``alpha`` is the step of each Newton update).
+        step: initial spacing of the interpolation points.
+        max_ratio: a gap longer than ``max_ratio`` times its initial length and than
+            ``step`` is a discontinuity.
+    """
+
+    def __init__(self, solver: Solver, step: float = 0.05, max_ratio: float = 2.0):
+        super().__init__(solver, step)
+        if not max_ratio > 1:
+            raise ValueError(f"max_ratio must be > 1, got {max_ratio}")
+        self.max_ratio = float(max_ratio)
+
+    def _project_piece(self, path, q0, rhs):
+        space, solver = self.space, self.solver
+        L = path.length
+        n = max(int(np.ceil(L / self.step - 1e-9)), 1)
+        t = np.linspace(0.0, L, n + 1)
+        Q = [q0] + [path(x) for x in t[1:]]
+        d0 = np.array([space.distance(Q[k], Q[k + 1]) for k in range(n)])
+        limit = np.maximum(self.max_ratio * d0, self.step)
+        done = np.zeros(n + 1, dtype=bool)
+        done[0] = True
+        active = n + 1  # points 0 .. active-1 are kept
+        status = PathProjectionStatus.COMPLETE
+        count = 0
+        thr = solver.options.error_threshold
+        alpha = solver.options.alpha
+        for _ in range(solver.options.max_iterations + 1):
+            for k in range(1, active):
+                if done[k]:
+                    continue
+                qn, err = solver._newton_step(np.array(Q[k]), rhs, alpha)
+                count += 1
+                if err <= thr:
+                    done[k] = True
+                Q[k] = qn
+            for k in range(active - 1):
+                if space.distance(Q[k], Q[k + 1]) > limit[k]:
+                    active = k + 1
+                    status = PathProjectionStatus.DISCONTINUITY
+                    break
+            if done[:active].all():
+                break
+        # keep the prefix of converged points
+        conv = done[:active]
+        if not conv.all():
+            active = int(np.argmin(conv))
+            status = PathProjectionStatus.PROJECTION_FAILED
+        t_end = float(t[active - 1])
+        inner = path.extract(0.0, t_end) if active <= n else path
+        frac = 1.0 if status is PathProjectionStatus.COMPLETE else (t_end / L if L > 0 else 0.0)
+        return status, self._path(inner, rhs, list(t[:active]), Q[:active]), frac, count

@@ -1,0 +1,148 @@
+"""Constrained paths and path projectors (continuity of projected paths)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from foliation.collision.checker import CollisionChecker
+from foliation.configuration import ConfigurationSpace
+from foliation.constraints import ExplicitPose, FunctionFromCallables, ImplicitConstraint
+from foliation.paths.constrained import ConstrainedPath
+from foliation.paths.path import PathVector, StraightPath
+from foliation.paths.projectors import (
+    DichotomyProjector,
+    GlobalProjector,
+    PathProjectionStatus,
+    ProgressiveProjector,
+)
+from foliation.solver import Solver
+from foliation.validation.validators import CertifiedValidator
+
+PROJECTORS = [ProgressiveProjector, DichotomyProjector, GlobalProjector]
+BALL = "pokeball/root_joint"
+WRIST = "ur5/wrist_3_joint"
+GRASP = pin.XYZQUATToSE3(np.array([0, 0.137, 0, 0.5, 0.5, -0.5, 0.5]))
+
+
+@pytest.fixture(scope="module")
+def plane() -> ConfigurationSpace:
+    """C = R^2 from two prismatic joints."""
+    m = pin.Model()
+    j = m.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
+    m.addJoint(j, pin.JointModelPY(), pin.SE3.Identity(), "y")
+    m.lowerPositionLimit[:] = -5
+    m.upperPositionLimit[:] = 5
+    return ConfigurationSpace(m)
+
+
+def solver_of(space, value, jacobian, name):
+    f = FunctionFromCallables(space, value, jacobian, 1, name)
+    return Solver(space, [ImplicitConstraint(f)])
+
+
+def y2(space):
+    return solver_of(space, lambda q: np.array([q[1] ** 2 - 1]), lambda q: np.array([[0.0, 2 * q[1]]]),
+                     "y^2-1")
+
+
+def circle(space):
+    return solver_of(space, lambda q: np.array([q @ q - 1]), lambda q: np.array([2 * q]), "circle")
+
+
+@pytest.mark.parametrize("projector", PROJECTORS)
+def test_lecture_discontinuity_is_caught(plane, projector):
+    """f(x, y) = y^2 - 1: the straight path (0, -1) -> (0, 1) has no continuous projection;
+    the prefix returned stays on the branch y = -1."""
+    solver = y2(plane)
+    path = StraightPath(plane, np.array([0.0, -1.0]), np.array([0.0, 1.0]))
+    res = projector(solver, step=0.05).project(path)
+    assert not res.complete
+    assert res.status in (PathProjectionStatus.DISCONTINUITY, PathProjectionStatus.PROJECTION_FAILED)
+    assert res.fraction < 0.51
+    p = res.path
+    assert p is not None and p.length <= 1.0 + 1e-9
+    t, q = p.knots()
+    assert np.all(np.abs(q[:, 1] + 1) < 1e-3)
+    for s in np.linspace(0, p.length, 41):
+        assert abs(p(s)[1] + 1) < 1e-3
+    assert abs(p.end[1] + 1) < 1e-3
+
+
+@pytest.mark.parametrize("projector", PROJECTORS)
+def test_circle_is_projected_continuously(plane, projector):
+    solver = circle(plane)
+    path = StraightPath(plane, np.array([1.0, 0.0]), np.array([0.0, 1.0]))
+    res = projector(solver, step=0.05).project(path)
+    assert res.complete and res.fraction == 1.0
+    t, q = res.path.knots()
+    assert t[0] == 0 and abs(t[-1] - res.path.length) < 1e-12
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1, atol=1e-4)
+    gaps = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    assert gaps.max() <= 2 * 0.05
+    for s in np.linspace(0, res.path.length, 23):
+        assert abs(np.linalg.norm(res.path(s)) - 1) < 1e-4
+    np.testing.assert_allclose(res.path.end, [0, 1], atol=1e-4)
+
+
+@pytest.mark.parametrize("projector", PROJECTORS)
+def test_start_not_satisfied(plane, projector):
+    path = StraightPath(plane, np.array([0.5, 0.0]), np.array([0.0, 1.0]))
+    res = projector(circle(plane)).project(path)
+    assert res.status is PathProjectionStatus.START_NOT_SATISFIED and res.path is None
+
+
+@pytest.mark.parametrize("projector", PROJECTORS)
+def test_path_vector_is_projected_piecewise(plane, projector):
+    solver = circle(plane)
+    a, b, c = np.array([1.0, 0]), np.array([0.8, 0.6]), np.array([0.0, 1.0])
+    pv = PathVector(plane, [StraightPath(plane, a, b), StraightPath(plane, b, c)])
+    res = projector(solver).project(pv)
+    assert res.complete and isinstance(res.path, PathVector) and len(res.path) == 2
+
+
+def test_constrained_path_extract_and_knots(plane):
+    solver = circle(plane)
+    inner = StraightPath(plane, np.array([1.0, 0.0]), np.array([0.0, 1.0]))
+    p = DichotomyProjector(solver, 0.05).project(inner).path
+    assert isinstance(p, ConstrainedPath)
+    sub = p.extract(0.3, 1.0)
+    np.testing.assert_allclose(sub.initial, p(0.3), atol=1e-9)
+    np.testing.assert_allclose(sub.end, p(1.0), atol=1e-9)
+    ts, qs = sub.knots()
+    assert ts[0] == 0 and abs(ts[-1] - 0.7) < 1e-12
+    rev = p.reversed()
+    np.testing.assert_allclose(rev.initial, p.end, atol=1e-9)
+    np.testing.assert_allclose(rev(0.2), p(p.length - 0.2), atol=1e-6)
+    tr, _ = rev.knots()
+    assert np.all(np.diff(tr) >= 0)
+    lazy = ConstrainedPath(inner, solver, knot_step=0.1)
+    t, q = lazy.knots()
+    assert len(t) == 16
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1, atol=1e-4)
+
+
+def test_transfer_path_with_implicit_grasp_is_certified(ur5_pokeball):
+    """A transfer path (implicit grasp) projected by each projector; the certified
+    validator certifies it piecewise through its knots."""
+    space = ConfigurationSpace(ur5_pokeball.model)
+    space.set_bounds(BALL, [-0.4, 0.4, -0.4, 0.4, -0.1, 2])
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    solver = Solver(space, [grasp.implicit()])
+    checker = CollisionChecker(ur5_pokeball)
+    validator = CertifiedValidator(ur5_pokeball, space, checker)
+    arm = np.array([0.86, -1.45, -2.88, -3.04, 1.97, 2.59])
+    q0 = grasp.apply(np.r_[arm, np.zeros(6), 1.0])
+    q1 = grasp.apply(np.r_[arm + [0.4, 0.2, -0.2, 0.2, 0.2, 0.3], np.zeros(6), 1.0])
+    assert space.within_bounds(q0) and space.within_bounds(q1)
+    for projector in PROJECTORS:
+        res = projector(solver, step=0.05).project(StraightPath(space, q0, q1))
+        assert res.complete, projector
+        t, q = res.path.knots()
+        for x in q:
+            assert grasp.is_satisfied(x, 2e-4)
+        for s in np.linspace(0, res.path.length, 15):
+            assert grasp.is_satisfied(res.path(s), 2e-4)
+        v = validator.validate(res.path)  # certified piecewise through the knots
+        assert 0 <= v.valid_until <= res.path.length + 1e-9

@@ -1,0 +1,274 @@
+"""Newton projection: convergence, bounds, priorities, inequalities, explicit substitution."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from foliation.configuration import ConfigurationSpace
+from foliation.constraints import (
+    ComparisonType,
+    ConstraintError,
+    ExplicitPose,
+    FunctionFromCallables,
+    ImplicitConstraint,
+    LockedJoint,
+    Orientation,
+    Position,
+    Transformation,
+)
+from foliation.errors import ConfigurationError
+from foliation.solver import LineSearch, ProjectionStatus, PseudoInverse, Solver, SolverOptions
+
+BALL = "pokeball/root_joint"
+BALL_FRAME = "pokeball/base_link"
+TOOL = "ur5/tool0"
+WRIST = "ur5/wrist_3_joint"
+GRASP = pin.XYZQUATToSE3(np.array([0, 0.137, 0, 0.5, 0.5, -0.5, 0.5]))
+ARM = slice(0, 6)
+
+
+@pytest.fixture(scope="module")
+def space(ur5_pokeball) -> ConfigurationSpace:
+    s = ConfigurationSpace(ur5_pokeball.model)
+    s.set_bounds(BALL, [-0.4, 0.4, -0.4, 0.4, -0.1, 2])
+    return s
+
+
+def placement_constraints(space, x=0.3, y=0.0, yaw=0.0):
+    level = ImplicitConstraint(Transformation(space, BALL_FRAME, mask=[0, 0, 1, 1, 1, 0]),
+                               ComparisonType.EQUALITY, rhs=[0.025, 0, 0])
+    leaf = ImplicitConstraint(Transformation(space, BALL_FRAME, mask=[1, 1, 0, 0, 0, 1]),
+                              ComparisonType.EQUALITY, rhs=[x, y, yaw], constant_rhs=False)
+    return level, leaf
+
+
+@pytest.mark.parametrize("line_search", list(LineSearch))
+def test_tool_pose_from_random_starts(space, line_search):
+    rng = np.random.default_rng(10)
+    tool = Transformation(space, TOOL)
+    opts = SolverOptions(line_search=line_search, stop_on_error_increase=False)
+    ok = 0
+    n = 30
+    for _ in range(n):
+        qt = space.random(rng)
+        T = tool.placement(qt)
+        q0 = space.clamp(qt + np.concatenate([rng.uniform(-0.5, 0.5, 6), np.zeros(7)]))
+        c = ImplicitConstraint(Transformation(space, TOOL, offset1=T))
+        res = Solver(space, [c], options=opts).solve(q0)
+        if res.success:
+            ok += 1
+            # independent check: the tool frame is at T
+            assert tool.placement(res.q).isApprox(T, 1e-3)
+            assert space.within_bounds(res.q)
+            assert res.residual <= opts.error_threshold
+            np.testing.assert_allclose(res.q[6:], q0[6:], atol=1e-12)  # the ball does not move
+    assert ok >= 0.85 * n
+
+
+def test_object_resting_on_plane(space):
+    rng = np.random.default_rng(11)
+    level, _ = placement_constraints(space)
+    solver = Solver(space, [level])
+    for _ in range(20):
+        q0 = space.random(rng)
+        res = solver.solve(q0)
+        assert res.success, res
+        assert level.is_satisfied(res.q)
+        np.testing.assert_allclose(res.q[ARM], q0[ARM], atol=1e-12)
+        R = pin.Quaternion(res.q[12], *res.q[9:12]).matrix()
+        assert R[2, 2] > 1 - 1e-6  # level: the ball's z axis is vertical
+        assert abs(res.q[8] - 0.025) < 1e-4
+
+
+def test_explicit_substitution_agrees_with_implicit(space):
+    rng = np.random.default_rng(12)
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    implicit = Solver(space, [grasp.implicit()])
+    explicit = Solver(space, explicit=[grasp])
+    for _ in range(10):
+        q0 = space.random(rng)
+        re = explicit.solve(q0)
+        ri = implicit.solve(q0)
+        if re.status is ProjectionStatus.INFEASIBLE:  # the ball is out of its bounds
+            assert not space.within_bounds(re.q)
+            continue
+        assert re.success and re.iterations == 0
+        assert grasp.implicit().is_satisfied(re.q, 1e-9)
+        np.testing.assert_allclose(re.q[ARM], q0[ARM], atol=1e-12)
+        assert ri.success
+        assert grasp.is_satisfied(ri.q)
+
+
+def test_grasp_and_placement_with_substitution(space):
+    """Ball in the gripper (explicit) and on the ground at a leaf (implicit): Newton moves
+    the arm only, through the chain rule of the substituted ball pose."""
+    rng = np.random.default_rng(13)
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    level, leaf = placement_constraints(space, 0.3, 0.1, 0.5)
+    solver = Solver(space, [level, leaf], explicit=[grasp])
+    both = Solver(space, [level, leaf, grasp.implicit()])
+    ok_sub = ok_imp = 0
+    for _ in range(40):
+        q0 = space.random(rng)
+        r = solver.solve(q0)
+        if r.success:
+            ok_sub += 1
+            for c in (level, leaf, grasp.implicit()):
+                assert c.is_satisfied(r.q, 2e-4)
+            assert both.is_satisfied(r.q, 2e-4)
+        ri = both.solve(q0)
+        if ri.success:
+            ok_imp += 1
+            assert grasp.is_satisfied(ri.q, 2e-4)
+    assert ok_sub >= 4 and ok_imp >= 4
+
+
+def test_bounds_are_respected(space):
+    rng = np.random.default_rng(14)
+    s = ConfigurationSpace(space.model)
+    s.set_bounds(BALL, [-0.4, 0.4, -0.4, 0.4, -0.1, 2])
+    s.set_bounds("ur5/shoulder_pan_joint", [-0.1, 0.1])
+    pos = Position(s, TOOL)
+    for _ in range(10):
+        qt = s.random(rng)
+        target = pos.value(qt)
+        c = ImplicitConstraint(pos, ComparisonType.EQUALITY, rhs=target)
+        res = Solver(s, [c]).solve(s.clamp(qt + np.r_[rng.uniform(-0.5, 0.5, 6), np.zeros(7)]))
+        assert s.within_bounds(res.q)
+        if res.success:
+            assert c.is_satisfied(res.q)
+
+
+def test_priority_levels(space):
+    rng = np.random.default_rng(15)
+    pos = Position(space, TOOL)
+    lock = LockedJoint(space, "ur5/wrist_3_joint", [0.4])
+    ok = 0
+    for _ in range(10):
+        qt = space.random(rng)
+        qt[5] = 0.4
+        c0 = ImplicitConstraint(pos, ComparisonType.EQUALITY, rhs=pos.value(qt))
+        c1 = ImplicitConstraint(lock)
+        solver = Solver(space, [c1, c0], priorities=[1, 0])
+        res = solver.solve(space.clamp(qt + np.r_[rng.uniform(-0.3, 0.3, 6), np.zeros(7)]))
+        if res.success:
+            ok += 1
+            assert c0.is_satisfied(res.q) and c1.is_satisfied(res.q)
+    assert ok >= 8
+    # conflicting lower level: the first level is still solved first
+    c0 = ImplicitConstraint(Position(space, TOOL, mask=[0, 0, 1]), ComparisonType.EQUALITY, rhs=[0.4])
+    c1 = ImplicitConstraint(Position(space, TOOL, mask=[0, 0, 1]), ComparisonType.EQUALITY, rhs=[0.6])
+    res = Solver(space, [c0, c1], priorities=[0, 1],
+                 options=SolverOptions(line_search=LineSearch.CONSTANT, max_iterations=20,
+                                       stop_on_error_increase=False)).solve(space.random(rng))
+    assert not res.success
+    assert c0.is_satisfied(res.q, 1e-3)
+
+
+def test_inequalities_active_only_when_violated(space):
+    rng = np.random.default_rng(16)
+    z = Position(space, TOOL, mask=[0, 0, 1])
+    above = ImplicitConstraint(z, ComparisonType.SUPERIOR, rhs=[0.5])
+    solver = Solver(space, [above])
+    ok = 0
+    for _ in range(20):
+        q0 = space.random(rng)
+        res = solver.solve(q0)
+        if res.success:  # a folded arm at its joint limits may be a local minimum
+            ok += 1
+            assert z.value(res.q)[0] >= 0.5 - 1e-4
+        if z.value(q0)[0] >= 0.5:
+            assert res.success and res.iterations == 0
+            np.testing.assert_array_equal(res.q, q0)
+    assert ok >= 16
+    below = ImplicitConstraint(z, ComparisonType.INFERIOR, rhs=[0.2])
+    res = Solver(space, [below]).solve(space.random(rng))
+    assert res.success and z.value(res.q)[0] <= 0.2 + 1e-4
+
+
+def test_options_pseudo_inverse_and_failures(space):
+    rng = np.random.default_rng(17)
+    tool = Transformation(space, TOOL)
+    qt = space.random(rng)
+    c = ImplicitConstraint(Transformation(space, TOOL, offset1=tool.placement(qt)))
+    q0 = qt.copy()
+    q0[ARM] += 0.2
+    for pi in PseudoInverse:
+        res = Solver(space, [c], options=SolverOptions(pseudo_inverse=pi)).solve(q0)
+        assert res.success
+    # unreachable: 5 m away; an outcome, not an exception
+    far = ImplicitConstraint(Position(space, TOOL), ComparisonType.EQUALITY, rhs=[5.0, 0, 0])
+    for ls in LineSearch:
+        res = Solver(space, [far], options=SolverOptions(line_search=ls)).solve(q0)
+        assert res.status in (ProjectionStatus.MAX_ITERATIONS, ProjectionStatus.ERROR_INCREASED,
+                              ProjectionStatus.INFEASIBLE)
+        assert res.residual > 1.0
+
+
+def test_rhs_handling(space):
+    rng = np.random.default_rng(18)
+    level, leaf = placement_constraints(space)
+    grasp = ExplicitPose(space, BALL, None, constant_rhs=False)
+    solver = Solver(space, [level, leaf])
+    assert solver.rhs_size == 6
+    q = space.random(rng)
+    q[8] = 0.025
+    q[9:13] = [0, 0, np.sin(0.2), np.cos(0.2)]
+    r = solver.rhs_from_configuration(q)
+    np.testing.assert_allclose(r, [0.025, 0, 0, q[6], q[7], 0.4], atol=1e-12)
+    assert not solver.is_satisfied(q)
+    solver.set_rhs(r)
+    assert solver.is_satisfied(q)
+    with pytest.raises(ConstraintError):
+        solver.set_rhs([0.03, 0, 0, 0, 0, 0])  # changes a constant right-hand side
+    with pytest.raises(ConstraintError):
+        solver.solve(q, rhs=np.zeros(5))
+    s2 = Solver(space, [], explicit=[grasp])
+    assert s2.rhs_size == 7
+    s2.set_rhs_from_configuration(q)
+    assert s2.is_satisfied(q)
+
+
+def test_misuse_raises(space):
+    c = ImplicitConstraint(Position(space, TOOL))
+    with pytest.raises(ConfigurationError):
+        Solver(space, [c]).solve(np.zeros(4))
+    with pytest.raises(ConstraintError):
+        Solver(space, [Position(space, TOOL)])
+    with pytest.raises(ConstraintError):
+        Solver(space, [c], priorities=[0, 1])
+    with pytest.raises(ConstraintError):
+        SolverOptions(alpha=1.5)
+    with pytest.raises(ConstraintError):
+        SolverOptions(max_iterations=-1)
+    g = ExplicitPose(space, BALL, WRIST, GRASP)
+    with pytest.raises(ConstraintError):
+        Solver(space, explicit=[g, g])
+
+
+def test_lecture_example_point_projection():
+    """C = R^2, f(x, y) = y^2 - 1: points below the x axis project to y = -1."""
+    m = pin.Model()
+    j = m.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
+    m.addJoint(j, pin.JointModelPY(), pin.SE3.Identity(), "y")
+    m.lowerPositionLimit[:] = -5
+    m.upperPositionLimit[:] = 5
+    space = ConfigurationSpace(m)
+    f = FunctionFromCallables(space, lambda q: np.array([q[1] ** 2 - 1]),
+                              lambda q: np.array([[0.0, 2 * q[1]]]), 1, "y^2-1")
+    solver = Solver(space, [ImplicitConstraint(f)])
+    for y in (-0.9, -0.3, -1.7):
+        res = solver.solve(np.array([0.2, y]))
+        assert res.success and abs(res.q[1] + 1) < 1e-4 and res.q[0] == 0.2
+    res = solver.solve(np.array([0.2, 0.0]))  # zero Jacobian
+    assert res.status is ProjectionStatus.INFEASIBLE
+
+
+def test_orientation_constraint(space):
+    rng = np.random.default_rng(19)
+    o = Orientation(space, TOOL, offset1=pin.SE3(pin.rpy.rpyToMatrix(np.pi, 0, 0), np.zeros(3)))
+    solver = Solver(space, [ImplicitConstraint(o)])
+    ok = sum(solver.solve(space.random(rng)).success for _ in range(20))
+    assert ok >= 15
