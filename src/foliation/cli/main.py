@@ -1,6 +1,7 @@
 """The ``foliation`` command.
 
-Subcommands: ``solve``, ``check``, ``examples``. Exit codes: 0 solved (or valid), 1 not
+Subcommands: ``solve``, ``check``, ``examples``, ``view`` (web viewer, extra ``viewer``),
+``plot`` (trajectory plots, extra ``plot``). Exit codes: 0 solved (or valid), 1 not
 solved within the budget (or invalid path), 2 bad input. Results go to stdout or to the
 ``--output`` file, logs and progress to stderr.
 """
@@ -66,10 +67,21 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--no-shortcut", action="store_true", help="skip path optimization")
     s.add_argument("--roadmap", action="store_true", help="include the roadmap in the path file")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    # -- timed trajectory (foliation.optimization.trajectory) --
+    s.add_argument("--trajectory", metavar="FILE",
+                   help="also write the retimed trajectory (.json, or .csv by extension)")
+    s.add_argument("--dt", type=_positive(float), default=0.01,
+                   help="sampling period of the trajectory in seconds (default 0.01)")
+    # -- end timed trajectory --
     c = sub.add_parser("check", help="re-validate a path file against its problem")
     c.add_argument("problem", help="problem file or bundled example name")
     c.add_argument("pathfile", help="path file written by `foliation solve`")
     sub.add_parser("examples", help="list the bundled examples")
+    # -- viewer and plot subcommands (foliation.cli.view, foliation.cli.plot) --
+    from foliation.cli import plot, view
+    view.add_parser(sub)
+    plot.add_parser(sub)
+    # -- end viewer and plot --
     return p
 
 
@@ -114,25 +126,47 @@ def _cmd_solve(args) -> int:
     if args.step is not None:
         validation = replace(validation, step=args.step)
     problem = spec.build(validation)
-    planner = make_planner(args.planner or spec.planner.name, problem, opts,
-                           _progress_printer(args.quiet))
     rng = np.random.default_rng(args.seed)
-    result = planner.solve(rng)
-    if _progress_printer(args.quiet):
-        sys.stderr.write("\n")
-    path = result.path
+    progress = _progress_printer(args.quiet)
     extra = {}
-    if path is not None:
-        extra["length_before_optimization"] = path.length
-        if spec.shortcut_iterations > 0 and not args.no_shortcut:
-            import time
-            t0 = time.process_time()
-            path = random_shortcut(problem, path, rng, ShortcutOptions(spec.shortcut_iterations))
-            extra["optimization_cpu_time_s"] = time.process_time() - t0
-        extra["length"] = path.length
+    labels = None
+    if spec.is_manipulation:
+        from foliation.manipulation.planner import ManipulationRRT, solution_segments
+        from foliation.paths.path import PathVector
+
+        if args.planner not in (None, "manipulation-rrt"):
+            raise FoliationError(f"problem {spec.name!r} has a constraint graph: its planner is "
+                                 f"manipulation-rrt, not {args.planner!r}")
+        result = ManipulationRRT(problem, opts, progress).solve(rng)
+        path = None
+        seg_paths = None
+        if result.solved:
+            segs = solution_segments(problem.graph, result)
+            seg_paths = [s.path for s in segs]
+            path = PathVector(problem.space, seg_paths)
+            labels = [{"transition": s.transition, "state": s.state, "reversed": s.reversed}
+                      for s in segs]
+            extra["length"] = path.length
+        extra["transitions"] = result.transition_stats
+    else:
+        seg_paths = None
+        planner = make_planner(args.planner or spec.planner.name, problem, opts, progress)
+        result = planner.solve(rng)
+        path = result.path
+        if path is not None:
+            extra["length_before_optimization"] = path.length
+            if spec.shortcut_iterations > 0 and not args.no_shortcut:
+                import time
+                t0 = time.process_time()
+                path = random_shortcut(problem, path, rng, ShortcutOptions(spec.shortcut_iterations))
+                extra["optimization_cpu_time_s"] = time.process_time() - t0
+            extra["length"] = path.length
+    if progress:
+        sys.stderr.write("\n")
     doc = path_document(problem.space, spec.name, result, path, problem.q_init, problem.q_goals,
                         args.sample_step, args.seed,
-                        str(spec.source) if spec.source else None, extra, args.roadmap)
+                        str(spec.source) if spec.source else None, extra, args.roadmap, labels,
+                        seg_paths)
     s = result.stats
     log.info("%s: %s in %.3f s CPU (%.3f s wall), %d iterations, %d nodes%s", spec.name,
              result.status.value, s.cpu_time_s, s.wall_time_s, s.iterations, s.nodes,
@@ -142,6 +176,24 @@ def _cmd_solve(args) -> int:
     else:
         json.dump(doc, sys.stdout)
         sys.stdout.write("\n")
+    # -- timed trajectory --
+    if args.trajectory:
+        if path is None:
+            log.info("no trajectory written: %s is not solved", spec.name)
+        else:
+            from foliation.optimization.trajectory import RetimingOptions, retime, write_trajectory
+            logging.getLogger("toppra").setLevel(logging.DEBUG if args.verbose else logging.WARNING)
+            from foliation.paths.path import PathVector as _PV
+            transitions = None
+            if labels is not None and seg_paths is not None:  # one label per straight piece
+                transitions = [lab.get("transition") for sp, lab in zip(seg_paths, labels)
+                               for _ in (sp.paths if isinstance(sp, _PV) else [sp])]
+            traj = retime(path, problem.space, RetimingOptions(dt=args.dt), transitions,
+                          problem=spec.name)
+            write_trajectory(traj, args.trajectory)
+            log.info("trajectory: %.3f s (%s, %d samples, %.3f s CPU) written to %s", traj.duration,
+                     traj.method, len(traj.t), traj.stats["cpu_time_s"], args.trajectory)
+    # -- end timed trajectory --
     return EXIT_OK if result.solved else EXIT_FAILED
 
 
@@ -171,7 +223,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="foliation: %(message)s", stream=sys.stderr)
     try:
-        return {"solve": _cmd_solve, "check": _cmd_check, "examples": _cmd_examples}[args.command](args)
+        from foliation.cli import plot, view  # viewer and plot subcommands
+        commands = {"solve": _cmd_solve, "check": _cmd_check, "examples": _cmd_examples,
+                    "view": view.run, "plot": plot.run}
+        return commands[args.command](args)
     except FoliationError as exc:
         print(f"foliation: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

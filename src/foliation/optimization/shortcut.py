@@ -52,12 +52,12 @@ def random_shortcut(problem: PlanningProblem, path: Path, rng: np.random.Generat
         if t1 - t0 < 1e-9 * max(L, 1.0):
             continue
         q0, q1 = current(t0), current(t1)
-        direct = problem.steer(q0, q1)
-        if direct.length >= (t1 - t0) * (1.0 - opts.min_gain):
+        if space.distance(q0, q1) >= (t1 - t0) * (1.0 - opts.min_gain):
             continue
-        res = problem.validate(direct)
+        res = problem.direct_path(q0, q1)
         if not res.valid:
             continue
+        direct = res.path
         new = PathVector(space)
         if t0 > 0:
             new.append(current.extract(0.0, t0))

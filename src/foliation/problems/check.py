@@ -6,8 +6,13 @@
 2. segment parameters match the segment lengths;
 3. continuity: every sample lies on the path at its parameter, and consecutive samples
    are no further apart than the sample step;
-4. bounds and a certified collision check of every segment (whatever validation the
-   problem was planned with).
+4. constraints: for a constrained problem, every sample satisfies them; for a
+   manipulation problem, the samples of each segment satisfy the path constraints of its
+   transition with the leaf's right-hand side taken at the segment start (the ball at rest
+   outside grasps, rigidly held inside them), within ``constraint_tolerance``;
+5. bounds and a certified collision check of every straight piece (whatever validation
+   the problem was planned with), with the transition's collision semantics for
+   manipulation problems.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 
 from foliation.errors import PathFileError
 from foliation.planners.problem import PlanningProblem
-from foliation.problems.pathfile import path_from_document
+from foliation.problems.pathfile import path_from_document, segment_pieces
 from foliation.validation.validators import CertifiedValidator
 
 __all__ = ["CheckResult", "check_path"]
@@ -41,8 +46,8 @@ def _fail(msg: str, n: int, calls: int = 0) -> CheckResult:
     return CheckResult(False, msg, n, calls)
 
 
-def check_path(problem: PlanningProblem, doc: dict[str, Any], source: str = "path file",
-               min_clearance: float = 1e-6) -> CheckResult:
+def check_path(problem, doc: dict[str, Any], source: str = "path file",
+               min_clearance: float = 1e-6, constraint_tolerance: float = 1e-3) -> CheckResult:
     """Check a path file document against a problem (see the module docstring).
 
     ``min_clearance`` is the distance under which certification gives up; it is smaller
@@ -61,10 +66,11 @@ def check_path(problem: PlanningProblem, doc: dict[str, Any], source: str = "pat
         return _fail("the path does not start at the problem's initial configuration", n)
     if min(space.distance(path.end, g) for g in problem.q_goals) > _TOL:
         return _fail("the path does not end at a goal configuration of the problem", n)
-    segs = doc["segments"]
-    if len(segs) != n:
-        return _fail(f"{len(segs)} segments listed for {n} waypoint intervals", n)
-    for i, ((t0, t1), s) in enumerate(zip(path.segment_bounds(), segs)):
+    groups = segment_pieces(doc, path, source)
+    t_start = 0.0
+    seg_bounds = []
+    for i, (s, pieces) in enumerate(groups):
+        t0, t1 = t_start, t_start + sum(p.length for p in pieces)
         try:
             a, b = float(s["t0"]), float(s["t1"])
         except (KeyError, TypeError, ValueError):
@@ -72,6 +78,8 @@ def check_path(problem: PlanningProblem, doc: dict[str, Any], source: str = "pat
         if abs(a - t0) > _TOL * max(1.0, t1) or abs(b - t1) > _TOL * max(1.0, t1):
             return _fail(f"segment {i}: [t0, t1] = [{a:.9g}, {b:.9g}] does not match the "
                          f"waypoints ([{t0:.9g}, {t1:.9g}])", n)
+        seg_bounds.append((t0, t1))
+        t_start = t1
     smp = doc["samples"]
     try:
         step = float(smp["step"])
@@ -96,14 +104,48 @@ def check_path(problem: PlanningProblem, doc: dict[str, Any], source: str = "pat
         if d > 1e-5:
             return _fail(f"discontinuity: sample {i} (t = {t:.6g}) is {d:.6g} away from the "
                          f"path through the waypoints", n)
-    validator = CertifiedValidator(problem.robot, space, problem.checker, min_clearance=min_clearance)
+    graph = getattr(problem, "graph", None)
+    solver = getattr(problem, "solver", None)
+    ends = np.array([b for _, b in seg_bounds])
+    # constraints along the path
+    for k, (s, pieces) in enumerate(groups):
+        if graph is None and solver is None:
+            break
+        t0, t1 = seg_bounds[k]
+        sel = np.nonzero((ts >= t0 - _TOL) & (ts <= t1 + _TOL))[0]
+        if graph is not None:
+            name = s.get("transition")
+            if name is None:
+                return _fail(f"segment {k}: no transition named in a manipulation path", n)
+            try:
+                sol = graph.path_solver(name)
+            except Exception as exc:  # noqa: BLE001 - unknown transition name
+                raise PathFileError(f"{source}: segment {k}: {exc}") from None
+            rhs = sol.rhs_from_configuration(pieces[0].initial)
+        else:
+            sol, rhs = solver, None
+        for i in sel:
+            e = sol.error(qs[i], rhs) if rhs is not None else sol.error(qs[i])
+            if e > constraint_tolerance:
+                what = f"transition {s.get('transition')!r}" if graph is not None else "the constraints"
+                return _fail(f"segment {k}: sample {i} (t = {ts[i]:.6g}) violates {what} "
+                             f"(residual {e:.3g} > {constraint_tolerance:g})", n)
     calls = 0
-    for i, p in enumerate(path.paths):
-        res = validator.validate(p)
-        calls += res.collision_calls
-        if not res.valid:
-            t0 = path.segment_bounds()[i][0]
-            return _fail(f"segment {i}: {res.failure.reason.value} at t = {t0 + res.failure.t:.6g}: "
-                         f"{res.failure.message}", n, calls)
-    return CheckResult(True, f"valid: {n} segments, length {path.length:.6g}, "
-                             f"certified collision free", n, calls)
+    for k, (s, pieces) in enumerate(groups):
+        if graph is not None:
+            checker = graph.collision_checker(s["transition"])
+        else:
+            checker = problem.checker
+        validator = CertifiedValidator(problem.robot, space, checker, min_clearance=min_clearance)
+        t = seg_bounds[k][0]
+        for p in pieces:
+            res = validator.validate(p)
+            calls += res.collision_calls
+            if not res.valid:
+                return _fail(f"segment {k}: {res.failure.reason.value} at t = {t + res.failure.t:.6g}: "
+                             f"{res.failure.message}", n, calls)
+            t += p.length
+    return CheckResult(True, f"valid: {len(groups)} segments, length {path.length:.6g}, "
+                             f"certified collision free" + (", constraints satisfied"
+                                                            if graph is not None or solver is not None else ""),
+                       len(groups), calls)

@@ -14,6 +14,9 @@ z, w; path parameters ``t`` are in the weighted distance of the configuration sp
       "q_init": [...], "q_goals": [[...]],
       "waypoints": [[...], ...],             # segment ends: path = straight segments between them
       "segments": [{"t0": 0.0, "t1": 0.42}, ...],
+                       # manipulation adds "transition", "state" (containing state),
+                       # "reversed" and "waypoints": [first, last] waypoint indices
+      "samples.states": [...],               # manipulation: state of each sample
       "length": 1.93,
       "samples": {"step": 0.01, "t": [...], "q": [[...], ...]},   # first and last included
       "stats": {"wall_time_s": ..., "cpu_time_s": ..., "iterations": ..., "nodes": ...,
@@ -43,7 +46,7 @@ from foliation.planners.result import PlanningResult
 from foliation.problems.atomic import write_text_atomic
 
 __all__ = ["PATH_SCHEMA", "layout_of", "path_document", "write_path_file", "read_path_file",
-           "path_from_document"]
+           "path_from_document", "segment_pieces"]
 
 PATH_SCHEMA = 1
 
@@ -61,8 +64,19 @@ def _fl(a) -> list[float]:
 def path_document(space: ConfigurationSpace, problem_name: str, result: PlanningResult | None,
                   path: GeoPath | None, q_init, q_goals: Sequence, sample_step: float = 0.01,
                   seed: int | None = None, problem_file: str | None = None,
-                  extra_stats: dict | None = None, roadmap: bool = False) -> dict[str, Any]:
-    """Build the path file document (see the module docstring)."""
+                  extra_stats: dict | None = None, roadmap: bool = False,
+                  labels: Sequence[dict] | None = None,
+                  segment_paths: Sequence[GeoPath] | None = None) -> dict[str, Any]:
+    """Build the path file document (see the module docstring).
+
+    ``segment_paths`` and ``labels``: for manipulation paths, the path of each segment (a
+    path vector of straight pieces, whose ends all become waypoints) and one dict per
+    segment (``transition``, ``state``, ``reversed``); ``path`` is then their concatenation.
+    """
+    if segment_paths is not None:
+        if labels is None or len(labels) != len(segment_paths):
+            raise ValueError("segment_paths needs one label per segment")
+        path = PathVector(space, list(segment_paths)) if segment_paths else None
     if not sample_step > 0:
         raise ValueError(f"sample step must be positive, got {sample_step}")
     doc: dict[str, Any] = {
@@ -71,20 +85,36 @@ def path_document(space: ConfigurationSpace, problem_name: str, result: Planning
         "q_init": _fl(q_init), "q_goals": [_fl(g) for g in q_goals],
     }
     waypoints, segments, ts, qs = [], [], [], []
+    states = []
     if path is not None:
-        pieces = path.paths if isinstance(path, PathVector) else [path]
+        top = list(segment_paths) if segment_paths is not None else (
+            path.paths if isinstance(path, PathVector) else [path])
         t = 0.0
-        waypoints.append(_fl(pieces[0].initial))
-        for p in pieces:
-            waypoints.append(_fl(p.end))
-            segments.append({"t0": t, "t1": t + p.length})
+        waypoints.append(_fl(top[0].initial))
+        for i, p in enumerate(top):
+            sub = p.paths if isinstance(p, PathVector) else [p]
+            w0 = len(waypoints) - 1
+            for piece in sub:
+                waypoints.append(_fl(piece.end))
+            seg = {"t0": t, "t1": t + p.length}
+            if labels is not None:
+                seg.update(labels[i])
+                seg["waypoints"] = [w0, len(waypoints) - 1]
+            segments.append(seg)
             t += p.length
         tt, qq = path.sample(sample_step)
         ts, qs = _fl(tt), [_fl(q) for q in qq]
+        if labels is not None:
+            ends = np.array([s["t1"] for s in segments])
+            for x in tt:
+                k = min(int(np.searchsorted(ends, x, side="left")), len(segments) - 1)
+                states.append(segments[k].get("state"))
     doc["waypoints"] = waypoints
     doc["segments"] = segments
     doc["length"] = float(path.length) if path is not None else None
     doc["samples"] = {"step": float(sample_step), "t": ts, "q": qs}
+    if labels is not None:
+        doc["samples"]["states"] = states
     stats: dict[str, Any] = {}
     if result is not None:
         s = result.stats
@@ -152,3 +182,33 @@ def path_from_document(space: ConfigurationSpace, doc: dict[str, Any], source: s
         except Exception as exc:  # noqa: BLE001 - reported with the file name
             raise PathFileError(f"{source}: {exc}") from None
     return PathVector(space, [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])])
+
+
+def segment_pieces(doc: dict[str, Any], path: PathVector, source: str = "path file"
+                   ) -> list[tuple[dict, list]]:
+    """Group the straight pieces of ``path`` by the file's segments.
+
+    Manipulation path files give each segment its waypoint range (``waypoints: [i0, i1]``);
+    otherwise each segment is one piece.
+    """
+    pieces = path.paths
+    out = []
+    segs = doc["segments"]
+    if all("waypoints" in s for s in segs):
+        expected = 0
+        for i, s in enumerate(segs):
+            try:
+                i0, i1 = (int(x) for x in s["waypoints"])
+            except (TypeError, ValueError):
+                raise PathFileError(f"{source}: segment {i}: waypoints must be [first, last]") from None
+            if i0 != expected or not i0 < i1 <= len(pieces):
+                raise PathFileError(f"{source}: segment {i}: waypoint range {[i0, i1]} does not "
+                                    f"continue the previous segment")
+            out.append((s, pieces[i0:i1]))
+            expected = i1
+        if expected != len(pieces):
+            raise PathFileError(f"{source}: segments cover {expected} of {len(pieces)} waypoint intervals")
+        return out
+    if len(segs) != len(pieces):
+        raise PathFileError(f"{source}: {len(segs)} segments listed for {len(pieces)} waypoint intervals")
+    return [(s, [p]) for s, p in zip(segs, pieces)]

@@ -53,7 +53,10 @@ __all__ = [
 SCHEMA_VERSION = 1
 
 _TOP_KEYS = ("schema", "name", "description", "models", "bounds", "weights", "initial", "goals",
-             "planner", "validation", "optimization", "package_dirs")
+             "planner", "validation", "optimization", "package_dirs", "constraints",
+             "path_constraints", "graph", "project_initial", "project_goals", "goal_state",
+             "solver")
+_SOLVER_KEYS = ("error_threshold", "max_iterations", "line_search")
 _MODEL_KEYS = ("name", "urdf", "srdf", "root_joint", "placement", "kind")
 _PLANNER_KEYS = ("name", "time_limit", "clock", "max_iterations", "max_extension",
                  "connect_neighbours")
@@ -126,6 +129,18 @@ class ProblemSpec:
     description: str = ""
     source: Path | None = None
     package_dirs: tuple[str, ...] = ()
+    constraints: Mapping[str, dict] = field(default_factory=dict)
+    path_constraints: tuple[str, ...] = ()
+    graph: dict | None = None
+    project_initial: str | None = None
+    project_goals: str | None = None
+    goal_state: str | None = None
+    solver: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def is_manipulation(self) -> bool:
+        """Whether the problem has a constraint graph (solved by the Manipulation RRT)."""
+        return self.graph is not None
 
     @property
     def base(self) -> Path:
@@ -137,13 +152,8 @@ class ProblemSpec:
         dirs = [str(self.base / d) for d in self.package_dirs]
         return CompositeRobot.build(self.models, package_dirs=dirs)
 
-    def build(self, validation: ValidationSettings | None = None) -> PlanningProblem:
-        """Load the models and make the :class:`PlanningProblem`.
-
-        Raises:
-            FoliationError: a model file is missing, a joint name or a configuration is
-                wrong; messages name the file and the key.
-        """
+    def build_space(self):
+        """Load the models; return ``(robot, space)`` with bounds and weights set."""
         where = Where(self.source)
         robot = self.build_robot()
         space = ConfigurationSpace(robot.model)
@@ -166,15 +176,77 @@ class ProblemSpec:
                         f"expected {ji.nv} positive weights, got {list(ws)}")
                 w[ji.v_slice] = ws
             space.set_weights(w)
+        return robot, space
+
+    def solver_options(self):
+        from foliation.solver import LineSearch, SolverOptions
+
+        kw = dict(self.solver)
+        if "line_search" in kw:
+            kw["line_search"] = LineSearch(kw["line_search"])
+        try:
+            return SolverOptions(**kw)
+        except (ValueError, TypeError) as exc:
+            raise (Where(self.source) / "solver").error(str(exc)) from None
+
+    def build(self, validation: ValidationSettings | None = None):
+        """Load the models and make the problem: a :class:`PlanningProblem`, or a
+        :class:`~foliation.manipulation.ManipulationProblem` when the file has a graph.
+
+        Raises:
+            FoliationError: a model file is missing, a joint name or a configuration is
+                wrong; messages name the file and the key.
+        """
+        from foliation.problems.constraints_spec import build_constraints, build_graph
+
+        where = Where(self.source)
+        robot, space = self.build_space()
+        v = validation or self.validation
+        constraints = build_constraints(space, self.constraints, where / "constraints")
         q_init = configuration_from(space, self.initial, where / "initial")
         q_goals = [configuration_from(space, g, where / "goals" / i) for i, g in enumerate(self.goals)]
+        if self.graph is not None:
+            from foliation.manipulation.planner import ManipulationProblem
+
+            graph = build_graph(robot, space, constraints, self.graph, where / "graph", v,
+                                self.solver_options())
+            q_init = _project(graph, q_init, self.project_initial, where / "project_initial")
+            q_goals = [_project(graph, g, self.project_goals, where / "project_goals") for g in q_goals]
+            try:
+                return ManipulationProblem(graph, q_init, q_goals, self.goal_state, name=self.name)
+            except FoliationError as exc:
+                raise where.error(str(exc)) from None
         checker = CollisionChecker(robot)
-        v = validation or self.validation
         if v.method == "certified":
             validator = CertifiedValidator(robot, space, checker, min_clearance=v.min_clearance)
         else:
             validator = DiscretizedValidator(space, checker, v.step)
+        if self.path_constraints:
+            from foliation.planners.constrained import constrained_problem
+
+            cs = []
+            for i, n in enumerate(self.path_constraints):
+                if n not in constraints:
+                    from foliation.errors import UnknownNameError
+                    raise (where / "path_constraints" / i).error(
+                        str(UnknownNameError("constraint", n, constraints)))
+                cs.append(constraints[n])
+            return constrained_problem(robot, space, checker, validator, q_init, q_goals, cs,
+                                       self.solver_options(), name=self.name)
         return PlanningProblem(robot, space, checker, validator, q_init, q_goals, name=self.name)
+
+
+def _project(graph, q, state, where: Where):
+    if state is None:
+        return q
+    try:
+        res = graph.project_onto_state(q, state)
+    except FoliationError as exc:
+        raise where.error(str(exc)) from None
+    if not res.success:
+        raise where.error(f"could not project the configuration onto state {state!r} "
+                          f"({res.status.value}, residual {res.residual:.3g})")
+    return res.q
 
 
 def configuration_from(space: ConfigurationSpace, value: Any, where: Where) -> np.ndarray:
@@ -269,7 +341,9 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
         raise (where / "models").error("expected a non-empty list of models")
     models = tuple(_parse_model(m, where / "models" / i, base) for i, m in enumerate(models_doc))
     goals_doc = doc["goals"]
-    if not isinstance(goals_doc, list) or not goals_doc:
+    if goals_doc == [] and doc.get("goal_state"):
+        pass
+    elif not isinstance(goals_doc, list) or not goals_doc:
         raise (where / "goals").error("expected a non-empty list of goal configurations")
     if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in goals_doc):
         raise (where / "goals").error("expected a list of configurations (a list of lists); "
@@ -281,8 +355,8 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
     w = where / "planner"
     check_keys(pd, w, _PLANNER_KEYS)
     pname = pd.get("name", "birrt")
-    if pname not in PLANNERS:
-        raise (w / "name").error(f"unknown planner {pname!r}; expected one of {', '.join(PLANNERS)}")
+    if pname not in PLANNERS and pname != "manipulation-rrt":
+        raise (w / "name").error(f"unknown planner {pname!r}; expected one of {', '.join([*PLANNERS, 'manipulation-rrt'])}")
     kw = {}
     for key in ("time_limit", "max_extension"):
         if key in pd:
@@ -320,7 +394,27 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
     pdirs = doc.get("package_dirs", []) or []
     if not isinstance(pdirs, list) or not all(isinstance(x, str) for x in pdirs):
         raise (where / "package_dirs").error("expected a list of folder paths")
+    from foliation.problems.constraints_spec import parse_constraints_doc, parse_graph_doc
+
+    constraints = parse_constraints_doc(doc.get("constraints", {}) or {}, where / "constraints")
+    pc = doc.get("path_constraints", []) or []
+    if not isinstance(pc, list) or not all(isinstance(x, str) for x in pc):
+        raise (where / "path_constraints").error("expected a list of constraint names")
+    graph = parse_graph_doc(doc["graph"], where / "graph") if doc.get("graph") is not None else None
+    if graph is not None and pc:
+        raise (where / "path_constraints").error("a problem with a graph puts its constraints in "
+                                                 "the graph (graph.constraints)")
+    for key in ("project_initial", "project_goals", "goal_state"):
+        if doc.get(key) is not None:
+            if graph is None:
+                raise (where / key).error("only a problem with a `graph` has states")
+            expect(doc[key], str, where / key, "a state name")
+    solver = doc.get("solver", {}) or {}
+    check_keys(solver, where / "solver", _SOLVER_KEYS)
     return ProblemSpec(
+        constraints=constraints, path_constraints=tuple(pc), graph=graph,
+        project_initial=doc.get("project_initial"), project_goals=doc.get("project_goals"),
+        goal_state=doc.get("goal_state"), solver=dict(solver),
         name=str(name), models=models, initial=initial, goals=goals,
         bounds=_parse_joint_lists(doc.get("bounds", {}) or {}, where / "bounds"),
         weights=_parse_joint_lists(doc.get("weights", {}) or {}, where / "weights"),
@@ -401,6 +495,17 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
     v = spec.validation
     doc["validation"] = {"method": v.method, "step": v.step, "min_clearance": v.min_clearance}
     doc["optimization"] = {"shortcut_iterations": spec.shortcut_iterations}
+    if spec.solver:
+        doc["solver"] = dict(spec.solver)
+    if spec.constraints:
+        doc["constraints"] = {k: dict(v) for k, v in spec.constraints.items()}
+    if spec.path_constraints:
+        doc["path_constraints"] = list(spec.path_constraints)
+    if spec.graph is not None:
+        doc["graph"] = spec.graph
+    for key in ("project_initial", "project_goals", "goal_state"):
+        if getattr(spec, key) is not None:
+            doc[key] = getattr(spec, key)
     return doc
 
 

@@ -1,0 +1,140 @@
+"""``foliation plot``: joint positions and velocities of a trajectory over time.
+
+One row per joint; left column positions with the joint bounds dashed, right column
+velocities with the velocity limits dashed. Segment boundaries are grey vertical lines,
+labelled with the segment's transition when it has one. Needs the ``plot`` extra
+(matplotlib); writes any format matplotlib knows from the file name (``.png``, ``.svg``,
+``.pdf``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from foliation.errors import FoliationError, MissingExtraError
+from foliation.optimization.trajectory import Trajectory, read_trajectory
+
+__all__ = ["plot_trajectory", "add_parser", "run"]
+
+_MAX_ROWS = 16  # beyond that, joints share rows
+
+
+class PlotError(FoliationError):
+    """The output file cannot be written."""
+
+
+def _joint_rows(traj: Trajectory) -> list[tuple[str, list[int], list[int]]]:
+    """(label, q indices, v indices) per row; quaternions and (cos, sin) are left out."""
+    rows = []
+    v_off = 0
+    for j in traj.layout:
+        q0, nq, nv = j["q_offset"], j["nq"], j["nv"]
+        kind = j.get("type")
+        if kind == "freeflyer":
+            qi = list(range(q0, q0 + 3))
+        elif kind == "planar":
+            qi = list(range(q0, q0 + 2))
+        elif kind in ("continuous", "spherical"):
+            qi = []
+        else:
+            qi = list(range(q0, q0 + nq))
+        rows.append((j["name"], qi, list(range(v_off, v_off + nv))))
+        v_off += nv
+    if len(rows) > _MAX_ROWS:  # merge consecutive joints
+        per = math.ceil(len(rows) / _MAX_ROWS)
+        merged = []
+        for k in range(0, len(rows), per):
+            grp = rows[k:k + per]
+            merged.append((", ".join(r[0] for r in grp), sum((r[1] for r in grp), []),
+                           sum((r[2] for r in grp), [])))
+        rows = merged
+    return rows
+
+
+def plot_trajectory(traj: Trajectory, output: str | Path, title: str | None = None, dpi: int = 100) -> None:
+    """Plot positions and velocities of ``traj`` to ``output`` (format from the suffix).
+
+    Raises:
+        MissingExtraError: matplotlib is not installed (extra ``plot``).
+        PlotError: the file cannot be written.
+    """
+    try:
+        import matplotlib
+        matplotlib.use("Agg", force=True)
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise MissingExtraError("matplotlib", "plot") from None
+    qn, vn = traj.names
+    rows = _joint_rows(traj)
+    fig, axes = plt.subplots(len(rows), 2, figsize=(11, 0.6 + 1.55 * len(rows)), sharex=True,
+                             squeeze=False)
+    t = traj.t
+    for r, (label, qi, vi) in enumerate(rows):
+        axp, axv = axes[r]
+        for ax, idx, data, names, lo, hi in (
+                (axp, qi, traj.q, qn, traj.position_lower, traj.position_upper),
+                (axv, vi, traj.v, vn,
+                 None if traj.velocity_limit is None else -traj.velocity_limit, traj.velocity_limit)):
+            span = []
+            for c, i in enumerate(idx):
+                color = f"C{c % 10}"
+                ax.plot(t, data[:, i], color=color, lw=1.2, label=names[i].rsplit("/", 1)[-1])
+                span += [float(np.min(data[:, i])), float(np.max(data[:, i]))]
+                for b in (lo, hi):
+                    if b is not None and math.isfinite(b[i]):
+                        ax.axhline(b[i], color=color, ls="--", lw=0.8, alpha=0.7)
+            if span:  # show bounds near the curves; far ones would flatten them
+                a, b = min(span), max(span)
+                pad = 0.15 * max(b - a, 1e-3)
+                near = 2 * (b - a) + 4 * pad
+                vals = [x for bnd in (lo, hi) if bnd is not None for x in (bnd[i] for i in idx)
+                        if math.isfinite(x) and a - near <= x <= b + near]
+                ax.set_ylim(min([a] + vals) - pad, max([b] + vals) + pad)
+            for g in traj.segments:
+                ax.axvline(g.t0, color="0.6", lw=0.8)
+            if traj.segments:
+                ax.axvline(traj.segments[-1].t1, color="0.6", lw=0.8)
+            ax.grid(alpha=0.3)
+            if len(idx) > 1:
+                ax.legend(fontsize=6, loc="upper right", ncol=min(len(idx), 4))
+        axp.set_ylabel(label.rsplit("/", 1)[-1] if len(rows) <= _MAX_ROWS else label, fontsize=8)
+    axes[0][0].set_title("position (rad, m)", fontsize=9)
+    axes[0][1].set_title("velocity (rad/s, m/s)", fontsize=9)
+    for g in traj.segments:
+        if g.transition:
+            axes[0][0].annotate(g.transition, xy=(g.t0, 1.0), xycoords=("data", "axes fraction"),
+                                fontsize=6, rotation=30, va="bottom")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    head = title or (f"{traj.problem}: " if traj.problem else "")
+    fig.suptitle(f"{head}{traj.duration:.2f} s, {len(traj.segments)} segments"
+                 + (f", {traj.method}" if traj.method else ""), fontsize=10)
+    fig.tight_layout()
+    out = Path(output)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=dpi)
+    except (OSError, ValueError) as exc:
+        raise PlotError(f"{out}: cannot write the plot: {exc}") from None
+    finally:
+        plt.close(fig)
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("plot", help="plot a trajectory file (needs the plot extra)")
+    p.add_argument("trajectory", help="trajectory file (.json or .csv) from `solve --trajectory`")
+    p.add_argument("--output", "-o", required=True, help="image to write (.png, .svg, .pdf)")
+    p.add_argument("--title", help="figure title")
+    p.add_argument("--dpi", type=int, default=100, help="resolution of raster images (default 100)")
+    return p
+
+
+def run(args) -> int:
+    traj = read_trajectory(args.trajectory)
+    plot_trajectory(traj, args.output, args.title, args.dpi)
+    print(f"{args.output}: {traj.duration:.3f} s, {len(traj.t)} samples")
+    return 0

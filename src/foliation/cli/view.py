@@ -1,0 +1,83 @@
+"""``foliation view``: serve the web viewer for a problem, optionally playing a path.
+
+``foliation view PROBLEM [--path FILE] [--port N] [--frame NAME] [--collision]`` starts a
+viser server on 127.0.0.1, prints its address on stdout and runs until Ctrl-C (exit 0).
+``--path`` takes a path file (``foliation solve -o``; its roadmap is shown when it was
+written with ``--roadmap``) or a trajectory file (``foliation solve --trajectory``,
+``.json`` or ``.csv``), played in real time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from foliation.errors import FoliationError, PathFileError
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("view", help="web viewer of a problem and a path (needs the viewer extra)")
+    p.add_argument("problem", help="problem file (YAML) or bundled example name")
+    p.add_argument("--path", help="path file or trajectory file to play")
+    p.add_argument("--port", type=int, default=8080, help="port on 127.0.0.1 (default 8080; "
+                   "the next free one if taken)")
+    p.add_argument("--frame", help="frame shown by the path trace and the roadmap "
+                   "(default: the last frame of the first robot)")
+    p.add_argument("--collision", action="store_true", help="start with collision geometry shown")
+    p.add_argument("--paused", action="store_true", help="do not start playing the path")
+    return p
+
+
+def _read_item(problem, file: str):
+    """A path-file document or a Trajectory, and the roadmap (nodes, edges) if any."""
+    from foliation.optimization.trajectory import TRAJECTORY_FORMAT, read_trajectory
+    from foliation.problems.pathfile import read_path_file
+
+    p = Path(file)
+    if p.suffix.lower() == ".csv":
+        return read_trajectory(p), None
+    try:
+        head = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise PathFileError(f"{p}: file not found") from None
+    except (OSError, json.JSONDecodeError) as exc:
+        raise PathFileError(f"{p}: not a readable JSON file: {exc}") from None
+    if isinstance(head, dict) and head.get("format") == TRAJECTORY_FORMAT:
+        return read_trajectory(p), None
+    doc = read_path_file(p)
+    if not doc.get("solved") or not doc["samples"].get("t"):
+        raise PathFileError(f"{p}: the path file holds no solution to play")
+    rm = doc.get("roadmap")
+    return doc, (rm["nodes"], rm.get("edges", [])) if rm else None
+
+
+def run(args) -> int:
+    from foliation.problems.problem import load_problem, resolve_problem
+    from foliation.viewer import Viewer
+
+    if not 0 < args.port < 65536:
+        raise FoliationError(f"--port must be in 1..65535, got {args.port}")
+    spec = load_problem(resolve_problem(args.problem))
+    problem = spec.build()
+    item, roadmap = (None, None) if args.path is None else _read_item(problem, args.path)
+    viewer = Viewer(problem.robot, problem.space, port=args.port, show_collision=args.collision,
+                    frame=args.frame)
+    try:
+        viewer.show(problem.q_init)
+        if item is not None:
+            viewer.play(item, start=not args.paused)
+        if roadmap is not None:
+            viewer.show_roadmap(*roadmap, visible=False)
+        print(f"foliation: viewer of {spec.name} at {viewer.url} (Ctrl-C to stop)", flush=True)
+        try:
+            viewer.wait()
+        except KeyboardInterrupt:
+            pass
+    finally:
+        viewer.close()
+    print("foliation: viewer stopped", file=sys.stderr)
+    return 0

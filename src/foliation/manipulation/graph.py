@@ -1,0 +1,450 @@
+"""The constraint graph: states are constraints, transitions are parameterizable
+constraints (lecture, *Constraint graph* and *Foliation*).
+
+* A **state** is a set of constraints with constant right-hand side (``grasp``: the ball
+  in the gripper; ``placement``: the ball on the ground). A configuration belongs to the
+  first state, in declared order, whose constraints it satisfies.
+* A **transition** goes from a state to a state, has a weight (for random selection), a
+  **containing state** (default: its source) and its own constraints, whose right-hand
+  sides are parameterizable (``placement/complement``: where the ball lies).
+
+  - Its **path constraints** are the graph-wide constraints, the containing state's and
+    its own, with the own right-hand sides frozen at the path's start: a path of the
+    transition stays in one **leaf** of the foliation.
+  - Its **target configuration** from ``q_near`` satisfies the destination state's
+    constraints, the containing state's, and its own with the right-hand side of
+    ``q_near``.
+
+* **Collision semantics**: along a transition, bodies rigidly linked by its path
+  constraints (a full relative pose, 6 rows, between the joints carrying them, possibly
+  split over several constraints such as placement and its complement) are not checked
+  against each other: a held ball against the gripper holding it, a resting ball against
+  the world. Every other pair is.
+
+The graph operations are public: :meth:`ConstraintGraph.project_onto_state`,
+:meth:`~ConstraintGraph.generate_target`, :meth:`~ConstraintGraph.transition_path`,
+:meth:`~ConstraintGraph.validate_transition_path`, :meth:`~ConstraintGraph.state_of`,
+:meth:`~ConstraintGraph.transitions_between`.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from foliation.collision.checker import CollisionChecker
+from foliation.configuration.space import ConfigurationSpace
+from foliation.constraints.explicit import ExplicitPose
+from foliation.constraints.functions import RelativeTransformation
+from foliation.constraints.implicit import ImplicitConstraint
+from foliation.errors import FoliationError, UnknownNameError
+from foliation.model.composite import CompositeRobot
+from foliation.paths.constrained import ConstrainedPath
+from foliation.paths.path import Path, StraightPath
+from foliation.paths.projectors import (
+    DichotomyProjector,
+    GlobalProjector,
+    PathProjectionResult,
+    ProgressiveProjector,
+)
+from foliation.solver.newton import ProjectionResult, Solver, SolverOptions
+from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
+from foliation.validation.validators import CertifiedValidator, DiscretizedValidator
+
+__all__ = ["State", "Transition", "ConstraintGraph", "GraphError", "StateMembershipError",
+           "TransitionPathResult", "PROJECTORS"]
+
+log = logging.getLogger(__name__)
+
+Constraint = ImplicitConstraint | ExplicitPose
+
+PROJECTORS = {"progressive": ProgressiveProjector, "dichotomy": DichotomyProjector,
+              "global": GlobalProjector}
+
+
+class GraphError(FoliationError, ValueError):
+    """The constraint graph is malformed (unknown state, duplicate name, ...)."""
+
+
+class StateMembershipError(FoliationError, ValueError):
+    """A configuration belongs to no state; the message names the closest one."""
+
+
+@dataclass(eq=False)
+class State:
+    """A state of the constraint graph.
+
+    Attributes:
+        name: unique name.
+        constraints: constraints with constant right-hand side (implicit or explicit).
+        waypoint: a waypoint state (intermediate state of a transition chain) is skipped
+            by state membership.
+    """
+
+    name: str
+    constraints: tuple[Constraint, ...] = ()
+    waypoint: bool = False
+
+    def __repr__(self) -> str:
+        return f"State({self.name!r})"
+
+
+@dataclass(eq=False)
+class Transition:
+    """A transition (edge) of the constraint graph.
+
+    Attributes:
+        name: unique name.
+        source, target: states.
+        containing: the state whose constraints hold along the transition's paths.
+        weight: relative probability of being selected among the source's transitions.
+        constraints: the transition's own constraints (parameterizable right-hand side).
+        stats: counters filled by the planner (see :class:`TransitionStats`).
+    """
+
+    name: str
+    source: State
+    target: State
+    containing: State
+    weight: float = 1.0
+    constraints: tuple[Constraint, ...] = ()
+    stats: TransitionStats = field(default_factory=lambda: TransitionStats())
+
+    def __repr__(self) -> str:
+        return f"Transition({self.name!r}: {self.source.name} -> {self.target.name})"
+
+
+@dataclass
+class TransitionStats:
+    """How often a transition was tried by the planner, and why it failed."""
+
+    chosen: int = 0
+    success: int = 0
+    target_projection: int = 0
+    path_projection: int = 0
+    collision: int = 0
+
+    def as_dict(self) -> dict:
+        return {"chosen": self.chosen, "success": self.success,
+                "failures": {"target_projection": self.target_projection,
+                             "path_projection": self.path_projection,
+                             "collision": self.collision}}
+
+
+@dataclass(frozen=True)
+class TransitionPathResult:
+    """Result of :meth:`ConstraintGraph.validate_transition_path`.
+
+    Attributes:
+        valid: the whole path projects continuously and is collision free.
+        path: the projected path up to the first failure (the valid prefix).
+        failure: the first failure (``PROJECTION``, ``COLLISION``...), or ``None``.
+        projected: whether the projection covered the whole path.
+    """
+
+    valid: bool
+    path: Path
+    failure: ValidationFailure | None
+    projected: bool
+
+
+def _split(constraints: Sequence[Constraint]):
+    imp = [c for c in constraints if isinstance(c, ImplicitConstraint)]
+    exp = [c for c in constraints if isinstance(c, ExplicitPose)]
+    return imp, exp
+
+
+class _Solvers:
+    """The solvers of a transition (path and target), made once."""
+
+    def __init__(self, path: Solver, target: Solver, projector, checker: CollisionChecker,
+                 validator):
+        self.path = path
+        self.target = target
+        self.projector = projector
+        self.checker = checker
+        self.validator = validator
+
+
+class ConstraintGraph:
+    """States, transitions and the solvers that go with them.
+
+    Args:
+        robot: the composite robot.
+        space: its configuration space.
+        solver_options: Newton options for every projection.
+        projector: ``progressive``, ``dichotomy`` or ``global`` path projector.
+        projector_step: step of the path projector (path parameter).
+        validation: ``certified`` or ``discretized``.
+        validation_step: step of discretized validation.
+        membership_tolerance: a configuration satisfies a constraint when its worst
+            residual row is below this.
+
+    Add states and transitions, then call :meth:`finalize` (the planner does) before
+    projecting. Not thread-safe.
+    """
+
+    def __init__(self, robot: CompositeRobot, space: ConfigurationSpace,
+                 solver_options: SolverOptions | None = None, projector: str = "progressive",
+                 projector_step: float = 0.1, validation: str = "certified",
+                 validation_step: float = 0.05, membership_tolerance: float = 1e-3,
+                 min_clearance: float = 1e-4):
+        if projector not in PROJECTORS:
+            raise UnknownNameError("path projector", projector, PROJECTORS)
+        if validation not in ("certified", "discretized"):
+            raise GraphError(f"validation must be certified or discretized, got {validation!r}")
+        self.robot = robot
+        self.space = space
+        self.solver_options = solver_options or SolverOptions()
+        self.projector_name = projector
+        self.projector_step = float(projector_step)
+        self.validation = validation
+        self.validation_step = float(validation_step)
+        self.membership_tolerance = float(membership_tolerance)
+        self.min_clearance = float(min_clearance)
+        self.states: list[State] = []
+        self.transitions: list[Transition] = []
+        self.global_constraints: list[Constraint] = []
+        self._state_by_name: dict[str, State] = {}
+        self._tr_by_name: dict[str, Transition] = {}
+        self._state_solvers: dict[str, Solver] = {}
+        self._tr_solvers: dict[str, _Solvers] = {}
+        self._finalized = False
+
+    # -- building -------------------------------------------------------------------------
+    def add_state(self, name: str, constraints: Sequence[Constraint] = (), waypoint: bool = False) -> State:
+        """Add a state (membership is tested in the order states are added)."""
+        if name in self._state_by_name:
+            raise GraphError(f"state {name!r} already exists")
+        for c in constraints:
+            if isinstance(c, ImplicitConstraint) and not c.constant_rhs:
+                raise GraphError(f"state {name!r}: constraint {c.name!r} has a parameterizable "
+                                 "right-hand side; state constraints are constant")
+        s = State(name, tuple(constraints), waypoint)
+        self.states.append(s)
+        self._state_by_name[name] = s
+        self._finalized = False
+        return s
+
+    def add_transition(self, name: str, source: str, target: str, containing: str | None = None,
+                       weight: float = 1.0, constraints: Sequence[Constraint] = ()) -> Transition:
+        """Add a transition between two existing states (containing: default the source)."""
+        if name in self._tr_by_name:
+            raise GraphError(f"transition {name!r} already exists")
+        if not weight >= 0:
+            raise GraphError(f"transition {name!r}: weight must be >= 0, got {weight}")
+        t = Transition(name, self.state(source), self.state(target),
+                       self.state(containing if containing is not None else source), float(weight),
+                       tuple(constraints))
+        self.transitions.append(t)
+        self._tr_by_name[name] = t
+        self._finalized = False
+        return t
+
+    def add_global_constraint(self, constraint: Constraint) -> None:
+        """A constraint that holds in every state and along every transition."""
+        self.global_constraints.append(constraint)
+        self._finalized = False
+
+    def state(self, name: str) -> State:
+        try:
+            return self._state_by_name[name]
+        except KeyError:
+            raise UnknownNameError("state", name, self._state_by_name) from None
+
+    def transition(self, name: str) -> Transition:
+        try:
+            return self._tr_by_name[name]
+        except KeyError:
+            raise UnknownNameError("transition", name, self._tr_by_name) from None
+
+    def outgoing(self, state: State) -> list[Transition]:
+        """Transitions leaving ``state``, in declared order."""
+        return [t for t in self.transitions if t.source is state]
+
+    def transitions_between(self, a: State, b: State) -> list[Transition]:
+        """Transitions from ``a`` to ``b``."""
+        return [t for t in self.transitions if t.source is a and t.target is b]
+
+    # -- solvers --------------------------------------------------------------------------
+    def _solver(self, constraints: Sequence[Constraint]) -> Solver:
+        seen, uniq = set(), []
+        for c in constraints:
+            if id(c) not in seen:
+                seen.add(id(c))
+                uniq.append(c)
+        imp, exp = _split(uniq)
+        return Solver(self.space, imp, explicit=exp, options=self.solver_options)
+
+    def finalize(self) -> None:
+        """Build the solvers, projectors and per-transition collision checkers."""
+        if self._finalized:
+            return
+        if not self.states:
+            raise GraphError("the constraint graph has no state")
+        g = list(self.global_constraints)
+        self._state_solvers = {s.name: self._solver(g + list(s.constraints)) for s in self.states}
+        self._tr_solvers = {}
+        proj_cls = PROJECTORS[self.projector_name]
+        for t in self.transitions:
+            path_c = g + list(t.containing.constraints) + list(t.constraints)
+            target_c = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
+            path = self._solver(path_c)
+            target = self._solver(target_c)
+            checker = CollisionChecker(self.robot, self._active_pairs(path_c))
+            if self.validation == "certified":
+                validator = CertifiedValidator(self.robot, self.space, checker,
+                                               min_clearance=self.min_clearance)
+            else:
+                validator = DiscretizedValidator(self.space, checker, self.validation_step)
+            self._tr_solvers[t.name] = _Solvers(path, target, proj_cls(path, self.projector_step),
+                                                checker, validator)
+        self._finalized = True
+
+    def _active_pairs(self, constraints: Sequence[Constraint]) -> np.ndarray:
+        """Pairs to check along paths with these constraints: all but rigidly linked ones."""
+        model = self.robot.model
+        masks: dict[tuple[int, int], np.ndarray] = {}
+
+        def joint_of_frame(fid):
+            return 0 if fid is None else int(model.frames[fid].parentJoint)
+
+        for c in constraints:
+            if isinstance(c, ExplicitPose):
+                key = tuple(sorted((c.joint.id, joint_of_frame(c._fid))))
+                masks[key] = np.ones(6, dtype=bool)
+            elif isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation):
+                f = c.function
+                if c._has_inequality:
+                    continue
+                key = tuple(sorted((joint_of_frame(f._f1), joint_of_frame(f._f2))))
+                masks[key] = masks.get(key, np.zeros(6, dtype=bool)) | f.mask
+        linked = {k for k, m in masks.items() if m.all() and k[0] != k[1]}
+        active = np.ones(len(self.robot.collision_pairs), dtype=bool)
+        if not linked:
+            return active
+        for i, p in enumerate(self.robot.collision_pairs):
+            if tuple(sorted((p.first_joint, p.second_joint))) in linked:
+                active[i] = False
+        return active
+
+    def state_solver(self, state: State | str) -> Solver:
+        self.finalize()
+        return self._state_solvers[state.name if isinstance(state, State) else state]
+
+    def path_solver(self, transition: Transition | str) -> Solver:
+        self.finalize()
+        return self._tr(transition).path
+
+    def target_solver(self, transition: Transition | str) -> Solver:
+        self.finalize()
+        return self._tr(transition).target
+
+    def collision_checker(self, transition: Transition | str) -> CollisionChecker:
+        self.finalize()
+        return self._tr(transition).checker
+
+    def _tr(self, transition) -> _Solvers:
+        name = transition.name if isinstance(transition, Transition) else transition
+        if name not in self._tr_solvers:
+            raise UnknownNameError("transition", name, self._tr_solvers)
+        return self._tr_solvers[name]
+
+    # -- membership -----------------------------------------------------------------------
+    def _residual(self, state: State, q: np.ndarray) -> float:
+        err = 0.0
+        for c in list(self.global_constraints) + list(state.constraints):
+            err = max(err, float(c.error(q)))
+        return err
+
+    def state_of(self, q: np.ndarray) -> State:
+        """The first (non-waypoint) state whose constraints ``q`` satisfies.
+
+        Raises:
+            StateMembershipError: ``q`` is in no state; names the closest and its residual.
+        """
+        best, best_err = None, np.inf
+        for s in self.states:
+            if s.waypoint:
+                continue
+            e = self._residual(s, q)
+            if e <= self.membership_tolerance:
+                return s
+            if e < best_err:
+                best, best_err = s, e
+        raise StateMembershipError(
+            f"configuration is in no state; closest is {best.name!r} with residual {best_err:.3g} "
+            f"(tolerance {self.membership_tolerance:g})" if best else "the graph has no state")
+
+    def in_state(self, q: np.ndarray, state: State) -> bool:
+        return self._residual(state, q) <= self.membership_tolerance
+
+    # -- operations -----------------------------------------------------------------------
+    def project_onto_state(self, q: np.ndarray, state: State | str) -> ProjectionResult:
+        """Project ``q`` onto a state's constraints (Newton from ``q``)."""
+        st = self.state(state) if isinstance(state, str) else state
+        return self.state_solver(st).solve(q)
+
+    def leaf_rhs(self, transition: Transition | str, q: np.ndarray) -> np.ndarray:
+        """Right-hand side of the transition's path constraints through ``q`` (its leaf)."""
+        return self.path_solver(transition).rhs_from_configuration(q)
+
+    def generate_target(self, transition: Transition | str, q_near: np.ndarray,
+                        q_rand: np.ndarray) -> ProjectionResult:
+        """A configuration of the transition's target state on ``q_near``'s leaf, near
+        ``q_rand`` (Newton from ``q_rand``)."""
+        tr = self._tr(transition) if self._finalized else (self.finalize() or self._tr(transition))
+        rhs = tr.target.rhs_from_configuration(q_near)
+        return tr.target.solve(q_rand, rhs)
+
+    def same_leaf(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray,
+                  tol: float | None = None) -> bool:
+        """Whether ``q0`` and ``q1`` lie on the same leaf of the transition: both satisfy
+        its path constraints with the right-hand side through ``q0``."""
+        s = self.path_solver(transition)
+        tol = s.options.error_threshold if tol is None else tol
+        r0 = s.rhs_from_configuration(q0)
+        return s.error(q0, r0) <= tol and s.error(q1, r0) <= tol
+
+    def transition_path(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray
+                        ) -> PathProjectionResult:
+        """Project the straight path ``q0 -> q1`` onto the transition's leaf through ``q0``.
+
+        The result carries the continuous prefix (a :class:`ConstrainedPath` with checked
+        knots) and whether it is complete.
+        """
+        self.finalize()
+        tr = self._tr(transition)
+        inner = StraightPath(self.space, q0, q1)
+        return tr.projector.project(inner, tr.path.rhs_from_configuration(q0))
+
+    def validate_transition_path(self, transition: Transition | str, q0: np.ndarray,
+                                 q1: np.ndarray) -> TransitionPathResult:
+        """Project, then check collisions with the transition's collision semantics.
+
+        Returns the valid prefix: the part that projects continuously and is collision free.
+        """
+        self.finalize()
+        tr = self._tr(transition)
+        proj = self.transition_path(transition, q0, q1)
+        if proj.path is None:
+            f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
+                                  f"the start is not on the transition's constraints ({proj.status.value})")
+            return TransitionPathResult(False, StraightPath(self.space, q0, q0), f, False)
+        res: PathValidationResult = tr.validator.validate(proj.path)
+        if not res.valid:
+            return TransitionPathResult(False, res.prefix, res.failure, proj.complete)
+        if not proj.complete:
+            end = proj.path.end
+            f = ValidationFailure(FailureReason.PROJECTION, proj.path.length, end, None,
+                                  f"path projection stopped ({proj.status.value})")
+            return TransitionPathResult(False, proj.path, f, False)
+        return TransitionPathResult(True, proj.path, None, True)
+
+    def reset_stats(self) -> None:
+        for t in self.transitions:
+            t.stats = TransitionStats()
+

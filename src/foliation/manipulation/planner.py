@@ -1,0 +1,351 @@
+"""The Manipulation RRT (lecture, *Manipulation RRT*).
+
+Each iteration:
+
+1. shoot a random configuration ``q_rand``;
+2. for each connected component, take the node nearest to ``q_rand``, select an outgoing
+   transition of its state at random by weight, generate a target configuration
+   (``q_rand`` projected onto the target state, on ``q_near``'s leaf), and extend along the
+   transition: project the straight path ``q_near -> q_proj`` on the leaf and keep the
+   largest prefix that projects continuously and is collision free; insert the new node
+   and the edge;
+3. connect each new node to the other components: its few nearest nodes there, through any
+   transition between their states whose leaf both share.
+
+It stops when the initial configuration and a goal are in one component, and returns a
+path vector whose segments carry their transition names.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from foliation.manipulation.graph import ConstraintGraph, State, StateMembershipError, Transition
+from foliation.paths.path import PathVector
+from foliation.planners.result import Budget, PlannerOptions, PlanningStats, Progress, Status
+from foliation.planners.roadmap import Edge, Roadmap
+from foliation.validation.result import FailureReason
+from foliation.validation.validators import validate_configuration
+from foliation.errors import PlanningError
+
+__all__ = ["ManipulationProblem", "ManipulationRRT", "ManipulationResult"]
+
+log = logging.getLogger(__name__)
+
+_MIN_EXTENSION = 1e-6
+
+
+class ManipulationProblem:
+    """A manipulation planning query on a constraint graph.
+
+    Args:
+        graph: the constraint graph (its robot and space are the problem's).
+        q_init: initial configuration (must belong to a state).
+        q_goals: goal configurations.
+        goal_state: alternatively (or in addition), a state every configuration of which
+            is a goal: the planner generates goal configurations by projecting samples
+            onto it.
+        name: for reports.
+    """
+
+    def __init__(self, graph: ConstraintGraph, q_init: np.ndarray, q_goals: Sequence[np.ndarray] = (),
+                 goal_state: str | None = None, name: str = "problem"):
+        self.graph = graph
+        self.robot = graph.robot
+        self.space = graph.space
+        self.name = name
+        self.q_init = self.space.check(q_init, "initial configuration")
+        self.q_goals = [self.space.check(g, f"goal configuration {i}") for i, g in enumerate(q_goals)]
+        self.goal_state = graph.state(goal_state) if goal_state is not None else None
+        if not self.q_goals and self.goal_state is None:
+            raise PlanningError("a manipulation problem needs goal configurations or a goal state")
+
+    def check_queries(self) -> None:
+        """Raise :class:`PlanningError` if the start or a goal is in no state, out of
+        bounds or in collision (with the collision semantics of its state's loops)."""
+        g = self.graph
+        g.finalize()
+        for what, q in [("initial configuration", self.q_init)] + [
+                (f"goal configuration {i}", x) for i, x in enumerate(self.q_goals)]:
+            try:
+                s = g.state_of(q)
+            except StateMembershipError as exc:
+                raise PlanningError(f"{what}: {exc}") from None
+            f = validate_configuration(self.space, self._checker_for(s), q)
+            if f is not None:
+                raise PlanningError(f"{what} is invalid: {f.message}")
+
+    def _checker_for(self, state: State):
+        """Collision checker of a loop transition of ``state`` (its collision semantics),
+        else of any transition contained in it, else all pairs."""
+        g = self.graph
+        cands = [t for t in g.transitions if t.source is state and t.target is state] or \
+                [t for t in g.transitions if t.containing is state] or g.transitions
+        if cands:
+            return g.collision_checker(cands[0])
+        from foliation.collision.checker import CollisionChecker
+        return CollisionChecker(self.robot)
+
+
+@dataclass(frozen=True)
+class ManipulationResult:
+    """Outcome of a Manipulation RRT run.
+
+    Attributes:
+        status: how the run ended.
+        path: the solution (``None`` unless solved); one piece per roadmap edge.
+        edges: the edges travelled, oriented, with their transition name as label.
+        transitions: the transition of each piece (``None`` for none).
+        states: the containing state name of each piece.
+        roadmap: the roadmap.
+        stats: times and counts.
+        transition_stats: per transition: chosen, successes, failures by reason.
+    """
+
+    status: Status
+    path: PathVector | None
+    edges: list[Edge] | None
+    roadmap: Roadmap
+    stats: PlanningStats
+    transition_stats: dict
+    goal_index: int | None = None
+
+    @property
+    def solved(self) -> bool:
+        return self.status is Status.SOLVED
+
+    @property
+    def transitions(self) -> list[str | None]:
+        return [e.label for e in self.edges] if self.edges else []
+
+
+class ManipulationRRT:
+    """Manipulation RRT on a constraint graph.
+
+    Args:
+        problem: the manipulation problem.
+        options: budget (time, iterations) and ``connect_neighbours`` (nearest nodes of
+            each other component tried when connecting; default 3 here if left at 1).
+        progress: progress callback.
+    """
+
+    name = "manipulation-rrt"
+
+    def __init__(self, problem: ManipulationProblem, options: PlannerOptions | None = None,
+                 progress: Callable[[Progress], None] | None = None):
+        self.problem = problem
+        self.graph = problem.graph
+        self.options = options or PlannerOptions()
+        self.k_connect = max(self.options.connect_neighbours, 3)
+        self.progress = progress
+        self.roadmap = Roadmap(problem.space)
+
+    # -- main loop ------------------------------------------------------------------------
+    def solve(self, rng: np.random.Generator) -> ManipulationResult:
+        pb, g = self.problem, self.graph
+        g.finalize()
+        g.reset_stats()
+        pb.check_queries()
+        checkers = {id(t): g.collision_checker(t) for t in g.transitions}
+        calls0 = sum(c.calls for c in checkers.values())
+        budget = Budget(self.options)
+        rm = self.roadmap
+        self.init_node = self._add(pb.q_init)
+        self.goal_nodes = [self._add(q) for q in pb.q_goals]
+        goal = self._reached()
+        if goal is None:
+            for gn in self.goal_nodes:
+                self._connect_pair(self.init_node, gn)
+            goal = self._reached()
+        status = None
+        while goal is None:
+            status = budget.exhausted()
+            if status is not None:
+                break
+            budget.iterations += 1
+            self.iterate(rng)
+            goal = self._reached()
+            if self.progress is not None and budget.iterations % self.options.progress_every == 0:
+                self.progress(Progress(budget.iterations, len(rm), rm.n_components, budget.elapsed()))
+        wall, cpu = budget.times()
+        calls = sum(c.calls for c in checkers.values()) - calls0
+        stats = PlanningStats(wall, cpu, budget.iterations, len(rm), calls, rm.n_components)
+        tstats = {t.name: t.stats.as_dict() for t in g.transitions}
+        if goal is None:
+            return ManipulationResult(status, None, None, rm, stats, tstats)
+        target = self.goal_nodes[goal]
+        edges = rm.path_edges(self.init_node, target)
+        path = PathVector(pb.space, [e.path for e in edges])
+        return ManipulationResult(Status.SOLVED, path, edges, rm, stats, tstats, goal)
+
+    def _add(self, q: np.ndarray) -> int:
+        return self.roadmap.add_node(q, tag=self.graph.state_of(q).name)
+
+    def _reached(self) -> int | None:
+        rm = self.roadmap
+        for i, gn in enumerate(self.goal_nodes):
+            if rm.connected(self.init_node, gn):
+                return i
+        return None
+
+    def iterate(self, rng: np.random.Generator) -> None:
+        """One iteration: extend every component towards a random configuration, then
+        connect the new nodes to the other components."""
+        pb, g, rm = self.problem, self.graph, self.roadmap
+        q_rand = pb.space.random(rng)
+        if pb.goal_state is not None and rng.random() < 0.05:
+            self._sample_goal(rng)
+        new_nodes = []
+        for cc in rm.components():
+            near = rm.nearest(q_rand, component=cc[0])[0]
+            new = self.extend(near, q_rand, rng)
+            if new is not None:
+                new_nodes.append(new)
+        for n in new_nodes:
+            self.connect(n)
+
+    def select_transition(self, state: State, rng: np.random.Generator) -> Transition | None:
+        """An outgoing transition of ``state``, drawn by weight (``None`` if none)."""
+        out = [t for t in self.graph.outgoing(state) if t.weight > 0]
+        if not out:
+            return None
+        w = np.array([t.weight for t in out])
+        return out[int(rng.choice(len(out), p=w / w.sum()))]
+
+    def extend(self, near: int, q_rand: np.ndarray, rng: np.random.Generator) -> int | None:
+        """Extend node ``near`` towards ``q_rand`` along a transition; the new node or None."""
+        g, rm = self.graph, self.roadmap
+        q_near = rm.configuration(near)
+        t = self.select_transition(g.state(rm.tag(near)), rng)
+        if t is None:
+            return None
+        t.stats.chosen += 1
+        target = g.generate_target(t, q_near, q_rand)
+        if not target.success:
+            t.stats.target_projection += 1
+            return None
+        res = g.validate_transition_path(t, q_near, target.q)
+        if res.failure is not None:
+            if res.failure.reason is FailureReason.PROJECTION:
+                t.stats.path_projection += 1
+            else:
+                t.stats.collision += 1
+        else:
+            t.stats.success += 1
+        if res.path.length <= _MIN_EXTENSION:
+            return None
+        q_new = res.path.end
+        try:
+            new = self._add(q_new)
+        except StateMembershipError:
+            log.debug("extension along %s ended in no state; dropped", t.name)
+            return None
+        rm.add_edge(near, new, res.path, t.name)
+        return new
+
+    def connect(self, node: int) -> None:
+        """Try to join ``node`` to the nearest nodes of every other component."""
+        rm = self.roadmap
+        q = rm.configuration(node)
+        for cc in rm.components():
+            if rm.connected(cc[0], node):
+                continue
+            for other in rm.nearest(q, component=cc[0], k=self.k_connect):
+                if self._connect_pair(node, other):
+                    break
+
+    def _connect_pair(self, a: int, b: int) -> bool:
+        """Add an edge a -> b through a transition whose leaf both share, if valid."""
+        g, rm = self.graph, self.roadmap
+        qa, qb = rm.configuration(a), rm.configuration(b)
+        sa, sb = g.state(rm.tag(a)), g.state(rm.tag(b))
+        for src, dst, qs, qd, forward in ((sa, sb, qa, qb, True), (sb, sa, qb, qa, False)):
+            for t in g.transitions_between(src, dst):
+                if not g.same_leaf(t, qs, qd):
+                    continue
+                res = g.validate_transition_path(t, qs, qd)
+                if res.valid:
+                    if forward:
+                        rm.add_edge(a, b, res.path, t.name)
+                    else:
+                        rm.add_edge(b, a, res.path, t.name)
+                    return True
+        return False
+
+    def _sample_goal(self, rng) -> None:
+        """Project a random configuration onto the goal state and add it as a goal."""
+        g, pb = self.graph, self.problem
+        res = g.project_onto_state(pb.space.random(rng), pb.goal_state)
+        if res.success and g.in_state(res.q, pb.goal_state):
+            f = validate_configuration(pb.space, pb._checker_for(pb.goal_state), res.q)
+            if f is None:
+                self.goal_nodes.append(self._add(res.q))
+
+
+@dataclass(frozen=True)
+class SolutionSegment:
+    """One roadmap edge of a solution, as certified straight pieces.
+
+    Attributes:
+        path: straight pieces through the projected configurations (a ``PathVector``).
+        transition: transition name.
+        state: containing state of the transition.
+        reversed: whether the edge is travelled backwards (its leaf is the same).
+    """
+
+    path: PathVector
+    transition: str | None
+    state: str | None
+    reversed: bool
+
+
+def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
+                      knot_step: float = 0.01) -> list[SolutionSegment]:
+    """The solution of a run as straight pieces between projected configurations.
+
+    Each edge's constrained path is re-projected every ``knot_step`` of parameter and the
+    straight pieces between those configurations are validated again with the
+    transition's collision semantics; if that fails, the edge's own (coarser, already
+    validated) interpolation points are kept. The straight pieces are what is certified
+    collision free; they satisfy the path constraints at their ends and, in between, up
+    to a second-order error in ``knot_step``.
+    """
+    from foliation.paths.constrained import ConstrainedPath
+    from foliation.paths.path import StraightPath
+
+    space = graph.space
+    out = []
+    for e in result.edges or []:
+        t = graph.transition(e.label) if e.label else None
+
+        def straight(qs):
+            return PathVector(space, [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])
+                                      if space.distance(a, b) > 0] or [StraightPath(space, qs[0], qs[-1])])
+
+        pieces = e.path.paths if isinstance(e.path, PathVector) else [e.path]
+        coarse, fine = [], []
+        for p in pieces:
+            if isinstance(p, ConstrainedPath):
+                _, qk = p.knots()
+                L = p.length
+                n = max(int(np.ceil(L / knot_step)), 1)
+                qf = [p(L * i / n) for i in range(n + 1)]
+                qf[0], qf[-1] = qk[0], qk[-1]
+            else:
+                qk = [p.initial, p.end]
+                qf = qk
+            coarse.extend(qk if not coarse else qk[1:])
+            fine.extend(qf if not fine else qf[1:])
+        path = straight(fine)
+        if t is not None:
+            v = graph._tr(t).validator
+            if not v.validate(path).valid:
+                log.debug("refined path of %s not valid; keeping its interpolation points", t.name)
+                path = straight(coarse)
+        rev = bool(t is not None and graph.state(result.roadmap.tag(e.start)) is not t.source)
+        out.append(SolutionSegment(path, e.label, t.containing.name if t else None, rev))
+    return out

@@ -1,0 +1,744 @@
+"""Time parameterization: a timed trajectory that follows a validated path exactly.
+
+A planned path ``p(s)``, ``s`` in ``[0, L]`` (the weighted distance of the configuration
+space), says *where* to go; a trajectory says *when*: ``q(t) = p(s(t))``. The path itself
+is retimed, never replaced by a spline through its waypoints, so every configuration of
+the trajectory is one that path validation accepted.
+
+For each segment of the path (each piece of a :class:`~foliation.paths.path.PathVector`)
+:func:`retime` finds a time-optimal ``s(t)`` that starts and ends at rest (so that grasps
+and releases happen with the robot standing still) under box limits on the tangent
+velocity ``v = p'(s) s'`` and acceleration ``a = p'(s) s'' + p''(s) s'^2``::
+
+    |v_i(t)| <= v_max_i,     |a_i(t)| <= a_max_i     for every tangent coordinate i
+
+``p'(s)`` and ``p''(s)`` are tangent vectors (shape ``(nv,)``) obtained from the space's
+``difference`` over a small ``ds``, so rotations of free-flyers are handled on the
+manifold. Two methods:
+
+* ``toppra`` (extra ``trajectory``): TOPP-RA with the path parameter as toppra's path
+  variable, on a grid of ``grid_step``; time between grid points at constant ``s''``.
+* ``trapezoid`` (no dependency): a trapezoidal ``s'(t)`` profile per segment, its cruise
+  speed and acceleration set by the most limiting coordinate over the segment. On a
+  straight segment ``p'`` is constant and ``p''`` zero, so this is exactly time optimal;
+  on curved segments it is conservative.
+
+``auto`` uses toppra when it is installed, else the trapezoid. Each segment's duration is
+rounded up to a multiple of ``dt`` (slowing it down by less than ``dt``, which keeps the
+limits), so segment boundaries fall on samples and samples are exactly ``dt`` apart.
+
+Velocity limits come from the URDF (``model.velocityLimit``, one per tangent coordinate);
+coordinates without a finite positive limit (free-flyer objects, unlimited joints) take
+``default_linear_velocity`` (m/s) or ``default_angular_velocity`` (rad/s). Acceleration
+limits default to ``acceleration_scale`` times the velocity limits (per second).
+
+Files: :func:`write_trajectory` writes JSON (``.json``, the complete format, see
+:func:`trajectory_document`) or CSV (``.csv``: header ``t``, ``q:NAME...``, ``v:NAME...``,
+``a:NAME...``); :func:`read_trajectory` reads both back.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import math
+import os
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+from typing import Any
+
+import numpy as np
+
+from foliation.configuration.space import ConfigurationSpace
+from foliation.errors import MissingExtraError, PathFileError
+from foliation.paths.path import Path, PathVector
+
+__all__ = [
+    "TRAJECTORY_SCHEMA", "TRAJECTORY_FORMAT", "RETIMING_METHODS", "RetimingOptions",
+    "TrajectorySegment", "Trajectory", "velocity_limits", "acceleration_limits", "retime",
+    "coordinate_names", "trajectory_document", "trajectory_from_document", "trajectory_csv",
+    "trajectory_from_csv", "write_trajectory", "read_trajectory", "toppra_available",
+]
+
+log = logging.getLogger(__name__)
+
+TRAJECTORY_SCHEMA = 1
+TRAJECTORY_FORMAT = "foliation-trajectory"
+RETIMING_METHODS = ("auto", "toppra", "trapezoid")
+
+_BIG = 1e300  # pinocchio marks "no limit" with DBL_MAX
+
+
+@dataclass(frozen=True)
+class RetimingOptions:
+    """Options of :func:`retime`.
+
+    Attributes:
+        dt: sampling period of the output (s).
+        method: ``auto`` (toppra if installed, else trapezoid), ``toppra`` or ``trapezoid``.
+        velocity_limits: tangent velocity limits, shape ``(nv,)`` (rad/s, m/s); ``None``:
+            the model's ``velocityLimit`` with the defaults below where it has none.
+        acceleration_limits: tangent acceleration limits, shape ``(nv,)`` (rad/s^2,
+            m/s^2); ``None``: ``acceleration_scale`` times the velocity limits.
+        velocity_scale: fraction in (0, 1] of the velocity limits to use.
+        acceleration_scale: default acceleration limits per unit of velocity limit (1/s).
+        default_linear_velocity: limit of translation coordinates without one (m/s).
+        default_angular_velocity: limit of rotation coordinates without one (rad/s).
+        grid_step: path parameter step of toppra's grid (and of the trapezoid's scan of
+            curved segments).
+        min_grid_points: fewest toppra grid intervals per segment.
+        derivative_step: ``ds`` of the finite differences giving ``p'`` and ``p''``.
+    """
+
+    dt: float = 0.01
+    method: str = "auto"
+    velocity_limits: tuple[float, ...] | None = None
+    acceleration_limits: tuple[float, ...] | None = None
+    velocity_scale: float = 1.0
+    acceleration_scale: float = 2.0
+    default_linear_velocity: float = 0.5
+    default_angular_velocity: float = 1.0
+    grid_step: float = 0.01
+    min_grid_points: int = 20
+    derivative_step: float = 1e-4
+
+    def __post_init__(self):
+        if not (self.dt > 0 and math.isfinite(self.dt)):
+            raise ValueError(f"dt must be a positive number of seconds, got {self.dt}")
+        if self.method not in RETIMING_METHODS:
+            raise ValueError(f"method must be one of {', '.join(RETIMING_METHODS)}, got {self.method!r}")
+        if not 0 < self.velocity_scale <= 1:
+            raise ValueError(f"velocity_scale must be in (0, 1], got {self.velocity_scale}")
+        for name in ("acceleration_scale", "default_linear_velocity", "default_angular_velocity",
+                     "grid_step", "derivative_step"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"{name} must be positive and finite, got {v}")
+        if self.min_grid_points < 1:
+            raise ValueError(f"min_grid_points must be >= 1, got {self.min_grid_points}")
+        for name in ("velocity_limits", "acceleration_limits"):
+            v = getattr(self, name)
+            if v is not None:
+                a = np.asarray(v, dtype=float).reshape(-1)
+                if not (np.all(np.isfinite(a)) and np.all(a > 0)):
+                    raise ValueError(f"{name} must be finite positive numbers, got {list(a)}")
+                object.__setattr__(self, name, tuple(float(x) for x in a))
+
+
+@dataclass(frozen=True)
+class TrajectorySegment:
+    """One segment of a trajectory: one piece of the path, from rest to rest.
+
+    Attributes:
+        t0, t1: start and end time (s).
+        s0, s1: start and end path parameter.
+        transition: name of the constraint graph transition the segment follows
+            (``None`` until the constraint graph exists).
+    """
+
+    t0: float
+    t1: float
+    s0: float
+    s1: float
+    transition: str | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A timed trajectory sampled every ``dt``.
+
+    Attributes:
+        layout: one dict per joint in q order: ``name``, ``type``, ``q_offset``, ``nq``,
+            ``nv`` (as in the path file).
+        t: sample times (s), shape ``(n,)``, ``t[k] = k * dt``.
+        s: path parameter of each sample, shape ``(n,)`` (``NaN`` when read from CSV).
+        q: configurations, shape ``(n, nq)``: ``q[k] = path(s[k])``.
+        v: tangent velocities, shape ``(n, nv)``.
+        a: tangent accelerations, shape ``(n, nv)`` (right limit at segment boundaries,
+            left limit at the last sample).
+        segments: the segments, in order.
+        velocity_limit, acceleration_limit: the limits used, shape ``(nv,)`` (``None``
+            when read from CSV).
+        position_lower, position_upper: joint bounds, shape ``(nq,)`` (``inf`` where
+            unbounded; ``None`` when read from CSV).
+        method: ``toppra`` or ``trapezoid`` (``None`` when read from CSV).
+        problem: problem name, if known.
+        stats: ``cpu_time_s`` and other figures of the retiming.
+    """
+
+    layout: tuple[dict, ...]
+    t: np.ndarray
+    s: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    segments: tuple[TrajectorySegment, ...] = ()
+    velocity_limit: np.ndarray | None = None
+    acceleration_limit: np.ndarray | None = None
+    position_lower: np.ndarray | None = None
+    position_upper: np.ndarray | None = None
+    method: str | None = None
+    problem: str | None = None
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample (s)."""
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    @property
+    def dt(self) -> float:
+        """Sampling period (s)."""
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    @property
+    def names(self) -> tuple[list[str], list[str]]:
+        """Names of the q and v coordinates (see :func:`coordinate_names`)."""
+        return coordinate_names(self.layout)
+
+
+# -- limits -------------------------------------------------------------------------------
+
+def _linear_mask(space: ConfigurationSpace) -> np.ndarray:
+    """True for the tangent coordinates that are translations."""
+    lin = np.zeros(space.nv, dtype=bool)
+    for ji in space.joints:
+        if ji.type == "prismatic":
+            lin[ji.v_slice] = True
+        elif ji.type == "freeflyer":
+            lin[ji.v_offset:ji.v_offset + 3] = True
+        elif ji.type == "planar":
+            lin[ji.v_offset:ji.v_offset + 2] = True
+    return lin
+
+
+def velocity_limits(space: ConfigurationSpace, options: RetimingOptions | None = None) -> np.ndarray:
+    """Tangent velocity limits, shape ``(nv,)`` (rad/s or m/s), scaled by ``velocity_scale``.
+
+    The model's ``velocityLimit`` where it is finite and positive, else the defaults of
+    ``options`` (free-flyer objects have none in their URDF).
+    """
+    opts = options or RetimingOptions()
+    if opts.velocity_limits is not None:
+        vl = np.array(opts.velocity_limits, dtype=float)
+        if vl.shape != (space.nv,):
+            raise ValueError(f"velocity_limits must have {space.nv} entries (one per tangent "
+                             f"coordinate), got {vl.size}")
+    else:
+        vl = np.array(space.model.velocityLimit, dtype=float).reshape(-1)
+        if vl.shape != (space.nv,):  # not expected with pinocchio >= 3
+            vl = np.full(space.nv, np.inf)
+        missing = ~np.isfinite(vl) | (vl <= 0) | (vl >= _BIG)
+        lin = _linear_mask(space)
+        vl[missing & lin] = opts.default_linear_velocity
+        vl[missing & ~lin] = opts.default_angular_velocity
+    return vl * opts.velocity_scale
+
+
+def acceleration_limits(space: ConfigurationSpace, options: RetimingOptions | None = None) -> np.ndarray:
+    """Tangent acceleration limits, shape ``(nv,)``: given, or ``acceleration_scale`` times
+    the (scaled) velocity limits."""
+    opts = options or RetimingOptions()
+    if opts.acceleration_limits is not None:
+        al = np.array(opts.acceleration_limits, dtype=float)
+        if al.shape != (space.nv,):
+            raise ValueError(f"acceleration_limits must have {space.nv} entries, got {al.size}")
+        return al
+    return opts.acceleration_scale * velocity_limits(space, opts)
+
+
+# -- path derivatives ---------------------------------------------------------------------
+
+def _derivatives(space: ConfigurationSpace, piece: Path, s: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """``p'(s)`` and ``p''(s)`` of ``piece`` in the tangent space, shape ``(nv,)`` each.
+
+    Finite differences of ``difference`` over ``h``, one sided at the ends.
+    """
+    L = piece.length
+    h = min(h, L / 4) if L > 0 else h
+    a = min(max(s - h, 0.0), L - 2 * h) if L >= 2 * h else 0.0
+    qa, qb, qc = piece(a), piece(a + h), piece(a + 2 * h)
+    d_ab = space.difference(qa, qb) / h
+    d_bc = space.difference(qb, qc) / h
+    # derivative at s: linear interpolation of the two one-step slopes (centred at a+h/2, a+3h/2)
+    u = (s - (a + 0.5 * h)) / h
+    d1 = (1 - u) * d_ab + u * d_bc
+    d2 = (d_bc - d_ab) / h
+    return d1, d2
+
+
+# -- velocity profiles --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Profile:
+    """Piecewise constant ``s''``: grid ``s`` (from 0) with speeds ``sd``, times ``t``."""
+
+    s: np.ndarray
+    sd: np.ndarray
+    t: np.ndarray
+
+    @classmethod
+    def from_speeds(cls, s: np.ndarray, sd: np.ndarray) -> _Profile:
+        sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
+        ds = np.diff(s)
+        den = sd[:-1] + sd[1:]
+        if np.any((den <= 0) & (ds > 0)):
+            raise ArithmeticError("velocity profile stops inside the segment")
+        dt = np.where(ds > 0, 2 * ds / np.where(den > 0, den, 1.0), 0.0)
+        return cls(np.asarray(s, dtype=float), sd, np.concatenate([[0.0], np.cumsum(dt)]))
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def at(self, tau: float) -> tuple[float, float, float]:
+        """``(s, s', s'')`` at time ``tau`` from the segment start."""
+        i = int(np.clip(np.searchsorted(self.t, tau, side="right") - 1, 0, len(self.t) - 2))
+        ds = self.s[i + 1] - self.s[i]
+        sdd = (self.sd[i + 1] ** 2 - self.sd[i] ** 2) / (2 * ds) if ds > 0 else 0.0
+        x = min(max(tau - self.t[i], 0.0), self.t[i + 1] - self.t[i])
+        s = self.s[i] + self.sd[i] * x + 0.5 * sdd * x * x
+        sd = self.sd[i] + sdd * x
+        return min(max(s, self.s[i]), self.s[i + 1]), max(sd, 0.0), sdd
+
+
+def _trapezoid(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: RetimingOptions) -> _Profile:
+    L = piece.length
+    n = max(int(math.ceil(L / opts.grid_step)), 2)
+    d1 = np.zeros(space.nv)
+    d2 = np.zeros(space.nv)
+    for s in np.linspace(0.0, L, n + 1):
+        a, b = _derivatives(space, piece, float(s), opts.derivative_step)
+        d1 = np.maximum(d1, np.abs(a))
+        d2 = np.maximum(d2, np.abs(b))
+    # finite-difference noise on straight segments is ~1e-8 * |p'|: treat as zero
+    d2[d2 <= 1e-6 * max(float(d1.max()), 1.0)] = 0.0
+    with np.errstate(divide="ignore"):
+        V = float(np.min(np.where(d1 > 0, vmax / d1, np.inf)))
+        if np.any(d2 > 0):  # keep half of the acceleration budget for the curvature term
+            V = min(V, float(np.min(np.where(d2 > 0, np.sqrt(amax / (2 * d2)), np.inf))))
+        A = float(np.min(np.where(d1 > 0, (amax - d2 * V * V) / d1, np.inf)))
+    if not (math.isfinite(V) and math.isfinite(A)) or V <= 0 or A <= 0:
+        raise ArithmeticError("segment does not move any coordinate")
+    ramp = V * V / (2 * A)
+    if 2 * ramp >= L:
+        return _Profile.from_speeds(np.array([0.0, L / 2, L]), np.array([0.0, math.sqrt(A * L), 0.0]))
+    return _Profile.from_speeds(np.array([0.0, ramp, L - ramp, L]), np.array([0.0, V, V, 0.0]))
+
+
+def toppra_available() -> bool:
+    """Whether the optional ``toppra`` package can be imported."""
+    try:
+        import toppra  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _toppra(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: RetimingOptions) -> _Profile:
+    try:
+        import toppra
+        import toppra.algorithm
+        import toppra.constraint
+    except ImportError:
+        raise MissingExtraError("toppra", "trajectory") from None
+
+    L = piece.length
+    h = opts.derivative_step
+    q_start = piece(0.0)
+
+    class TangentPath(toppra.interpolator.AbstractGeometricPath):
+        """The piece in tangent coordinates at its start; derivatives on the manifold."""
+
+        def __call__(self, path_positions, order=0):
+            ss = np.atleast_1d(np.asarray(path_positions, dtype=float))
+            out = np.empty((ss.size, space.nv))
+            for k, s in enumerate(ss):
+                if order == 0:
+                    out[k] = space.difference(q_start, piece(float(s)))
+                else:
+                    out[k] = _derivatives(space, piece, float(s), h)[order - 1]
+            return out[0] if np.ndim(path_positions) == 0 else out
+
+        @property
+        def dof(self):
+            return space.nv
+
+        @property
+        def path_interval(self):
+            return np.array([0.0, L])
+
+    n = max(int(math.ceil(L / opts.grid_step)), opts.min_grid_points)
+    grid = np.linspace(0.0, L, n + 1)
+    constraints = [toppra.constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax])),
+                   toppra.constraint.JointAccelerationConstraint(np.column_stack([-amax, amax]))]
+    algo = toppra.algorithm.TOPPRA(constraints, TangentPath(), gridpoints=grid, solver_wrapper="seidel")
+    algo.compute_parameterization(0.0, 0.0)
+    data = algo.problem_data
+    if data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok or data.sd_vec is None:
+        raise ArithmeticError(f"toppra failed: {data.return_code}")
+    sd = np.nan_to_num(np.asarray(data.sd_vec, dtype=float), nan=0.0)
+    sd[0] = sd[-1] = 0.0
+    return _Profile.from_speeds(np.asarray(data.gridpoints, dtype=float), sd)
+
+
+# -- retiming -----------------------------------------------------------------------------
+
+def _pieces(path: Path) -> list[Path]:
+    return path.paths if isinstance(path, PathVector) else [path]
+
+
+def retime(path: Path, space: ConfigurationSpace | None = None, options: RetimingOptions | None = None,
+           transitions: Sequence[str | None] | None = None, problem: str | None = None) -> Trajectory:
+    """Time-optimal trajectory along ``path``, at rest at every segment boundary.
+
+    Args:
+        path: the path to follow (its pieces are the segments).
+        space: its configuration space (default ``path.space``).
+        options: limits, method, ``dt``.
+        transitions: optional label of each segment (constraint graph transition).
+        problem: problem name, stored in the result.
+
+    Returns:
+        the trajectory, sampled every ``options.dt``; ``q[k] == path(s[k])``.
+
+    Raises:
+        MissingExtraError: ``method="toppra"`` without the ``toppra`` package.
+        ValueError: limits of the wrong size, or ``transitions`` of the wrong length.
+
+    Example:
+        >>> traj = retime(path, options=RetimingOptions(dt=0.01))  # doctest: +SKIP
+        >>> traj.t[-1], traj.q.shape  # doctest: +SKIP
+    """
+    space = space or path.space
+    opts = options or RetimingOptions()
+    pieces = _pieces(path)
+    if not pieces:
+        raise ValueError("cannot retime an empty path")
+    if transitions is not None and len(transitions) != len(pieces):
+        raise ValueError(f"got {len(transitions)} transitions for {len(pieces)} segments")
+    vmax = velocity_limits(space, opts)
+    amax = acceleration_limits(space, opts)
+    method = opts.method
+    if method == "auto":
+        method = "toppra" if toppra_available() else "trapezoid"
+    elif method == "toppra" and not toppra_available():
+        raise MissingExtraError("toppra", "trajectory")
+    cpu0 = time.process_time()
+    dt = opts.dt
+    ts, ss, qs, vs, accs = [], [], [], [], []
+    segments = []
+    k0, s_off = 0, 0.0
+    fallbacks = 0
+    for i, piece in enumerate(pieces):
+        L = piece.length
+        label = transitions[i] if transitions is not None else None
+        if L <= 0:
+            segments.append(TrajectorySegment(k0 * dt, k0 * dt, s_off, s_off, label))
+            continue
+        try:
+            prof = (_toppra if method == "toppra" else _trapezoid)(space, piece, vmax, amax, opts)
+        except ArithmeticError as exc:
+            if method != "toppra":
+                raise
+            log.warning("segment %d: %s; using the trapezoidal profile", i, exc)
+            fallbacks += 1
+            prof = _trapezoid(space, piece, vmax, amax, opts)
+        n = max(int(math.ceil(prof.duration / dt - 1e-9)), 1)
+        k = prof.duration / (n * dt)  # time scale <= 1: slower by less than dt
+        first = 0 if not ts else 1   # the shared boundary sample is written once
+        for j in range(first, n + 1):
+            s, sd, sdd = prof.at(j * dt * k)
+            sd, sdd = sd * k, sdd * k * k
+            if j == n:
+                s, sd = L, 0.0
+            elif j == 0:
+                s, sd = 0.0, 0.0
+            d1, d2 = _derivatives(space, piece, s, opts.derivative_step)
+            ts.append((k0 + j) * dt)
+            ss.append(s_off + s)
+            qs.append(piece(s))
+            vs.append(d1 * sd)
+            accs.append(d1 * sdd + d2 * sd * sd)
+        if first == 1:  # boundary sample: velocity zero; acceleration of the new segment
+            s, sd, sdd = prof.at(0.0)
+            d1, _ = _derivatives(space, piece, 0.0, opts.derivative_step)
+            accs[-(n + 1)] = d1 * sdd * k * k
+        segments.append(TrajectorySegment(k0 * dt, (k0 + n) * dt, s_off, s_off + L, label))
+        k0 += n
+        s_off += L
+    if not ts:  # a path of length zero: one sample at rest
+        q0 = pieces[0](0.0)
+        ts, ss, qs = [0.0], [0.0], [q0]
+        vs, accs = [np.zeros(space.nv)], [np.zeros(space.nv)]
+    cpu = time.process_time() - cpu0
+    return Trajectory(
+        layout=tuple(_layout(space)), t=np.array(ts), s=np.array(ss), q=np.array(qs),
+        v=np.array(vs), a=np.array(accs), segments=tuple(segments), velocity_limit=vmax,
+        acceleration_limit=amax, position_lower=space.lower, position_upper=space.upper,
+        method=method, problem=problem,
+        stats={"cpu_time_s": cpu, "segments": len(pieces), "toppra_fallbacks": fallbacks,
+               "path_length": float(path.length)})
+
+
+def _layout(space: ConfigurationSpace) -> list[dict[str, Any]]:
+    return [{"name": j.name, "type": j.type, "q_offset": j.q_offset, "nq": j.nq, "nv": j.nv}
+            for j in space.joints]
+
+
+# -- names --------------------------------------------------------------------------------
+
+_SUFFIXES = {
+    "revolute": ([""], [""]), "prismatic": ([""], [""]),
+    "continuous": (["cos", "sin"], [""]),
+    "planar": (["x", "y", "cos", "sin"], ["x", "y", "theta"]),
+    "freeflyer": (["x", "y", "z", "qx", "qy", "qz", "qw"], ["x", "y", "z", "wx", "wy", "wz"]),
+    "spherical": (["qx", "qy", "qz", "qw"], ["wx", "wy", "wz"]),
+}
+
+
+def coordinate_names(layout: Sequence[dict]) -> tuple[list[str], list[str]]:
+    """Names of the q and v coordinates: the joint name, with ``.x``, ``.qw``, ... for joints
+    of several coordinates (``pokeball/root_joint.qx``)."""
+    qn, vn = [], []
+    for j in layout:
+        sq, sv = _SUFFIXES.get(j.get("type"), ([str(i) for i in range(j["nq"])],
+                                               [str(i) for i in range(j["nv"])]))
+        if len(sq) != j["nq"] or len(sv) != j["nv"]:
+            sq, sv = [str(i) for i in range(j["nq"])], [str(i) for i in range(j["nv"])]
+        qn += [j["name"] + ("." + x if x else "") for x in sq]
+        vn += [j["name"] + ("." + x if x else "") for x in sv]
+    return qn, vn
+
+
+# -- files --------------------------------------------------------------------------------
+
+def _fl(a) -> list:
+    return [None if not math.isfinite(float(x)) else float(x) for x in np.asarray(a).reshape(-1)]
+
+
+def trajectory_document(traj: Trajectory) -> dict[str, Any]:
+    """The JSON document of a trajectory (schema 1)::
+
+        {
+          "schema": 1, "format": "foliation-trajectory",
+          "problem": "ur5-obstacles",
+          "layout": [...],                    # as in the path file
+          "names": {"q": [...], "v": [...]},  # coordinate names (see coordinate_names)
+          "method": "toppra", "dt": 0.01, "duration": 4.2,
+          "limits": {"velocity": [...], "acceleration": [...],       # (nv,)
+                     "position_lower": [...], "position_upper": [...]},  # (nq,), null: none
+          "segments": [{"t0": 0.0, "t1": 1.3, "s0": 0.0, "s1": 0.8, "transition": null}],
+          "t": [...],                         # s, every dt
+          "s": [...],                         # path parameter of each sample
+          "q": [[...]], "v": [[...]], "a": [[...]],   # (n, nq), (n, nv), (n, nv)
+          "stats": {"cpu_time_s": ..., ...}
+        }
+
+    Configurations are in layout order, quaternions x, y, z, w; velocities and
+    accelerations are tangent vectors of the configuration space (free-flyer: linear
+    part in the world frame, angular part in the body frame).
+    """
+    def lim(a):
+        return None if a is None else _fl(a)
+    qn, vn = traj.names
+    return {
+        "schema": TRAJECTORY_SCHEMA, "format": TRAJECTORY_FORMAT, "problem": traj.problem,
+        "layout": [dict(j) for j in traj.layout], "names": {"q": qn, "v": vn},
+        "method": traj.method, "dt": traj.dt, "duration": traj.duration,
+        "limits": {"velocity": lim(traj.velocity_limit), "acceleration": lim(traj.acceleration_limit),
+                   "position_lower": lim(traj.position_lower), "position_upper": lim(traj.position_upper)},
+        "segments": [{"t0": g.t0, "t1": g.t1, "s0": g.s0, "s1": g.s1, "transition": g.transition}
+                     for g in traj.segments],
+        "t": _fl(traj.t), "s": _fl(traj.s),
+        "q": [_fl(x) for x in traj.q], "v": [_fl(x) for x in traj.v], "a": [_fl(x) for x in traj.a],
+        "stats": dict(traj.stats),
+    }
+
+
+def _array(doc, key, shape, source, fill_none=None) -> np.ndarray:
+    """``doc[key]`` as a float array of ``shape``; ``None`` entries of a vector become
+    ``fill_none``."""
+    value = doc[key]
+    if len(shape) == 1 and isinstance(value, list):
+        value = [fill_none if x is None else x for x in value]
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise PathFileError(f"{source}: {key!r} must be numbers of shape {shape}") from None
+    if a.size == 0:
+        a = a.reshape((0,) + tuple(shape[1:]))
+    if a.shape != tuple(shape):
+        raise PathFileError(f"{source}: {key!r} has shape {a.shape}, expected {tuple(shape)}")
+    return a
+
+
+def trajectory_from_document(doc: Any, source: str = "trajectory file") -> Trajectory:
+    """Inverse of :func:`trajectory_document`.
+
+    Raises:
+        PathFileError: wrong schema or format, missing key, wrong shapes.
+    """
+    if not isinstance(doc, dict):
+        raise PathFileError(f"{source}: expected a JSON object")
+    if doc.get("format") != TRAJECTORY_FORMAT:
+        raise PathFileError(f"{source}: not a trajectory file (format {doc.get('format')!r}, "
+                            f"expected {TRAJECTORY_FORMAT!r})")
+    if doc.get("schema") != TRAJECTORY_SCHEMA:
+        raise PathFileError(f"{source}: unsupported trajectory schema {doc.get('schema')!r} "
+                            f"(expected {TRAJECTORY_SCHEMA})")
+    for key in ("layout", "t", "s", "q", "v", "a", "segments", "limits"):
+        if key not in doc:
+            raise PathFileError(f"{source}: missing key {key!r}")
+    try:
+        layout = tuple({"name": str(j["name"]), "type": j["type"], "q_offset": int(j["q_offset"]),
+                        "nq": int(j["nq"]), "nv": int(j["nv"])} for j in doc["layout"])
+    except (KeyError, TypeError, ValueError):
+        raise PathFileError(f"{source}: malformed 'layout'") from None
+    nq = sum(j["nq"] for j in layout)
+    nv = sum(j["nv"] for j in layout)
+    n = len(doc["t"]) if isinstance(doc["t"], list) else -1
+    t = _array(doc, "t", (n,), source)
+    s = _array(doc, "s", (n,), source, fill_none=math.nan)
+    q = _array(doc, "q", (n, nq), source)
+    v = _array(doc, "v", (n, nv), source)
+    a = _array(doc, "a", (n, nv), source)
+    lims = doc["limits"] or {}
+    out = {}
+    for key, size, fill in (("velocity", nv, math.inf), ("acceleration", nv, math.inf),
+                            ("position_lower", nq, -math.inf), ("position_upper", nq, math.inf)):
+        out[key] = None if lims.get(key) is None else _array(lims, key, (size,), f"{source}: limits", fill)
+    try:
+        segments = tuple(TrajectorySegment(float(g["t0"]), float(g["t1"]), float(g["s0"]),
+                                           float(g["s1"]), g.get("transition"))
+                         for g in doc["segments"])
+    except (KeyError, TypeError, ValueError):
+        raise PathFileError(f"{source}: malformed 'segments'") from None
+    return Trajectory(layout, t, s, q, v, a, segments, out["velocity"], out["acceleration"],
+                      out["position_lower"], out["position_upper"], doc.get("method"),
+                      doc.get("problem"), dict(doc.get("stats") or {}))
+
+
+def trajectory_csv(traj: Trajectory) -> str:
+    """CSV text: header ``t, q:NAME..., v:NAME..., a:NAME...``, one row per sample.
+
+    Floats are written with ``repr`` so that reading gives the same numbers back. The CSV
+    carries neither joint types, limits nor segments: use JSON for the complete record.
+    """
+    qn, vn = traj.names
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["t"] + [f"q:{x}" for x in qn] + [f"v:{x}" for x in vn] + [f"a:{x}" for x in vn])
+    for k in range(len(traj.t)):
+        w.writerow([repr(float(traj.t[k]))] + [repr(float(x)) for x in traj.q[k]]
+                   + [repr(float(x)) for x in traj.v[k]] + [repr(float(x)) for x in traj.a[k]])
+    return buf.getvalue()
+
+
+def _layout_from_names(qn: list[str], vn: list[str]) -> tuple[dict, ...]:
+    """Rebuild a layout from coordinate names; 1-coordinate joints get type ``None``
+    (revolute and prismatic cannot be told apart)."""
+    def split(names):
+        groups: dict[str, list[str]] = {}
+        for x in names:
+            base, _, suf = x.rpartition(".")
+            if not base or suf not in {s for v in _SUFFIXES.values() for s in v[0] + v[1]}:
+                base, suf = x, ""
+            groups.setdefault(base, []).append(suf)
+        return groups
+    gq, gv = split(qn), split(vn)
+    if list(gq) != list(gv):
+        raise ValueError("q and v columns name different joints")
+    layout, off = [], 0
+    for name, sq in gq.items():
+        kind = next((k for k, (a, b) in _SUFFIXES.items() if a == sq and b == gv[name] and len(a) > 1),
+                    None)
+        layout.append({"name": name, "type": kind, "q_offset": off, "nq": len(sq), "nv": len(gv[name])})
+        off += len(sq)
+    return tuple(layout)
+
+
+def trajectory_from_csv(text: str, source: str = "trajectory CSV") -> Trajectory:
+    """Inverse of :func:`trajectory_csv` (``s`` is ``NaN``, limits and segments absent).
+
+    Raises:
+        PathFileError: malformed header or rows.
+    """
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows or not rows[0] or rows[0][0] != "t":
+        raise PathFileError(f"{source}: the first column of the header must be 't'")
+    head = rows[0]
+    qn = [h[2:] for h in head if h.startswith("q:")]
+    vn = [h[2:] for h in head if h.startswith("v:")]
+    an = [h[2:] for h in head if h.startswith("a:")]
+    if head != ["t"] + [f"q:{x}" for x in qn] + [f"v:{x}" for x in vn] + [f"a:{x}" for x in an] or an != vn:
+        raise PathFileError(f"{source}: header must be t, q:..., v:..., a:... (same names for v and a)")
+    try:
+        layout = _layout_from_names(qn, vn)
+        data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
+    except ValueError as exc:
+        raise PathFileError(f"{source}: {exc}") from None
+    if data.size == 0:
+        data = data.reshape(0, len(head))
+    if data.shape[1] != len(head):
+        raise PathFileError(f"{source}: rows must have {len(head)} columns")
+    nq, nv = len(qn), len(vn)
+    t = data[:, 0]
+    return Trajectory(layout, t, np.full(len(t), math.nan), data[:, 1:1 + nq],
+                      data[:, 1 + nq:1 + nq + nv], data[:, 1 + nq + nv:])
+
+
+def _write_text_atomic(path: FsPath, text: str) -> None:
+    # Same as foliation.problems.atomic.write_text_atomic, which this layer (below
+    # `problems`) may not import.
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_trajectory(traj: Trajectory, path: str | os.PathLike) -> None:
+    """Write ``traj`` atomically: CSV if the name ends with ``.csv``, else JSON."""
+    p = FsPath(path)
+    if p.suffix.lower() == ".csv":
+        text = trajectory_csv(traj)
+    else:
+        text = json.dumps(trajectory_document(traj), indent=1, allow_nan=False) + "\n"
+    _write_text_atomic(p, text)
+
+
+def read_trajectory(path: str | os.PathLike) -> Trajectory:
+    """Read a trajectory file written by :func:`write_trajectory` (JSON or ``.csv``).
+
+    Raises:
+        PathFileError: missing or malformed file.
+    """
+    p = FsPath(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise PathFileError(f"{p}: trajectory file not found") from None
+    except OSError as exc:
+        raise PathFileError(f"{p}: cannot read trajectory file: {exc}") from None
+    if p.suffix.lower() == ".csv":
+        return trajectory_from_csv(text, str(p))
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PathFileError(f"{p}: not a JSON trajectory file: {exc}") from None
+    return trajectory_from_document(doc, str(p))
