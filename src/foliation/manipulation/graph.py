@@ -270,14 +270,55 @@ class ConstraintGraph:
         return [t for t in self.transitions if t.source is a and t.target is b]
 
     # -- solvers --------------------------------------------------------------------------
-    def _solver(self, constraints: Sequence[Constraint]) -> Solver:
+    def _solver(self, constraints: Sequence[Constraint], merge: bool = False) -> Solver:
         seen, uniq = set(), []
         for c in constraints:
             if id(c) not in seen:
                 seen.add(id(c))
                 uniq.append(c)
+        if merge:
+            uniq = self._merge_world_poses(uniq)
         imp, exp = _split(uniq)
         return Solver(self.space, imp, explicit=exp, options=self.solver_options)
+
+    def _merge_world_poses(self, constraints: list[Constraint]) -> list[Constraint]:
+        """Replace implicit constraints that together fix an object's whole pose in the
+        world (placement and its complement: rows z, rx, ry and x, y, rz) by one explicit
+        constraint with a parameterizable pose, so that paths of a leaf where the object
+        rests need no Newton iterations. Only when no explicit constraint already sets
+        that object, and for equality rows on a free-flyer root joint frame."""
+        model = self.space.model
+        groups: dict[int, list[ImplicitConstraint]] = {}
+        explicit_out = {c.joint.id for c in constraints if isinstance(c, ExplicitPose)}
+        for c in constraints:
+            if not (isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation)):
+                continue
+            f = c.function
+            if f._f1 is not None or f._f2 is None or c._has_inequality:
+                continue
+            fr = model.frames[f._f2]
+            jid = int(fr.parentJoint)
+            try:
+                ji = next(j for j in self.space.joints if j.id == jid)
+            except StopIteration:
+                continue
+            if ji.type != "freeflyer" or int(model.parents[jid]) != 0 or jid in explicit_out:
+                continue
+            if not (fr.placement.isIdentity() and f._o2.isIdentity()):
+                continue
+            groups.setdefault(jid, []).append(c)
+        out = list(constraints)
+        for jid, cs in groups.items():
+            mask = np.zeros(6, dtype=bool)
+            for c in cs:
+                mask |= c.function.mask
+            if not mask.all():
+                continue
+            name = model.names[jid]
+            merged = ExplicitPose(self.space, name, None, None, constant_rhs=False,
+                                  name=" + ".join(c.name for c in cs))
+            out = [c for c in out if all(c is not x for x in cs)] + [merged]
+        return out
 
     def finalize(self) -> None:
         """Build the solvers, projectors and per-transition collision checkers."""
@@ -292,7 +333,7 @@ class ConstraintGraph:
         for t in self.transitions:
             path_c = g + list(t.containing.constraints) + list(t.constraints)
             target_c = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
-            path = self._solver(path_c)
+            path = self._solver(path_c, merge=True)
             target = self._solver(target_c)
             checker = CollisionChecker(self.robot, self._active_pairs(path_c))
             if self.validation == "certified":

@@ -3,7 +3,8 @@
 Each iteration:
 
 1. shoot a random configuration ``q_rand``;
-2. for each connected component, take the node nearest to ``q_rand``, select an outgoing
+2. for each connected component and each state, take the node of that state nearest to
+   ``q_rand`` (as HPP does), select an outgoing
    transition of its state at random by weight, generate a target configuration
    (``q_rand`` projected onto the target state, on ``q_near``'s leaf), and extend along the
    transition: project the straight path ``q_near -> q_proj`` on the leaf and keep the
@@ -201,10 +202,14 @@ class ManipulationRRT:
             self._sample_goal(rng)
         new_nodes = []
         for cc in rm.components():
-            near = rm.nearest(q_rand, component=cc[0])[0]
-            new = self.extend(near, q_rand, rng)
-            if new is not None:
-                new_nodes.append(new)
+            tags = {rm.tag(n) for n in cc}
+            for s in g.states:
+                if s.name not in tags:
+                    continue
+                near = rm.nearest(q_rand, component=cc[0], tag=s.name)[0]
+                new = self.extend(near, q_rand, rng)
+                if new is not None:
+                    new_nodes.append(new)
         for n in new_nodes:
             self.connect(n)
 
