@@ -160,6 +160,8 @@ def _cmd_solve(args) -> int:
                 t0 = time.process_time()
                 path = random_shortcut(problem, path, rng, ShortcutOptions(spec.shortcut_iterations))
                 extra["optimization_cpu_time_s"] = time.process_time() - t0
+            if hasattr(problem, "straighten"):  # constrained: the straight pieces certified
+                path = problem.straighten(path)
             extra["length"] = path.length
     if progress:
         sys.stderr.write("\n")

@@ -127,7 +127,10 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
         for i in sel:
             e = sol.error(qs[i], rhs) if rhs is not None else sol.error(qs[i])
             if e > constraint_tolerance:
-                what = f"transition {s.get('transition')!r}" if graph is not None else "the constraints"
+                names = [] if graph is not None else [
+                    repr(c.name) for c in sol.constraints if c.error(qs[i]) > constraint_tolerance]
+                what = (f"transition {s.get('transition')!r}" if graph is not None else
+                        f"constraint {', '.join(names)}" if names else "the constraints")
                 return _fail(f"segment {k}: sample {i} (t = {ts[i]:.6g}) violates {what} "
                              f"(residual {e:.3g} > {constraint_tolerance:g})", n)
     calls = 0

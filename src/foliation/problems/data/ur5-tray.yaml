@@ -23,6 +23,6 @@ path_constraints: [tray]
 initial: [1.672742, -2.3177, -1.310196, -1.084493, -1.570796, 2.77447]
 goals:
   - [-1.379631, -1.345407, -2.61215, -0.754832, -1.570796, -2.203233]
-planner: {name: birrt, time_limit: 60, clock: cpu}
+planner: {name: birrt, time_limit: 30, clock: cpu}
 validation: {method: certified}
 optimization: {shortcut_iterations: 50}
