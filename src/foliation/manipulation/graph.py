@@ -54,7 +54,7 @@ from foliation.solver.newton import ProjectionResult, Solver, SolverOptions
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
 from foliation.validation.validators import CertifiedValidator, DiscretizedValidator
 
-__all__ = ["State", "Transition", "ConstraintGraph", "GraphError", "StateMembershipError",
+__all__ = ["State", "Transition", "Chain", "ConstraintGraph", "GraphError", "StateMembershipError",
            "TransitionPathResult", "PROJECTORS"]
 
 log = logging.getLogger(__name__)
@@ -111,10 +111,42 @@ class Transition:
     containing: State
     weight: float = 1.0
     constraints: tuple[Constraint, ...] = ()
+    selectable: bool = True
     stats: TransitionStats = field(default_factory=lambda: TransitionStats())
 
     def __repr__(self) -> str:
         return f"Transition({self.name!r}: {self.source.name} -> {self.target.name})"
+
+
+@dataclass(eq=False)
+class Chain:
+    """A transition through waypoint states: sub-transitions taken one after the other.
+
+    Selected like a transition from the first sub-transition's source; the planner
+    extends along each sub-transition in turn, from the target configuration reached by
+    the previous one.
+
+    Attributes:
+        name: unique name (among transitions and chains).
+        transitions: the sub-transitions, consecutive (target of one = source of the next).
+        weight: relative probability of being selected.
+    """
+
+    name: str
+    transitions: tuple[Transition, ...]
+    weight: float = 1.0
+    stats: TransitionStats = field(default_factory=lambda: TransitionStats())
+
+    @property
+    def source(self) -> State:
+        return self.transitions[0].source
+
+    @property
+    def target(self) -> State:
+        return self.transitions[-1].target
+
+    def __repr__(self) -> str:
+        return f"Chain({self.name!r}: {' -> '.join([self.source.name] + [t.target.name for t in self.transitions])})"
 
 
 @dataclass
@@ -208,6 +240,8 @@ class ConstraintGraph:
         self.states: list[State] = []
         self.transitions: list[Transition] = []
         self.global_constraints: list[Constraint] = []
+        self.chains: list[Chain] = []
+        self._chain_by_name: dict[str, Chain] = {}
         self._state_by_name: dict[str, State] = {}
         self._tr_by_name: dict[str, Transition] = {}
         self._state_solvers: dict[str, Solver] = {}
@@ -230,19 +264,56 @@ class ConstraintGraph:
         return s
 
     def add_transition(self, name: str, source: str, target: str, containing: str | None = None,
-                       weight: float = 1.0, constraints: Sequence[Constraint] = ()) -> Transition:
-        """Add a transition between two existing states (containing: default the source)."""
-        if name in self._tr_by_name:
+                       weight: float = 1.0, constraints: Sequence[Constraint] = (),
+                       selectable: bool = True) -> Transition:
+        """Add a transition between two existing states (containing: default the source).
+
+        ``selectable=False`` makes a sub-transition of a chain: the planner takes it only
+        as part of its chain, or from a node of its (waypoint) source state.
+        """
+        if name in self._tr_by_name or name in self._chain_by_name:
             raise GraphError(f"transition {name!r} already exists")
         if not weight >= 0:
             raise GraphError(f"transition {name!r}: weight must be >= 0, got {weight}")
         t = Transition(name, self.state(source), self.state(target),
                        self.state(containing if containing is not None else source), float(weight),
-                       tuple(constraints))
+                       tuple(constraints), bool(selectable))
         self.transitions.append(t)
         self._tr_by_name[name] = t
         self._finalized = False
         return t
+
+    def add_chain(self, name: str, transitions: Sequence[str], weight: float = 1.0) -> Chain:
+        """Add a chain of sub-transitions through waypoint states (see :class:`Chain`)."""
+        if name in self._tr_by_name or name in self._chain_by_name:
+            raise GraphError(f"transition {name!r} already exists")
+        subs = tuple(self.transition(n) for n in transitions)
+        if not subs:
+            raise GraphError(f"chain {name!r} has no sub-transition")
+        for a, b in zip(subs[:-1], subs[1:]):
+            if a.target is not b.source:
+                raise GraphError(f"chain {name!r}: {a.name!r} ends in {a.target.name!r} but "
+                                 f"{b.name!r} starts in {b.source.name!r}")
+        if not weight >= 0:
+            raise GraphError(f"chain {name!r}: weight must be >= 0, got {weight}")
+        c = Chain(name, subs, float(weight))
+        self.chains.append(c)
+        self._chain_by_name[name] = c
+        return c
+
+    def chain(self, name: str) -> Chain:
+        try:
+            return self._chain_by_name[name]
+        except KeyError:
+            raise UnknownNameError("chain", name, self._chain_by_name) from None
+
+    def selectable(self, state: State) -> list[Transition | Chain]:
+        """What the planner may choose from a node of ``state``: its selectable outgoing
+        transitions and chains, and, from a waypoint state, its sub-transitions."""
+        out: list[Transition | Chain] = [
+            t for t in self.transitions if t.source is state and (t.selectable or state.waypoint)]
+        out += [c for c in self.chains if c.source is state]
+        return out
 
     def add_global_constraint(self, constraint: Constraint) -> None:
         """A constraint that holds in every state and along every transition."""
@@ -488,4 +559,6 @@ class ConstraintGraph:
     def reset_stats(self) -> None:
         for t in self.transitions:
             t.stats = TransitionStats()
+        for c in self.chains:
+            c.stats = TransitionStats()
 

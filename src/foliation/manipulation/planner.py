@@ -25,7 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foliation.manipulation.graph import ConstraintGraph, State, StateMembershipError, Transition
+from foliation.manipulation.graph import (
+    Chain,
+    ConstraintGraph,
+    State,
+    StateMembershipError,
+    Transition,
+)
 from foliation.paths.path import PathVector
 from foliation.planners.result import Budget, PlannerOptions, PlanningStats, Progress, Status
 from foliation.planners.roadmap import Edge, Roadmap
@@ -175,7 +181,7 @@ class ManipulationRRT:
         wall, cpu = budget.times()
         calls = sum(c.calls for c in checkers.values()) - calls0
         stats = PlanningStats(wall, cpu, budget.iterations, len(rm), calls, rm.n_components)
-        tstats = {t.name: t.stats.as_dict() for t in g.transitions}
+        tstats = {t.name: t.stats.as_dict() for t in list(g.transitions) + list(g.chains)}
         if goal is None:
             return ManipulationResult(status, None, None, rm, stats, tstats)
         target = self.goal_nodes[goal]
@@ -183,8 +189,8 @@ class ManipulationRRT:
         path = PathVector(pb.space, [e.path for e in edges])
         return ManipulationResult(Status.SOLVED, path, edges, rm, stats, tstats, goal)
 
-    def _add(self, q: np.ndarray) -> int:
-        return self.roadmap.add_node(q, tag=self.graph.state_of(q).name)
+    def _add(self, q: np.ndarray, state: State | None = None) -> int:
+        return self.roadmap.add_node(q, tag=(state or self.graph.state_of(q)).name)
 
     def _reached(self) -> int | None:
         rm = self.roadmap
@@ -213,26 +219,44 @@ class ManipulationRRT:
         for n in new_nodes:
             self.connect(n)
 
-    def select_transition(self, state: State, rng: np.random.Generator) -> Transition | None:
-        """An outgoing transition of ``state``, drawn by weight (``None`` if none)."""
-        out = [t for t in self.graph.outgoing(state) if t.weight > 0]
+    def select_transition(self, state: State, rng: np.random.Generator) -> Transition | Chain | None:
+        """A transition or chain selectable from ``state``, drawn by weight (``None`` if none)."""
+        out = [t for t in self.graph.selectable(state) if t.weight > 0]
         if not out:
             return None
         w = np.array([t.weight for t in out])
         return out[int(rng.choice(len(out), p=w / w.sum()))]
 
     def extend(self, near: int, q_rand: np.ndarray, rng: np.random.Generator) -> int | None:
-        """Extend node ``near`` towards ``q_rand`` along a transition; the new node or None."""
+        """Extend node ``near`` towards ``q_rand`` along a transition (or a chain, one
+        sub-transition after the other); the last new node or None."""
+        g, rm = self.graph, self.roadmap
+        choice = self.select_transition(g.state(rm.tag(near)), rng)
+        if choice is None:
+            return None
+        choice.stats.chosen += 1
+        steps = choice.transitions if isinstance(choice, Chain) else (choice,)
+        node, last = near, None
+        for k, t in enumerate(steps):
+            if isinstance(choice, Chain):
+                t.stats.chosen += 1
+            new, complete = self._extend_one(node, t, q_rand)
+            if new is None:
+                break
+            last = node = new
+            if not complete:
+                break
+            if k == len(steps) - 1 and isinstance(choice, Chain):
+                choice.stats.success += 1
+        return last
+
+    def _extend_one(self, near: int, t: Transition, q_rand: np.ndarray) -> tuple[int | None, bool]:
         g, rm = self.graph, self.roadmap
         q_near = rm.configuration(near)
-        t = self.select_transition(g.state(rm.tag(near)), rng)
-        if t is None:
-            return None
-        t.stats.chosen += 1
         target = g.generate_target(t, q_near, q_rand)
         if not target.success:
             t.stats.target_projection += 1
-            return None
+            return None, False
         res = g.validate_transition_path(t, q_near, target.q)
         if res.failure is not None:
             if res.failure.reason is FailureReason.PROJECTION:
@@ -242,15 +266,21 @@ class ManipulationRRT:
         else:
             t.stats.success += 1
         if res.path.length <= _MIN_EXTENSION:
-            return None
+            return None, False
         q_new = res.path.end
+        if res.valid:
+            state = t.target
+        elif t.containing.waypoint:
+            state = t.containing
+        else:
+            state = None
         try:
-            new = self._add(q_new)
+            new = self._add(q_new, state)
         except StateMembershipError:
             log.debug("extension along %s ended in no state; dropped", t.name)
-            return None
+            return None, False
         rm.add_edge(near, new, res.path, t.name)
-        return new
+        return new, res.valid
 
     def connect(self, node: int) -> None:
         """Try to join ``node`` to the nearest nodes of every other component."""
