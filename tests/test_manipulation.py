@@ -187,3 +187,19 @@ def test_unknown_state_in_graph_is_reported(tmp_path):
     p.write_text(yaml.safe_dump(d))
     with pytest.raises(FoliationError, match="placement"):
         load_problem(p).build()
+
+
+def _run_example(name, *args):
+    import runpy
+    from pathlib import Path
+
+    ex = Path(__file__).parent.parent / "examples" / name
+    return runpy.run_path(str(ex))["main"](list(args))
+
+
+def test_by_hand_example_runs():
+    assert _run_example("04_grasp_ball_by_hand.py", "--seed", "0") == 0
+
+
+def test_python_problem_example_runs():
+    assert _run_example("02_grasp_ball_in_python.py", "--seed", "1") == 0
