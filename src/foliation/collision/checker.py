@@ -9,6 +9,7 @@ computes with every collision call.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -19,6 +20,8 @@ import pinocchio as pin
 from foliation.model.composite import CollisionPair, CompositeRobot
 
 __all__ = ["CollisionChecker", "CollisionReport"]
+
+_LOWER_BOUND = operator.attrgetter("distance_lower_bound")
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,7 @@ class CollisionChecker:
         self.pairs = robot.collision_pairs
         self._active = np.ones(len(self.pairs), dtype=bool)
         self._active_idx = np.arange(len(self.pairs))
+        self._active_results = list(self._results)
         if active is not None:
             self.set_active(active)
         self.calls = 0
@@ -84,6 +88,7 @@ class CollisionChecker:
             else:
                 self._gdata.deactivateCollisionPair(k)
         self._active_idx = np.nonzero(a)[0]
+        self._active_results = [self._results[k] for k in self._active_idx]
 
     def in_collision(self, q: np.ndarray) -> bool:
         """Whether ``q`` is in collision (stops at the first colliding pair)."""
@@ -126,8 +131,21 @@ class CollisionChecker:
         self.calls += 1
         if pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True):
             return self._first_report(), np.empty(0)
-        res = self._results
-        return None, np.array([res[k].distance_lower_bound for k in self._active_idx])
+        # map over the kept wrappers: about twice as fast as indexing with numpy integers
+        return None, np.array(list(map(_LOWER_BOUND, self._active_results)))
+
+    def place(self, q: np.ndarray) -> None:
+        """Place the geometries at ``q`` (forward kinematics) for per-pair queries."""
+        self.calls += 1
+        pin.updateGeometryPlacements(self._model, self._data, self._gmodel, self._gdata, q)
+
+    def pair_lower_bound(self, pair: int) -> float:
+        """Collision check of one pair in the configuration of the last :meth:`place`:
+        coal's distance lower bound (m), ``<= 0`` when the pair collides."""
+        k = int(pair)
+        if pin.computeCollision(self._gmodel, self._gdata, k):
+            return min(float(self._results[k].distance_lower_bound), 0.0)
+        return float(self._results[k].distance_lower_bound)
 
     def hull_distance(self, pair: int) -> float:
         """Distance (m) between the convex hulls of pair ``pair``'s geometries, in the

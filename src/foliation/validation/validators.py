@@ -29,7 +29,9 @@ the distance between the convex hulls of its two geometries (a lower bound of th
 distance, since each hull contains its geometry, and cheap: GJK on two convex shapes) is
 computed instead, for at most ``max_refine`` pairs per check. A bound known at ``u`` stays
 valid at ``u'`` minus ``V_AB |u' - u|``, so refined distances keep helping in the
-following checks.
+following checks. At each new configuration only the pairs whose carried bound would limit
+a step of twice the previous one are checked again (one coal call per pair); the others
+keep their carried bounds.
 
 **Guarantee.** For a straight path on which it returns ``valid``, no pair of checked
 bodies touches at any parameter, however thin the obstacles: exact for the collision
@@ -231,41 +233,56 @@ class CertifiedValidator(PathValidator):
         moving = V > 0
         Vm = V[moving]
         pair_ids = self.checker.active_indices()[moving]
-        floor = np.zeros(Vm.size)      # lower bounds valid at the current u
+        ck = self.checker
         u = 0.0
         last_ok = 0.0
-        du = 0.0
+        # u = 0: check every pair (also the static ones: the start must be free)
+        rep, lb = ck.distance_lower_bounds(q0)
+        if rep is not None:
+            return 0.0, ValidationFailure(FailureReason.COLLISION, 0.0, q0, rep, str(rep))
+        if Vm.size == 0:
+            return L, None
+        floor = lb[moving].copy()       # lower bounds valid at the current u
+        du_prev = 0.0
         for _ in range(self.max_checks):
-            q = q0 if u == 0.0 else self.space.interpolate(q0, q1, u)
-            rep, lb = self.checker.distance_lower_bounds(q)
-            if rep is not None:
-                k = int(np.searchsorted(self.checker.active_indices(), rep.pair.index))
-                back = self._back(last_ok, V[k] if k < V.size else 0.0)
-                return back * L, ValidationFailure(FailureReason.COLLISION, u * L, q, rep, str(rep))
-            last_ok = u
-            if Vm.size == 0:
-                return L, None
-            floor = np.maximum(lb[moving], floor - Vm * du)
+            if u > 0.0:
+                # carry the bounds from the previous check, re-check only the pairs that
+                # would limit a step of twice the previous one
+                floor -= Vm * du_prev
+                need = np.nonzero(floor < Vm * (2.0 * du_prev))[0]
+                q = self.space.interpolate(q0, q1, u)
+                ck.place(q)
+                for i in need:
+                    b = ck.pair_lower_bound(pair_ids[i])
+                    if b <= 0.0:
+                        pair = ck.pairs[pair_ids[i]]
+                        rep = CollisionReport(pair, b)
+                        back = self._back(last_ok, Vm[i])
+                        return back * L, ValidationFailure(FailureReason.COLLISION, u * L, q, rep, str(rep))
+                    if b > floor[i]:
+                        floor[i] = b
+                last_ok = u
             ratio = floor / Vm
             k = int(np.argmin(ratio))
             for _r in range(self.max_refine):
                 if floor[k] >= self.refine_below:
                     break
-                exact = self.checker.hull_distance(pair_ids[k])
+                exact = ck.hull_distance(pair_ids[k])
                 if exact <= floor[k]:
                     break
                 floor[k] = exact
                 ratio[k] = exact / Vm[k]
                 k = int(np.argmin(ratio))
             if floor[k] < self.min_clearance:
-                pair = self.checker.pairs[pair_ids[k]]
+                pair = ck.pairs[pair_ids[k]]
                 rep = CollisionReport(pair, float(floor[k]))
+                q = q0 if u == 0.0 else self.space.interpolate(q0, q1, u)
                 return self._back(last_ok, Vm[k]) * L, ValidationFailure(
                     FailureReason.CLEARANCE, u * L, q, rep,
                     f"{pair.first} and {pair.second} closer than {self.min_clearance:g} m "
                     f"({floor[k]:.3g} m)")
-            du = ratio[k]
-            u += du
+            du_prev = ratio[k]
+            u += du_prev
             if u >= 1.0:
                 return L, None
         return last_ok * L, ValidationFailure(
