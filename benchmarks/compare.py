@@ -1,0 +1,149 @@
+"""Side by side with HPP: the same problems, settings and CPU budgets, runs interleaved.
+
+    bash benchmarks/hpp/setup_hpp.sh                     # once: HPP 9.0.2 in its own venv
+    python benchmarks/compare.py --quick                 # 5 seeds, small budgets, minutes
+    python benchmarks/compare.py                         # 20 seeds, the issues' budgets
+    python benchmarks/compare.py --problems grasp-ball --seeds 10
+
+Every run is a fresh process (HPP: ``hpp/hpp_solve.py`` in the HPP venv; foliation:
+``ours_solve.py``), and for each seed HPP's run and ours follow each other, so that both
+sides see the same machine load. Medians over all runs, failures counted at the budget
+(CPU seconds, equal for both sides). Writes ``results/compare[-quick].json`` and ``.md``.
+
+Settings (HPP side -> ours):
+- ur5-obstacles, BiRRTPlanner / DiffusingPlanner: Discretized 0.05 -> discretized 0.05;
+  Dichotomy -> certified.
+- grasp-ball, ManipulationPlanner, Progressive projector 0.1: Dichotomy -> certified;
+  Discretized 0.05 -> discretized 0.05. pyhpp cannot exclude the gripper-ball pairs per
+  transition, which handicaps its continuous validation.
+- grasp-ball-in-box, five-state graph: Discretized 0.01 -> discretized 0.01 and certified.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+from common import fmt, machine, write  # noqa: E402
+
+VENV = Path(os.environ.get("FOLIATION_HPP_VENV", Path.home() / ".cache/foliation/hpp-venv"))
+
+# (problem, hpp planner, hpp validation, step, our validation, budget, quick budget)
+SETTINGS = [
+    ("ur5-obstacles", "birrt", "discretized", 0.05, "discretized", 10, 5),
+    ("ur5-obstacles", "birrt", "dichotomy", None, "certified", 10, 5),
+    ("ur5-obstacles", "diffusing", "discretized", 0.05, "discretized", 10, 5),
+    ("ur5-obstacles", "diffusing", "dichotomy", None, "certified", 10, 5),
+    ("grasp-ball", "manipulation", "dichotomy", None, "certified", 30, 10),
+    ("grasp-ball", "manipulation", "discretized", 0.05, "discretized", 30, 10),
+    ("grasp-ball-in-box", "manipulation", "discretized", 0.01, "discretized", 60, 20),
+    ("grasp-ball-in-box", "manipulation", "discretized", 0.01, "certified", 60, 20),
+]
+
+
+def run(cmd, budget) -> dict:
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget * 4 + 60)
+        line = [x for x in out.stdout.strip().splitlines() if x.startswith("{")]
+        if out.returncode == 0 and line:
+            return json.loads(line[-1])
+        err = out.stderr[-1500:]
+    except subprocess.TimeoutExpired:
+        err = "timeout"
+    return {"solved": False, "cpu_time_s": budget, "wall_time_s": budget, "nodes": None,
+            "error": err}
+
+
+def summary(runs, budget):
+    cpu = [r["cpu_time_s"] if r["solved"] else budget for r in runs]
+    wall = [r.get("wall_time_s") or budget for r in runs]
+    nodes = [r["nodes"] for r in runs if r.get("nodes") is not None]
+    return {"runs": len(runs), "solved": sum(bool(r["solved"]) for r in runs),
+            "cpu_median_s": float(np.median(cpu)), "cpu_max_s": float(np.max(cpu)),
+            "wall_median_s": float(np.median(wall)),
+            "nodes_median": float(np.median(nodes)) if nodes else None,
+            "errors": [r["error"] for r in runs if r.get("error")][:3]}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--seeds", type=int)
+    ap.add_argument("--problems", nargs="*")
+    ap.add_argument("--no-hpp", action="store_true", help="our side only")
+    args = ap.parse_args(argv)
+    seeds = args.seeds or (5 if args.quick else 20)
+    hpp_py = VENV / "bin" / "python"
+    use_hpp = not args.no_hpp and hpp_py.exists()
+    if not use_hpp and not args.no_hpp:
+        print(f"HPP venv not found at {VENV}: run benchmarks/hpp/setup_hpp.sh (our side only)",
+              file=sys.stderr)
+    payload = {"machine": machine(), "seeds": seeds, "rows": []}
+    rows = []
+    for problem, hplanner, hval, step, ours_val, budget, qbudget in SETTINGS:
+        if args.problems and problem not in args.problems:
+            continue
+        b = qbudget if args.quick else budget
+        hpp_runs, our_runs = [], []
+        for seed in range(1, seeds + 1):
+            if use_hpp:
+                cmd = [str(hpp_py), str(HERE / "hpp" / "hpp_solve.py"), "--problem", problem,
+                       "--seed", str(seed), "--planner", hplanner, "--validation", hval,
+                       "--cpu-budget", str(b)]
+                if step is not None:
+                    cmd += ["--step", str(step)]
+                hpp_runs.append(run(cmd, b))
+            cmd = [sys.executable, str(HERE / "ours_solve.py"), "--problem", problem, "--seed", str(seed),
+                   "--validation", ours_val, "--cpu-budget", str(b)]
+            if hplanner != "manipulation":
+                cmd += ["--planner", hplanner]
+            if ours_val == "discretized":
+                cmd += ["--step", str(step)]
+            our_runs.append(run(cmd, b))
+            print(problem, hplanner, hval, seed,
+                  "hpp", hpp_runs[-1]["solved"] if hpp_runs else "-",
+                  round(hpp_runs[-1]["cpu_time_s"], 3) if hpp_runs else "-",
+                  "ours", our_runs[-1]["solved"], round(our_runs[-1]["cpu_time_s"], 3),
+                  file=sys.stderr, flush=True)
+        hs = summary(hpp_runs, b) if hpp_runs else None
+        us = summary(our_runs, b)
+        ratio = us["cpu_median_s"] / hs["cpu_median_s"] if hs and hs["cpu_median_s"] > 0 else None
+        payload["rows"].append({"problem": problem, "planner": hplanner, "hpp_validation": hval,
+                                "our_validation": ours_val, "step": step, "budget_cpu_s": b,
+                                "hpp": hs, "ours": us, "ratio": ratio,
+                                "hpp_runs": hpp_runs, "our_runs": our_runs})
+        hv = f"{hval}{' ' + str(step) if step else ''}"
+        ov = f"{ours_val}{' ' + str(step) if ours_val == 'discretized' else ''}"
+        note = " (1)" if problem.startswith("grasp") and hval == "dichotomy" else ""
+        rows.append(f"| {problem} | {hplanner} | {hv}{note} | {ov} | {b:g} | "
+                    f"{hs['solved'] if hs else '-'}/{hs['runs'] if hs else '-'} | "
+                    f"{fmt(hs['cpu_median_s']) if hs else '-'} | {us['solved']}/{us['runs']} | "
+                    f"{fmt(us['cpu_median_s'])} | {fmt(ratio)} | "
+                    f"{fmt(hs['nodes_median']) if hs else '-'} / {fmt(us['nodes_median'])} |")
+        print(rows[-1], flush=True)
+    m = payload["machine"]
+    table = "\n".join([
+        f"# foliation vs HPP 9.0.2 ({m['date']}, commit {m['commit']}, {m['cpus']} CPUs, "
+        f"{m['machine']})", "",
+        f"{seeds} seeds per row, each run in its own process, HPP's and ours interleaved per seed. "
+        "CPU seconds, medians over all runs, failures counted at the budget.", "",
+        "| problem | planner | HPP validation | our validation | budget (s) | HPP solved | "
+        "HPP CPU median (s) | ours solved | our CPU median (s) | ratio ours/HPP | nodes HPP / ours |",
+        "|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
+        "(1) pyhpp cannot exclude gripper-object pairs per transition: its continuous validation "
+        "checks the held ball against the fingers (a 2.5 mm gap), which slows it down.", ""])
+    out = write("compare-quick" if args.quick else "compare", payload, table)
+    print(table)
+    print(f"written {out}")
+
+
+if __name__ == "__main__":
+    main()

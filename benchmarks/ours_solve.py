@@ -1,0 +1,54 @@
+"""Solve ONE benchmark problem with foliation and print ONE JSON line (the fields of
+``hpp/hpp_solve.py``'s output), for side-by-side runs in fresh processes.
+
+    python benchmarks/ours_solve.py --problem grasp-ball --seed 3 --validation certified --cpu-budget 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--problem", required=True)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--planner", default=None, help="birrt, diffusing (motion problems)")
+    ap.add_argument("--validation", default="certified", choices=("certified", "discretized"))
+    ap.add_argument("--step", type=float, default=0.05)
+    ap.add_argument("--cpu-budget", type=float, default=30.0)
+    args = ap.parse_args(argv)
+    from foliation.planners import PlannerOptions, make_planner
+    from foliation.problems import ValidationSettings, load_problem, resolve_problem
+
+    spec = load_problem(resolve_problem(args.problem))
+    t = time.process_time()
+    problem = spec.build(ValidationSettings(method=args.validation, step=args.step))
+    setup = time.process_time() - t
+    opts = PlannerOptions(time_limit=args.cpu_budget, clock="cpu")
+    rng = np.random.default_rng(args.seed)
+    out = {"problem": args.problem, "validation": args.validation,
+           "step": args.step if args.validation == "discretized" else None, "seed": args.seed,
+           "setup_cpu_s": setup, "error": None}
+    if spec.is_manipulation:
+        from foliation.manipulation.planner import ManipulationRRT
+
+        res = ManipulationRRT(problem, opts).solve(rng)
+        out["planner"] = "manipulation"
+        out["transitions"] = res.transition_stats
+    else:
+        out["planner"] = args.planner or spec.planner.name
+        res = make_planner(out["planner"], problem, opts).solve(rng)
+    out.update(solved=res.solved, cpu_time_s=res.stats.cpu_time_s if res.solved else args.cpu_budget,
+               cpu_time_used_s=res.stats.cpu_time_s, wall_time_s=res.stats.wall_time_s,
+               nodes=res.stats.nodes, iterations=res.stats.iterations,
+               path_length=res.path.length if res.solved else None)
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
