@@ -79,6 +79,7 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int)
     ap.add_argument("--problems", nargs="*")
     ap.add_argument("--no-hpp", action="store_true", help="our side only")
+    ap.add_argument("--out", help="results name (default compare or compare-quick)")
     args = ap.parse_args(argv)
     seeds = args.seeds or (5 if args.quick else 20)
     hpp_py = VENV / "bin" / "python"
@@ -140,7 +141,7 @@ def main(argv=None):
         "|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
         "(1) pyhpp cannot exclude gripper-object pairs per transition: its continuous validation "
         "checks the held ball against the fingers (a 2.5 mm gap), which slows it down.", ""])
-    out = write("compare-quick" if args.quick else "compare", payload, table)
+    out = write(args.out or ("compare-quick" if args.quick else "compare"), payload, table)
     print(table)
     print(f"written {out}")
 
