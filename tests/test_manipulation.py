@@ -82,6 +82,8 @@ def test_solve_grasp_ball_and_check(tmp_path, problem, seed):
     assert {s["state"] for s in doc["segments"]} <= {"grasp", "placement"}
     assert len(doc["samples"]["states"]) == len(doc["samples"]["t"])
     assert set(doc["stats"]["transitions"]) == {"transit", "grasp-ball", "transfer", "release-ball"}
+    # the shortcut along transitions never lengthens the path
+    assert doc["stats"]["length"] <= doc["stats"]["length_before_optimization"] + 1e-9
     assert main(["check", "grasp-ball", str(out)]) == 0
     assert independent_check(problem, doc)
 

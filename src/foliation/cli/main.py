@@ -141,7 +141,20 @@ def _cmd_solve(args) -> int:
         path = None
         seg_paths = None
         if result.solved:
-            segs = solution_segments(problem.graph, result)
+            edges = result.edges
+            extra["length_before_optimization"] = sum(e.path.length for e in edges)
+            if spec.shortcut_iterations > 0 and not args.no_shortcut:
+                import time
+
+                from foliation.optimization.transition_shortcut import (
+                    TransitionShortcutOptions,
+                    shortcut_along_transitions,
+                )
+                t0 = time.process_time()
+                edges = shortcut_along_transitions(problem.graph, edges, rng,
+                                                   TransitionShortcutOptions(spec.shortcut_iterations))
+                extra["optimization_cpu_time_s"] = time.process_time() - t0
+            segs = solution_segments(problem.graph, result, edges=edges)
             seg_paths = [s.path for s in segs]
             path = PathVector(problem.space, seg_paths)
             labels = [{"transition": s.transition, "state": s.state, "reversed": s.reversed}

@@ -339,7 +339,7 @@ class SolutionSegment:
 
 
 def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
-                      knot_step: float = 0.01) -> list[SolutionSegment]:
+                      knot_step: float = 0.01, edges: list[Edge] | None = None) -> list[SolutionSegment]:
     """The solution of a run as straight pieces between projected configurations.
 
     Each edge's constrained path is re-projected every ``knot_step`` of parameter and the
@@ -347,14 +347,15 @@ def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
     transition's collision semantics; if that fails, the edge's own (coarser, already
     validated) interpolation points are kept. The straight pieces are what is certified
     collision free; they satisfy the path constraints at their ends and, in between, up
-    to a second-order error in ``knot_step``.
+    to a second-order error in ``knot_step``. ``edges`` replaces the result's edges (for
+    an optimized path).
     """
     from foliation.paths.constrained import ConstrainedPath
     from foliation.paths.path import StraightPath
 
     space = graph.space
     out = []
-    for e in result.edges or []:
+    for e in (edges if edges is not None else result.edges) or []:
         t = graph.transition(e.label) if e.label else None
 
         def straight(qs):
@@ -362,6 +363,7 @@ def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
                                       if space.distance(a, b) > 0] or [StraightPath(space, qs[0], qs[-1])])
 
         pieces = e.path.paths if isinstance(e.path, PathVector) else [e.path]
+        pieces = [p for p in pieces if p.length > 0] or pieces[:1]
         coarse, fine = [], []
         for p in pieces:
             if isinstance(p, ConstrainedPath):
@@ -381,6 +383,7 @@ def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
             if not v.validate(path).valid:
                 log.debug("refined path of %s not valid; keeping its interpolation points", t.name)
                 path = straight(coarse)
-        rev = bool(t is not None and graph.state(result.roadmap.tag(e.start)) is not t.source)
+        rev = bool(t is not None and not graph.in_state(e.path.initial, t.source)
+                   and graph.in_state(e.path.initial, t.target))
         out.append(SolutionSegment(path, e.label, t.containing.name if t else None, rev))
     return out

@@ -50,4 +50,4 @@ project_initial: placement
 project_goals: placement
 planner: {name: manipulation-rrt, time_limit: 30, clock: cpu}
 validation: {method: certified}
-optimization: {shortcut_iterations: 0}
+optimization: {shortcut_iterations: 30}

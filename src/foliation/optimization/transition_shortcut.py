@@ -1,0 +1,90 @@
+"""Random shortcut along the transitions of a manipulation path.
+
+A manipulation path is a sequence of edges, each on one leaf of one transition. Runs of
+consecutive edges of the same transition on the same leaf are concatenated, and each run
+is shortened by random shortcuts that stay on that leaf: two parameters ``t0 < t1`` of the
+run are drawn and the transition's projected path from ``run(t0)`` to ``run(t1)`` replaces
+the piece between them if it is valid (projected continuously, collision free with the
+transition's collision semantics) and shorter. A shortcut never crosses a change of state
+or of leaf, so grasps and releases happen at the same configurations; the result is never
+longer than the input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from foliation.manipulation.graph import ConstraintGraph
+from foliation.paths.path import PathVector
+from foliation.planners.roadmap import Edge
+
+__all__ = ["TransitionShortcutOptions", "shortcut_along_transitions"]
+
+
+@dataclass(frozen=True)
+class TransitionShortcutOptions:
+    """Options of :func:`shortcut_along_transitions`.
+
+    Attributes:
+        iterations: shortcut attempts per run of edges.
+        min_gain: relative length gain (0..1) below which a shortcut is not taken.
+    """
+
+    iterations: int = 30
+    min_gain: float = 1e-3
+
+    def __post_init__(self):
+        if self.iterations < 0:
+            raise ValueError(f"iterations must be >= 0, got {self.iterations}")
+        if not 0 <= self.min_gain < 1:
+            raise ValueError(f"min_gain must be in [0, 1), got {self.min_gain}")
+
+
+def _runs(graph: ConstraintGraph, edges: list[Edge]) -> list[list[Edge]]:
+    runs: list[list[Edge]] = []
+    for e in edges:
+        if runs and e.label is not None and runs[-1][-1].label == e.label:
+            first = runs[-1][0]
+            if graph.same_leaf(e.label, first.path.initial, e.path.end):
+                runs[-1].append(e)
+                continue
+        runs.append([e])
+    return runs
+
+
+def shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge], rng: np.random.Generator,
+                               options: TransitionShortcutOptions | None = None) -> list[Edge]:
+    """Shorten a manipulation path given as oriented edges; return the new edges (one per
+    run of same-transition, same-leaf edges, in order)."""
+    opts = options or TransitionShortcutOptions()
+    space = graph.space
+    out: list[Edge] = []
+    for run in _runs(graph, edges):
+        label = run[0].label
+        current = PathVector(space, [e.path for e in run])
+        if label is not None:
+            for _ in range(opts.iterations):
+                L = current.length
+                if L <= 0:
+                    break
+                t0, t1 = np.sort(rng.uniform(0.0, L, 2))
+                if t1 - t0 < 1e-9 * max(L, 1.0):
+                    continue
+                q0, q1 = current(t0), current(t1)
+                if space.distance(q0, q1) >= (t1 - t0) * (1.0 - opts.min_gain):
+                    continue
+                res = graph.validate_transition_path(label, q0, q1)
+                if not res.valid:
+                    continue
+                new = PathVector(space)
+                if t0 > 0:
+                    new.append(current.extract(0.0, t0))
+                new.append(res.path)
+                if t1 < L:
+                    new.append(current.extract(t1, L))
+                if new.length < L:
+                    current = new
+        out.append(Edge(run[0].start, run[-1].end, current, label))
+    return out
