@@ -32,7 +32,7 @@ SCENES = bundled_scenes_dir()
 BALL_JOINT = "pokeball/root_joint"
 BALL_TRANSLATION_BOUNDS = (-0.4, 0.4, -0.4, 0.4, -0.1, 2.0)
 
-# A 2 mm thick plate, close to the UR5 (written by the ``thin_plate_robot`` fixture).
+# A 2 mm thick plate, close to the UR5 (written by the ``plate_urdf`` fixture).
 PLATE_URDF = """<?xml version="1.0"?>
 <robot name="plate">
   <link name="plate_link">
@@ -93,15 +93,32 @@ def pokeball_space(ur5_pokeball) -> ConfigurationSpace:
     return make_space(ur5_pokeball)
 
 
-@pytest.fixture(scope="session")
-def thin_plate_robot(tmp_path_factory) -> CompositeRobot:
-    """The UR5 and one 2 mm thick vertical plate 0.4 m in front of its base."""
-    folder: Path = tmp_path_factory.mktemp("plate")
+def write_plate(folder: Path) -> Path:
+    """A 2 mm thick, 30 cm wide vertical plate, 0.4 m in front of the robot's base."""
     urdf = folder / "plate.urdf"
-    urdf.write_text(PLATE_URDF.format(x=0.4, y=0.0, z=0.35, sx=PLATE_THICKNESS, sy=0.8, sz=0.7))
+    urdf.write_text(PLATE_URDF.format(x=0.4, y=0.0, z=0.35, sx=PLATE_THICKNESS, sy=0.3, sz=0.3))
+    return urdf
+
+
+@pytest.fixture(scope="session")
+def plate_urdf(tmp_path_factory) -> Path:
+    return write_plate(tmp_path_factory.mktemp("plate"))
+
+
+@pytest.fixture(scope="session")
+def ur5_plate(plate_urdf) -> CompositeRobot:
+    """The UR5 and the thin plate."""
     return CompositeRobot.build([
         ModelSpec("ur5", UR5_URDF, UR5_SRDF),
-        ModelSpec("plate", urdf, kind="environment"),
+        ModelSpec("plate", plate_urdf, kind="environment"),
+    ])
+
+
+@pytest.fixture(scope="session")
+def pokeball_plate(plate_urdf) -> CompositeRobot:
+    """The ur5-pokeball scene and the thin plate (the ball is a free-flyer)."""
+    return CompositeRobot.build(ur5_pokeball_specs() + [
+        ModelSpec("plate", plate_urdf, kind="environment"),
     ])
 
 

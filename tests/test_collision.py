@@ -136,3 +136,14 @@ def test_distance_lower_bounds_are_below_exact_distances(scene, request):
         if free >= 25:
             break
     assert free >= 10
+
+
+def test_distance_lower_bounds_do_not_depend_on_previous_calls(ur5_obstacles):
+    checker = CollisionChecker(ur5_obstacles)
+    qs = [q for q in random_configurations(ur5_obstacles, 200, seed=8) if not checker.in_collision(q)]
+    checker = CollisionChecker(ur5_obstacles)
+    _, first = checker.distance_lower_bounds(qs[0])
+    for q in qs[1:20]:
+        checker.distance_lower_bounds(q)
+    _, again = checker.distance_lower_bounds(qs[0])
+    np.testing.assert_array_equal(again, first)

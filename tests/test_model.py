@@ -153,7 +153,7 @@ def test_ur5_pokeball_pairs_between_models_are_kept(ur5_pokeball):
     assert frozenset(("ur5/base_link_0", "ground/ground_base_0")) not in names
 
 
-def test_srdf_pairs_are_removed_only_within_their_model(tmp_path):
+def test_srdf_pairs_are_removed_only_within_their_model():
     # Two UR5s; the second one without SRDF keeps its adjacent pairs.
     specs = [ModelSpec("a", UR5_URDF, UR5_SRDF),
              ModelSpec("b", UR5_URDF, placement=(1.0, 0, 0, 0, 0, 0, 1))]
@@ -165,7 +165,7 @@ def test_srdf_pairs_are_removed_only_within_their_model(tmp_path):
     assert frozenset(("a/base_link", "b/base_link")) not in links  # both fixed
 
 
-def test_placement_moves_the_model(tmp_path):
+def test_placement_moves_the_model():
     shifted = [ModelSpec("ur5", UR5_URDF, UR5_SRDF),
                ModelSpec("table", SCENES / "table.urdf", kind="environment",
                          placement=(1.0, 2.0, 3.0, 0, 0, 0, 1))]

@@ -2,7 +2,8 @@
 
 A :class:`CollisionChecker` owns one pinocchio ``Data`` and one ``GeometryData``; it is
 not thread-safe (make one per thread). Checks go straight to
-:func:`pinocchio.computeCollisions`; the only Python work per configuration is the call
+:func:`pinocchio.computeCollisions`, with coal's cached GJK guess disabled so that a
+check's result never depends on the checks made before it (determinism); the only Python work per configuration is the call
 itself, plus, for certified validation, reading the distance lower bounds that coal
 computes with every collision call.
 """
@@ -12,6 +13,8 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+import warnings
 
 import coal
 import numpy as np
@@ -58,6 +61,12 @@ class CollisionChecker:
         self._gmodel = robot.collision_model
         self._data = robot.model.createData()
         self._gdata = pin.GeometryData(robot.collision_model)
+        # no GJK warm start from the previous call: results must not depend on call order
+        with warnings.catch_warnings():  # the flag is deprecated in coal 3 but still read
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for req in self._gdata.collisionRequests:
+                req.enable_cached_gjk_guess = False
+                req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
         # wrappers kept once: reading an attribute through them is ~0.1 us
         self._results = list(self._gdata.collisionResults)
         self.pairs = robot.collision_pairs

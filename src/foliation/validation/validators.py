@@ -274,6 +274,13 @@ class CertifiedValidator(PathValidator):
                 ratio[k] = exact / Vm[k]
                 k = int(np.argmin(ratio))
             if floor[k] < self.min_clearance:
+                # last resort before refusing: the exact distance of that pair
+                exact = ck.exact_distance(pair_ids[k]) - 1e-6
+                if exact > floor[k]:
+                    floor[k] = exact
+                    ratio[k] = exact / Vm[k]
+                    k = int(np.argmin(ratio))
+            if floor[k] < self.min_clearance:
                 pair = ck.pairs[pair_ids[k]]
                 rep = CollisionReport(pair, float(floor[k]))
                 q = q0 if u == 0.0 else self.space.interpolate(q0, q1, u)
