@@ -54,7 +54,12 @@ def run(cmd, budget) -> dict:
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget * 4 + 60)
         line = [x for x in out.stdout.strip().splitlines() if x.startswith("{")]
         if out.returncode == 0 and line:
-            return json.loads(line[-1])
+            r = json.loads(line[-1])
+            if not isinstance(r.get("cpu_time_s"), (int, float)):
+                r["cpu_time_s"] = budget
+                r["solved"] = False
+            r["solved"] = bool(r.get("solved")) and r["cpu_time_s"] <= budget
+            return r
         err = out.stderr[-1500:]
     except subprocess.TimeoutExpired:
         err = "timeout"
