@@ -7,7 +7,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).parent.parent / "src" / "foliation"
 
-ORDER = ["errors", "model", "configuration", "collision", "constraints", "solver", "paths",
+ORDER = ["errors", "fileio", "model", "configuration", "collision", "constraints", "solver", "paths",
          "validation", "planners", "manipulation", "optimization", "problems", "viewer", "cli"]
 
 

@@ -61,6 +61,18 @@ def run(args) -> int:
 
     if not 0 < args.port < 65536:
         raise FoliationError(f"--port must be in 1..65535, got {args.port}")
+    import logging
+    import signal
+    if not args.verbose:  # the server's chatter (and benign handshake failures) stay quiet
+        logging.getLogger("viser").setLevel(logging.WARNING)
+        logging.getLogger("websockets").setLevel(logging.CRITICAL)
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+    try:
+        signal.signal(signal.SIGTERM, stop)  # `kill` stops the viewer as Ctrl-C does
+    except ValueError:  # not in the main thread (main() called from a thread)
+        pass
     spec = load_problem(resolve_problem(args.problem))
     problem = spec.build()
     item, roadmap = (None, None) if args.path is None else _read_item(problem, args.path)

@@ -45,7 +45,6 @@ import json
 import logging
 import math
 import os
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -56,6 +55,7 @@ import numpy as np
 
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import MissingExtraError, PathFileError
+from foliation.fileio import write_text_atomic
 from foliation.paths.path import Path, PathVector
 
 __all__ = [
@@ -507,9 +507,8 @@ def coordinate_names(layout: Sequence[dict]) -> tuple[list[str], list[str]]:
     of several coordinates (``pokeball/root_joint.qx``)."""
     qn, vn = [], []
     for j in layout:
-        sq, sv = _SUFFIXES.get(j.get("type"), ([str(i) for i in range(j["nq"])],
-                                               [str(i) for i in range(j["nv"])]))
-        if len(sq) != j["nq"] or len(sv) != j["nv"]:
+        sq, sv = _SUFFIXES.get(j.get("type"), _SUFFIXES["revolute"])
+        if len(sq) != j["nq"] or len(sv) != j["nv"]:  # unknown type of several coordinates
             sq, sv = [str(i) for i in range(j["nq"])], [str(i) for i in range(j["nv"])]
         qn += [j["name"] + ("." + x if x else "") for x in sq]
         vn += [j["name"] + ("." + x if x else "") for x in sv]
@@ -693,25 +692,6 @@ def trajectory_from_csv(text: str, source: str = "trajectory CSV") -> Trajectory
                       data[:, 1 + nq:1 + nq + nv], data[:, 1 + nq + nv:])
 
 
-def _write_text_atomic(path: FsPath, text: str) -> None:
-    # Same as foliation.problems.atomic.write_text_atomic, which this layer (below
-    # `problems`) may not import.
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def write_trajectory(traj: Trajectory, path: str | os.PathLike) -> None:
     """Write ``traj`` atomically: CSV if the name ends with ``.csv``, else JSON."""
     p = FsPath(path)
@@ -719,7 +699,7 @@ def write_trajectory(traj: Trajectory, path: str | os.PathLike) -> None:
         text = trajectory_csv(traj)
     else:
         text = json.dumps(trajectory_document(traj), indent=1, allow_nan=False) + "\n"
-    _write_text_atomic(p, text)
+    write_text_atomic(p, text)
 
 
 def read_trajectory(path: str | os.PathLike) -> Trajectory:

@@ -114,6 +114,8 @@ class DiscretizedValidator(PathValidator):
     def _validate_piece(self, path: Path):
         L = path.length
         n = max(int(np.ceil(L / self.step - 1e-12)), 1)
+        if isinstance(path, StraightPath):
+            return self._validate_straight(path, n)
         last_ok = 0.0
         for i in range(n + 1):
             t = L * i / n
@@ -122,6 +124,23 @@ class DiscretizedValidator(PathValidator):
             if f is not None:
                 return last_ok, f
             last_ok = t
+        return L, None
+
+    def _validate_straight(self, path: StraightPath, n: int):
+        # bounds are convex along a straight path: checking both ends is enough
+        L, q0, q1 = path.length, path.q0, path.q1
+        for t, q in ((0.0, q0), (L, q1)):
+            msg = self.space.bounds_violation(q)
+            if msg is not None:
+                return 0.0, ValidationFailure(FailureReason.BOUNDS, t, q, None, msg)
+        interpolate, collides = self.space.group.interpolate, self.checker.in_collision
+        for i in range(n + 1):
+            q = q0 if i == 0 else interpolate(q0, q1, i / n)
+            if collides(q):
+                rep = self.checker._first_report()
+                t = L * i / n
+                return (L * (i - 1) / n if i > 0 else 0.0), ValidationFailure(
+                    FailureReason.COLLISION, t, q, rep, str(rep))
         return L, None
 
 

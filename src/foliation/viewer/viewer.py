@@ -1,0 +1,437 @@
+"""A web viewer for composite robots, configurations, paths and roadmaps (extra ``viewer``).
+
+Runs a `viser <https://viser.studio>`_ server on a local port; open its address in a
+browser. The scene shows every robot, object and obstacle with its visual geometry
+(collision geometry on a toggle); the side panel has one slider per joint coordinate
+(within the joint bounds), a path player (play/pause, time slider, speed, loop), the
+current segment's labels, and toggles for the end-effector trace of the path and the
+roadmap's end-effector positions.
+
+Example::
+
+    from foliation.viewer import Viewer
+    v = Viewer(robot, space)          # serves on http://127.0.0.1:8080
+    v.show(q)                         # one configuration
+    v.play(path)                      # a Path, Trajectory, path file document or samples
+    v.wait()                          # until Ctrl-C
+
+Not thread-safe beyond what it does itself: the viewer owns its pinocchio Data and
+serializes its own callbacks with a lock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import math
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from foliation.configuration.space import ConfigurationSpace
+from foliation.errors import MissingExtraError
+from foliation.model.composite import CompositeRobot
+from foliation.viewer.geometry import display_meshes
+from foliation.viewer.timeline import Timeline
+
+__all__ = ["Viewer", "default_frame"]
+
+log = logging.getLogger(__name__)
+
+_COLLISION_RGB = (255, 140, 30)
+_TRACE_RGB = (30, 110, 230)
+_ROADMAP_RGB = (40, 170, 90)
+_FPS = 30.0
+
+
+def _viser():
+    try:
+        import viser
+    except ImportError:
+        raise MissingExtraError("viser", "viewer") from None
+    return viser
+
+
+def default_frame(robot: CompositeRobot) -> str:
+    """The last frame of the first model of kind ``robot`` (or of the first model)."""
+    spec = next((s for s in robot.specs if s.kind == "robot"), robot.specs[0])
+    names = [f.name for f in robot.model.frames if f.name.startswith(spec.name + "/")]
+    return names[-1] if names else robot.model.frames[robot.model.nframes - 1].name
+
+
+def _node(name: str) -> str:
+    return name.replace("/", ":")
+
+
+def _wxyz(R: np.ndarray) -> np.ndarray:
+    x, y, z, w = pin.Quaternion(R).coeffs()
+    return np.array([w, x, y, z])
+
+
+class Viewer:
+    """Web viewer of a composite robot.
+
+    Args:
+        robot: the composite robot (its visual and collision geometry are shown).
+        space: its configuration space (for joint bounds and interpolation); default: a
+            space on ``robot.model`` with the URDF bounds.
+        host: address to serve on (default loopback only).
+        port: port to serve on; viser moves to the next free port if it is taken (see
+            :attr:`port`).
+        show_collision: start with the collision geometry visible.
+        frame: frame whose positions the path trace and the roadmap show (default
+            :func:`default_frame`).
+        camera_position, camera_target: initial camera of new browser tabs (m, world);
+            default: looking at the joints of the neutral configuration from the front left.
+
+    Raises:
+        MissingExtraError: viser is not installed (``pip install 'foliation[viewer]'``).
+        UnknownNameError: ``frame`` is not a frame of the robot.
+    """
+
+    def __init__(self, robot: CompositeRobot, space: ConfigurationSpace | None = None, *,
+                 host: str = "127.0.0.1", port: int = 8080, show_collision: bool = False,
+                 frame: str | None = None, camera_position: Sequence[float] | None = None,
+                 camera_target: Sequence[float] | None = None):
+        viser = _viser()
+        self.robot = robot
+        self.space = space or ConfigurationSpace(robot.model)
+        self.frame = frame or default_frame(robot)
+        self._frame_id = robot.frame_id(self.frame)
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._lock = threading.RLock()
+        self._q = self.space.neutral()
+        self._timeline: Timeline | None = None
+        self._time = 0.0
+        self._playing = False
+        self._closed = threading.Event()
+        banner = io.StringIO()  # viser prints its address banner on stdout: keep stdout clean
+        with contextlib.redirect_stdout(banner):
+            self._server = viser.ViserServer(host=host, port=port, verbose=False)
+        log.debug("viser: %s", banner.getvalue().strip())
+        self._thread = None
+        try:
+            self._server.scene.set_up_direction("+z")
+            self._geoms: list[tuple[pin.GeometryModel, pin.GeometryData, list]] = []
+            self._boxes: list[tuple[int, np.ndarray, str]] = []  # visual mesh boxes, for the camera
+            with self._server.atomic():
+                self._server.scene.add_grid("/grid", width=4.0, height=4.0, cell_size=0.25,
+                                            section_size=1.0, plane="xy")
+                self._add_geometry("visual", robot.visual_model, None, True)
+                self._add_geometry("collision", robot.collision_model, _COLLISION_RGB, show_collision)
+            pos, target = self._auto_camera()
+            self._server.initial_camera.position = tuple(float(x) for x in (camera_position or pos))
+            self._server.initial_camera.look_at = tuple(float(x) for x in (camera_target or target))
+            self._build_gui(show_collision)
+            self.show(self._q)
+        except BaseException:
+            self.close()  # do not leave a server running behind an error
+            raise
+        self._thread = threading.Thread(target=self._run, name="foliation-viewer", daemon=True)
+        self._thread.start()
+
+    # -- properties -----------------------------------------------------------------------
+    @property
+    def host(self) -> str:
+        return self._server.get_host()
+
+    @property
+    def port(self) -> int:
+        """The port actually served."""
+        return int(self._server.get_port())
+
+    @property
+    def url(self) -> str:
+        """Address to open in a browser."""
+        host = self.host
+        host = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        return f"http://{host}:{self.port}"
+
+    @property
+    def configuration(self) -> np.ndarray:
+        """The configuration shown, shape ``(nq,)`` (a copy)."""
+        return self._q.copy()
+
+    # -- scene ----------------------------------------------------------------------------
+    def _auto_camera(self) -> tuple[np.ndarray, np.ndarray]:
+        """A camera framing the robots' visual geometry (all geometry if there is no robot)
+        in the current configuration, from the side (-y) and above."""
+        robots = {sp.name for sp in self.robot.specs if sp.kind == "robot"}
+        gm, gd, _ = self._geoms[0]
+        pin.forwardKinematics(self._model, self._data, self._q)
+        pin.updateGeometryPlacements(self._model, self._data, gm, gd)
+        pts = [np.zeros((1, 3))]
+        for i, corners, owner in self._boxes:
+            if not robots or owner in robots:
+                M = gd.oMg[i]
+                pts.append(corners @ np.array(M.rotation).T + np.array(M.translation))
+        pts = np.vstack(pts)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.3)
+        direction = np.array([-0.25, -1.0, 0.55])
+        return centre + 3.2 * radius * direction / np.linalg.norm(direction), centre
+
+    def _add_geometry(self, group: str, gm: pin.GeometryModel, rgb, visible: bool) -> None:
+        scene = self._server.scene
+        root = scene.add_frame(f"/{group}", show_axes=False, visible=visible)
+        handles = []
+        for m in display_meshes(gm):
+            color = rgb or tuple(int(round(255 * c)) for c in m.color[:3])
+            opacity = 0.55 if rgb else (m.color[3] if m.color[3] < 1 else None)
+            h = scene.add_mesh_simple(f"/{group}/{_node(m.name)}", m.vertices.astype(np.float32),
+                                      m.faces, color=color, opacity=opacity,
+                                      flat_shading=m.kind in ("Box",), side="double" if rgb else "front")
+            handles.append((m.index, h))
+            if group == "visual":
+                lo, hi = m.vertices.min(axis=0), m.vertices.max(axis=0)
+                corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                                    for z in (lo[2], hi[2])])
+                self._boxes.append((m.index, corners, m.name.split("/", 1)[0]))
+        self._geoms.append((gm, gm.createData(), handles))
+        setattr(self, f"_{group}_root", root)
+
+    def _update_scene(self, q: np.ndarray) -> None:
+        pin.forwardKinematics(self._model, self._data, q)
+        pin.updateFramePlacements(self._model, self._data)
+        with self._server.atomic():
+            for gm, gd, handles in self._geoms:
+                pin.updateGeometryPlacements(self._model, self._data, gm, gd)
+                for i, h in handles:
+                    M = gd.oMg[i]
+                    h.position = np.array(M.translation)
+                    h.wxyz = _wxyz(M.rotation)
+
+    def _frame_positions(self, qs: np.ndarray) -> np.ndarray:
+        data = self._model.createData()
+        out = np.empty((len(qs), 3))
+        for k, q in enumerate(qs):
+            pin.framesForwardKinematics(self._model, data, np.asarray(q, dtype=float))
+            out[k] = data.oMf[self._frame_id].translation
+        return out
+
+    # -- GUI ------------------------------------------------------------------------------
+    def _build_gui(self, show_collision: bool) -> None:
+        gui = self._server.gui
+        with gui.add_folder("Scene"):
+            self._cb_visual = gui.add_checkbox("visual geometry", True)
+            self._cb_collision = gui.add_checkbox("collision geometry", show_collision)
+            self._cb_trace = gui.add_checkbox("path trace", True, disabled=True,
+                                              hint=f"positions of {self.frame} along the path")
+            self._cb_roadmap = gui.add_checkbox("roadmap", False, disabled=True,
+                                                hint=f"roadmap nodes: positions of {self.frame}")
+        self._cb_visual.on_update(lambda _: setattr(self._visual_root, "visible", self._cb_visual.value))
+        self._cb_collision.on_update(
+            lambda _: setattr(self._collision_root, "visible", self._cb_collision.value))
+        self._cb_trace.on_update(lambda _: self._set_visible("_trace", self._cb_trace.value))
+        self._cb_roadmap.on_update(lambda _: self._set_visible("_roadmap", self._cb_roadmap.value))
+        self._trace = None
+        self._roadmap = None
+        with gui.add_folder("Path"):
+            self._play_button = gui.add_button("play", icon=None, disabled=True)
+            self._time_slider = gui.add_slider("time", 0.0, 1.0, 0.001, 0.0, disabled=True)
+            self._speed = gui.add_slider("speed", 0.1, 4.0, 0.1, 1.0,
+                                         hint="playback rate: path parameter units or seconds per second")
+            self._loop = gui.add_checkbox("loop", True)
+            self._label = gui.add_markdown("no path loaded")
+        self._play_button.on_click(lambda _: self.pause() if self._playing else self.resume())
+        self._time_slider.on_update(self._on_time)
+        self._joint_sliders: list[tuple[int, Any]] = []
+        with gui.add_folder("Configuration", expand_by_default=False):
+            lo, hi = self.space.lower, self.space.upper
+            for ji in self.space.joints:
+                coords: list[tuple[int, str]] = []
+                if ji.type in ("revolute", "prismatic"):
+                    coords = [(ji.q_offset, ji.name)]
+                elif ji.type in ("freeflyer", "planar"):
+                    k = 3 if ji.type == "freeflyer" else 2
+                    coords = [(ji.q_offset + c, f"{ji.name}.{'xyz'[c]}") for c in range(k)]
+                for idx, label in coords:
+                    a, b = lo[idx], hi[idx]
+                    if not (math.isfinite(a) and math.isfinite(b)) or b <= a:
+                        continue
+                    s = gui.add_slider(label, float(a), float(b), float((b - a) / 1000),
+                                       float(np.clip(self._q[idx], a, b)))
+                    s.on_update(lambda ev, i=idx, h=s: self._on_joint(i, h))
+                    self._joint_sliders.append((idx, s))
+
+    def _set_visible(self, attr: str, value: bool) -> None:
+        h = getattr(self, attr)
+        if h is not None:
+            h.visible = value
+
+    def _on_joint(self, idx: int, handle) -> None:
+        with self._lock:
+            if abs(handle.value - self._q[idx]) < 1e-12:
+                return  # echo of a programmatic update
+            q = self._q.copy()
+            q[idx] = handle.value
+            self._playing = False
+            self._play_button.label = "play"
+            self._apply(q, sync_sliders=False)
+
+    def _on_time(self, _event) -> None:
+        with self._lock:
+            v = float(self._time_slider.value)
+            if self._timeline is None or abs(v - self._time) < 1e-9:
+                return
+            self._set_time(v, sync_slider=False)
+
+    # -- public API -----------------------------------------------------------------------
+    def show(self, q) -> None:
+        """Show configuration ``q`` (shape ``(nq,)``); pauses playback."""
+        q = self.space.check(q)
+        with self._lock:
+            self._playing = False
+            self._play_button.label = "play"
+            self._apply(q)
+
+    def _apply(self, q: np.ndarray, sync_sliders: bool = True) -> None:
+        self._q = np.array(q, dtype=float)
+        self._update_scene(self._q)
+        if sync_sliders:
+            for idx, s in self._joint_sliders:
+                v = float(np.clip(self._q[idx], s.min, s.max))
+                if abs(s.value - v) > 1e-12:
+                    s.value = v
+
+    def play(self, path: Any, *, step: float = 0.01, start: bool = True) -> Timeline:
+        """Load ``path`` into the player and start playing it (returns at once).
+
+        Args:
+            path: a foliation :class:`~foliation.paths.path.Path` (played along its
+                parameter), a :class:`~foliation.optimization.trajectory.Trajectory`
+                (along time), a path file document (its samples and segment labels),
+                ``{"t": ..., "q": ...}`` samples or a ``(t, q)`` pair.
+            step: path parameter step of the trace when ``path`` is a Path.
+            start: start playing (else stay at the start, paused).
+
+        Returns:
+            the :class:`Timeline` being played.
+        """
+        tl = Timeline.make(self.space, path, step)
+        trace = self._frame_positions(tl.q)
+        with self._lock:
+            self._timeline = tl
+            T = tl.duration
+            self._time_slider.max = max(T, 1e-6)
+            self._time_slider.step = max(T / 1000, 1e-6)
+            self._time_slider.disabled = False
+            self._play_button.disabled = False
+            if self._trace is not None:
+                self._trace.remove()
+            self._trace = None
+            if len(trace) >= 2:
+                pts = np.stack([trace[:-1], trace[1:]], axis=1).astype(np.float32)
+                self._trace = self._server.scene.add_line_segments(
+                    "/path_trace", pts, _TRACE_RGB, thickness=3.0, thickness_units="screen",
+                    visible=self._cb_trace.value)
+                self._cb_trace.disabled = False
+            self._time = -1.0
+            self._set_time(0.0)
+            self._playing = start
+            self._play_button.label = "pause" if start else "play"
+        return tl
+
+    def show_roadmap(self, nodes: Sequence[Sequence[float]], edges: Sequence[Sequence[int]] = (),
+                     visible: bool = True) -> None:
+        """Show the roadmap: ``nodes`` (configurations, shape ``(n, nq)``) as the positions of
+        :attr:`frame`, and ``edges`` (index pairs) as segments between them."""
+        qs = np.array([self.space.check(q, f"roadmap node {i}") for i, q in enumerate(nodes)])
+        if qs.size == 0:
+            return
+        pos = self._frame_positions(qs)
+        with self._lock:
+            if self._roadmap is not None:
+                self._roadmap.remove()
+            self._roadmap = self._server.scene.add_frame("/roadmap", show_axes=False, visible=visible)
+            self._server.scene.add_point_cloud("/roadmap/nodes", pos.astype(np.float32), _ROADMAP_RGB,
+                                               point_size=0.015, point_shape="circle")
+            e = np.array([[a, b] for a, b in edges if a != b], dtype=int).reshape(-1, 2)
+            if len(e):
+                pts = np.stack([pos[e[:, 0]], pos[e[:, 1]]], axis=1).astype(np.float32)
+                self._server.scene.add_line_segments("/roadmap/edges", pts, _ROADMAP_RGB,
+                                                     thickness=1.0, thickness_units="screen")
+            self._cb_roadmap.disabled = False
+            self._cb_roadmap.value = visible
+
+    def pause(self) -> None:
+        with self._lock:
+            self._playing = False
+            self._play_button.label = "play"
+
+    def resume(self) -> None:
+        with self._lock:
+            if self._timeline is None:
+                return
+            if self._time >= self._timeline.duration:
+                self._set_time(0.0)
+            self._playing = True
+            self._play_button.label = "pause"
+
+    def seek(self, t: float) -> None:
+        """Show the loaded path at ``t`` (its time or parameter)."""
+        with self._lock:
+            if self._timeline is not None:
+                self._set_time(t)
+
+    def _set_time(self, t: float, sync_slider: bool = True) -> None:
+        tl = self._timeline
+        t = min(max(float(t), 0.0), tl.duration)
+        self._time = t
+        self._apply(tl.at(t))
+        if sync_slider and abs(self._time_slider.value - t) > 1e-9:
+            self._time_slider.value = t
+        self._label.content = tl.describe(t)
+
+    def _run(self) -> None:
+        last = time.monotonic()
+        while not self._closed.wait(1.0 / _FPS):
+            now = time.monotonic()
+            elapsed, last = now - last, now
+            with self._lock:
+                if not self._playing or self._timeline is None:
+                    continue
+                T = self._timeline.duration
+                t = self._time + elapsed * float(self._speed.value)
+                if t >= T:
+                    if self._loop.value and T > 0:
+                        t = 0.0 if self._time >= T else T
+                    else:
+                        t = T
+                        self._playing = False
+                        self._play_button.label = "play"
+                try:
+                    self._set_time(t)
+                except Exception:  # noqa: BLE001 - keep the server alive; log the cause
+                    log.exception("viewer playback failed")
+                    self._playing = False
+
+    def wait(self) -> None:
+        """Block until :meth:`close` (or Ctrl-C, which raises KeyboardInterrupt)."""
+        while not self._closed.wait(0.5):
+            pass
+
+    def close(self) -> None:
+        """Stop playback and the server."""
+        self._closed.set()
+        if (self._thread is not None and self._thread.is_alive()
+                and self._thread is not threading.current_thread()):
+            self._thread.join(timeout=5)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser prints "Server stopped"
+                self._server.stop()
+        except Exception:  # noqa: BLE001 - closing twice or a server already gone
+            pass
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
