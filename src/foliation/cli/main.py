@@ -77,6 +77,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("problem", help="problem file or bundled example name")
     c.add_argument("pathfile", help="path file written by `foliation solve`")
     sub.add_parser("examples", help="list the bundled examples")
+    g = sub.add_parser("graph", help="picture of a problem's constraint graph (DOT, SVG or HTML)")
+    g.add_argument("problem", help="problem file or bundled example name (with a graph)")
+    g.add_argument("-o", "--output", required=True, help="FILE.dot, FILE.svg or FILE.html")
+    g.add_argument("--stats", help="path file whose per-transition statistics to show")
+    g.add_argument("--highlight", help="state to highlight")
+    g.add_argument("--no-dot", action="store_true", help="never use Graphviz's dot (pure Python layout)")
     # -- viewer and plot subcommands (foliation.cli.view, foliation.cli.plot) --
     from foliation.cli import plot, view
     view.add_parser(sub)
@@ -225,6 +231,38 @@ def _cmd_check(args) -> int:
     return EXIT_OK if res.valid else EXIT_FAILED
 
 
+def _cmd_graph(args) -> int:
+    from foliation.fileio import write_text_atomic
+    from foliation.manipulation.export import to_dot, to_html, to_svg
+    from foliation.problems.pathfile import read_path_file
+    from foliation.problems.problem import load_problem, resolve_problem
+
+    spec = load_problem(resolve_problem(args.problem))
+    if not spec.is_manipulation:
+        raise FoliationError(f"problem {spec.name!r} has no constraint graph")
+    problem = spec.build()
+    graph = problem.graph
+    if args.highlight is not None:
+        graph.state(args.highlight)  # raises with close matches
+    stats = None
+    if args.stats:
+        stats = read_path_file(args.stats).get("stats", {}).get("transitions")
+    out = args.output
+    if out.endswith(".dot"):
+        text = to_dot(graph, stats, args.highlight)
+    elif out.endswith(".svg"):
+        text = to_svg(graph, stats, args.highlight, use_dot=not args.no_dot)
+    elif out.endswith(".html"):
+        text = to_html(graph, stats, args.highlight, title=f"{spec.name}: constraint graph",
+                       use_dot=not args.no_dot)
+    else:
+        raise FoliationError(f"{out}: the output must end with .dot, .svg or .html")
+    write_text_atomic(out, text)
+    log.info("%s: %d states, %d transitions, %d chains -> %s", spec.name, len(graph.states),
+             len(graph.transitions), len(graph.chains), out)
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit code (never raises on bad input)."""
     parser = _parser()
@@ -240,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from foliation.cli import plot, view  # viewer and plot subcommands
         commands = {"solve": _cmd_solve, "check": _cmd_check, "examples": _cmd_examples,
-                    "view": view.run, "plot": plot.run}
+                    "view": view.run, "plot": plot.run, "graph": _cmd_graph}
         return commands[args.command](args)
     except FoliationError as exc:
         print(f"foliation: error: {exc}", file=sys.stderr)

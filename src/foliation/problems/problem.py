@@ -55,7 +55,7 @@ SCHEMA_VERSION = 1
 _TOP_KEYS = ("schema", "name", "description", "models", "bounds", "weights", "initial", "goals",
              "planner", "validation", "optimization", "package_dirs", "constraints",
              "path_constraints", "graph", "project_initial", "project_goals", "goal_state",
-             "solver")
+             "solver", "factory")
 _SOLVER_KEYS = ("error_threshold", "max_iterations", "line_search")
 _MODEL_KEYS = ("name", "urdf", "srdf", "root_joint", "placement", "kind")
 _PLANNER_KEYS = ("name", "time_limit", "clock", "max_iterations", "max_extension",
@@ -136,11 +136,12 @@ class ProblemSpec:
     project_goals: str | None = None
     goal_state: str | None = None
     solver: Mapping[str, Any] = field(default_factory=dict)
+    factory: dict | None = None  # `factory` section (see problems/factory_spec.py)
 
     @property
     def is_manipulation(self) -> bool:
         """Whether the problem has a constraint graph (solved by the Manipulation RRT)."""
-        return self.graph is not None
+        return self.graph is not None or self.factory is not None
 
     @property
     def base(self) -> Path:
@@ -205,11 +206,18 @@ class ProblemSpec:
         constraints = build_constraints(space, self.constraints, where / "constraints")
         q_init = configuration_from(space, self.initial, where / "initial")
         q_goals = [configuration_from(space, g, where / "goals" / i) for i, g in enumerate(self.goals)]
-        if self.graph is not None:
+        if self.graph is not None or self.factory is not None:
             from foliation.manipulation.planner import ManipulationProblem
 
-            graph = build_graph(robot, space, constraints, self.graph, where / "graph", v,
-                                self.solver_options())
+            if self.factory is not None:  # generated graph (problems/factory_spec.py)
+                from foliation.problems.factory_spec import build_factory_graph
+
+                graph, _ = build_factory_graph(
+                    robot, space, constraints, self.factory, where / "factory", v,
+                    self.solver_options(), [str(self.base / d) for d in self.package_dirs])
+            else:
+                graph = build_graph(robot, space, constraints, self.graph, where / "graph", v,
+                                    self.solver_options())
             q_init = _project(graph, q_init, self.project_initial, where / "project_initial")
             q_goals = [_project(graph, g, self.project_goals, where / "project_goals") for g in q_goals]
             try:
@@ -401,20 +409,27 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
     if not isinstance(pc, list) or not all(isinstance(x, str) for x in pc):
         raise (where / "path_constraints").error("expected a list of constraint names")
     graph = parse_graph_doc(doc["graph"], where / "graph") if doc.get("graph") is not None else None
-    if graph is not None and pc:
+    factory = None
+    if "factory" in doc:  # a generated graph instead of `graph`
+        from foliation.problems.factory_spec import parse_factory_doc
+
+        if graph is not None:
+            raise (where / "factory").error("a problem has either `graph` or `factory`, not both")
+        factory = parse_factory_doc(doc["factory"], where / "factory")
+    if (graph is not None or factory is not None) and pc:
         raise (where / "path_constraints").error("a problem with a graph puts its constraints in "
                                                  "the graph (graph.constraints)")
     for key in ("project_initial", "project_goals", "goal_state"):
         if doc.get(key) is not None:
-            if graph is None:
-                raise (where / key).error("only a problem with a `graph` has states")
+            if graph is None and factory is None:
+                raise (where / key).error("only a problem with a `graph` or a `factory` has states")
             expect(doc[key], str, where / key, "a state name")
     solver = doc.get("solver", {}) or {}
     check_keys(solver, where / "solver", _SOLVER_KEYS)
     return ProblemSpec(
         constraints=constraints, path_constraints=tuple(pc), graph=graph,
         project_initial=doc.get("project_initial"), project_goals=doc.get("project_goals"),
-        goal_state=doc.get("goal_state"), solver=dict(solver),
+        goal_state=doc.get("goal_state"), solver=dict(solver), factory=factory,
         name=str(name), models=models, initial=initial, goals=goals,
         bounds=_parse_joint_lists(doc.get("bounds", {}) or {}, where / "bounds"),
         weights=_parse_joint_lists(doc.get("weights", {}) or {}, where / "weights"),
@@ -503,6 +518,8 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
         doc["path_constraints"] = list(spec.path_constraints)
     if spec.graph is not None:
         doc["graph"] = spec.graph
+    if spec.factory is not None:
+        doc["factory"] = spec.factory
     for key in ("project_initial", "project_goals", "goal_state"):
         if getattr(spec, key) is not None:
             doc[key] = getattr(spec, key)

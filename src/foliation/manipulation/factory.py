@@ -1,0 +1,451 @@
+"""The constraint graph factory: every state of "which gripper holds which handle", and
+the transitions between them through waypoint states (HPP's graph factory).
+
+**States.** A state is a set of grasps, at most one handle per gripper and one gripper
+per handle, never a gripper on its own object, no object holding itself through a loop
+of grasps, allowed by the rules. It is named ``free`` or ``"G1 grasps H1 : G2 grasps
+H2"`` (grippers in declared order). Its constraints: its grasps, and the placement of
+every object none of whose handles is held. Membership is tested with the states with
+more grasps first.
+
+**Transitions.** For each state and each grasp that can be added, a transition in each
+direction, named ``"G > H | PART"`` (grasp) and ``"G < H | PART"`` (release), ``PART``
+naming the source state by indices (``f`` for free, ``"gi-hi:gj-hj"`` otherwise, gripper
+and handle indices in declared order). Each is a chain of sub-transitions through
+waypoint states (omitted when they do not apply):
+
+* ``NAME_pregrasp``: the gripper at the pregrasp of the handle, the object at rest;
+* ``NAME_intersec``: the grasp, the object still at rest (only if it rests in the source);
+* ``NAME_preplace``: the grasp, the object lifted to its preplacement (only if it rests
+  in the source and its placement has a preplacement).
+
+Sub-transitions are named ``"G > H | PART_01"``, ``_12``, ... (``"G < H | PART_21"``,
+``_10`` backwards, indices of the forward chain). Before the object leaves its placement
+they are contained in the source state and keep the object's placement complement;
+after, they are contained in the target state and keep the grasp complement; between
+the grasp-while-placed and the preplacement they keep both (the object goes straight
+up). Every state has a loop ``"Loop | PART"`` whose leaves keep the complements of its
+grasps and placements (transit and transfer). Every transition also keeps the grasps
+and placements that do not change.
+
+Example:
+    >>> factory = GraphFactory(robot, space, robot_semantics(robot))       # doctest: +SKIP
+    >>> graph = factory.build()                                           # doctest: +SKIP
+    >>> graph.chain("ur5/gripper > pokeball/handle | f").weight = 2       # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from foliation.configuration.space import ConfigurationSpace
+from foliation.errors import FoliationError, UnknownNameError
+from foliation.manipulation.derived import (
+    Constraint,
+    GraspConstraints,
+    PlacementConstraints,
+    contact_placement,
+    grasp_constraints,
+    locked_placement,
+    root_freeflyer,
+)
+from foliation.model.composite import CompositeRobot
+from foliation.model.semantics import Semantics, check_links
+
+__all__ = ["Rule", "GraphFactory", "FactoryError", "GeneratedState", "GeneratedTransition",
+           "state_name"]
+
+log = logging.getLogger(__name__)
+
+
+class FactoryError(FoliationError, ValueError):
+    """The factory's input is inconsistent (unknown gripper, ambiguous placement...)."""
+
+
+@dataclass(frozen=True)
+class Rule:
+    """Which grasp states are allowed (HPP's rules).
+
+    A state matches the rule when, for each ``i``, every gripper whose name matches the
+    regular expression ``grippers[i]`` holds a handle whose name matches ``handles[i]``
+    (``""`` matches a free gripper). Rules are tried in order; the first that matches
+    decides (``link``: allowed or not). With rules, a state that none matches is
+    forbidden; the state with no grasp is always allowed.
+
+    Example:
+        >>> Rule(["ur3/gripper"], ["sphere0/handle"], True)   # doctest: +SKIP
+    """
+
+    grippers: tuple[str, ...]
+    handles: tuple[str, ...]
+    link: bool = True
+
+    def __post_init__(self):
+        g, h = tuple(self.grippers), tuple(self.handles)
+        if isinstance(self.grippers, str) or isinstance(self.handles, str) or len(g) != len(h) or not g:
+            raise FactoryError(f"a rule takes two lists of regular expressions of the same length, "
+                               f"got grippers={self.grippers!r}, handles={self.handles!r}")
+        for r in g + h:
+            try:
+                re.compile(r)
+            except re.error as exc:
+                raise FactoryError(f"rule: bad regular expression {r!r}: {exc}") from None
+        object.__setattr__(self, "grippers", g)
+        object.__setattr__(self, "handles", h)
+        object.__setattr__(self, "link", bool(self.link))
+
+    def matches(self, held: Mapping[str, str | None]) -> bool:
+        """Whether a state (gripper name -> handle name or ``None``) matches."""
+        for gr, hr in zip(self.grippers, self.handles):
+            for g, h in held.items():
+                if re.fullmatch(gr, g) and not re.fullmatch(hr, h or ""):
+                    return False
+        return True
+
+
+@dataclass(frozen=True)
+class GeneratedState:
+    """A state made by the factory.
+
+    Attributes:
+        name: state name.
+        grasps: per gripper (declared order), the index of the handle held or ``None``.
+        waypoint: whether it is a waypoint state of a chain.
+        kind: ``"state"``, or for waypoints ``"pregrasp"``, ``"intersec"``, ``"preplace"``.
+    """
+
+    name: str
+    grasps: tuple[int | None, ...]
+    waypoint: bool = False
+    kind: str = "state"
+
+
+@dataclass(frozen=True)
+class GeneratedTransition:
+    """A transition made by the factory (a loop or a chain).
+
+    Attributes:
+        name: transition (loop) or chain name.
+        source, target: state names.
+        kind: ``"loop"``, ``"grasp"`` or ``"release"``.
+        sub_transitions: names of the chain's sub-transitions (empty for a loop).
+        waypoints: names of the chain's waypoint states, in travel order.
+    """
+
+    name: str
+    source: str
+    target: str
+    kind: str
+    sub_transitions: tuple[str, ...] = ()
+    waypoints: tuple[str, ...] = ()
+
+
+def state_name(grippers: Sequence[str], handles: Sequence[str], grasps: Sequence[int | None]) -> str:
+    """``free`` or ``"G1 grasps H1 : G2 grasps H2"``."""
+    parts = [f"{grippers[i]} grasps {handles[h]}" for i, h in enumerate(grasps) if h is not None]
+    return " : ".join(parts) if parts else "free"
+
+
+def _part(grasps: Sequence[int | None]) -> str:
+    parts = [f"{i}-{h}" for i, h in enumerate(grasps) if h is not None]
+    return ":".join(parts) if parts else "f"
+
+
+class GraphFactory:
+    """Generates a :class:`~foliation.manipulation.ConstraintGraph` from grippers,
+    objects (handles, contact surfaces) and environment contact surfaces.
+
+    Args:
+        robot: the composite robot.
+        space: its configuration space.
+        semantics: grippers, handles and contacts (e.g. ``robot_semantics(robot)``,
+            possibly combined with declarations in Python).
+        grippers: names of the grippers used (default: all of ``semantics``), in order.
+        handles: names of the handles used (default: every handle of an ``object``
+            model), in order.
+        environment_contacts: support surfaces (default: every contact of the
+            ``environment`` models).
+        rules: :class:`Rule` list restricting the states.
+        possible_grasps: gripper name -> handle names (regular expressions) it may hold;
+            grippers not listed hold any handle.
+        placements: object model name -> :class:`PlacementConstraints` replacing the
+            derived placement (e.g. given in a problem file).
+        preplacement_distance: lift of derived preplacements (m); ``None``: none.
+        pregrasp: whether chains go through pregrasp waypoints.
+        graph_constraints: constraints added to every state and transition.
+        graph_options: keyword arguments of
+            :class:`~foliation.manipulation.ConstraintGraph` (projector, validation...).
+
+    Raises:
+        FactoryError: unknown names, an object with no root free-flyer, an ambiguous
+            placement.
+    """
+
+    def __init__(self, robot: CompositeRobot, space: ConfigurationSpace, semantics: Semantics,
+                 grippers: Sequence[str] | None = None, handles: Sequence[str] | None = None,
+                 environment_contacts: Sequence[str] | None = None, rules: Sequence[Rule] = (),
+                 possible_grasps: Mapping[str, Sequence[str]] | None = None,
+                 placements: Mapping[str, PlacementConstraints] | None = None,
+                 preplacement_distance: float | None = 0.05, pregrasp: bool = True,
+                 graph_constraints: Sequence[Constraint] = (), graph_options: Mapping | None = None):
+        self.robot = robot
+        self.space = space
+        self.semantics = semantics
+        try:
+            check_links(robot, semantics)
+            self.grippers = [semantics.gripper(n) for n in grippers] if grippers is not None \
+                else list(semantics.grippers)
+            object_models = {s.name for s in robot.specs if s.kind == "object"}
+            self.handles = [semantics.handle(n) for n in handles] if handles is not None \
+                else [h for h in semantics.handles if h.model in object_models]
+            env_models = {s.name for s in robot.specs if s.kind == "environment"}
+            self.supports = [semantics.contact(n) for n in environment_contacts] \
+                if environment_contacts is not None \
+                else [c for c in semantics.contacts if c.model in env_models]
+        except UnknownNameError as exc:
+            raise FactoryError(str(exc)) from None
+        for what, items in (("gripper", self.grippers), ("handle", self.handles)):
+            names = [x.name for x in items]
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise FactoryError(f"{what}s listed twice: {', '.join(dup)}")
+        self.rules = [r if isinstance(r, Rule) else Rule(*r) for r in rules]
+        self.possible_grasps = {}
+        for g, hs in (possible_grasps or {}).items():
+            if g not in [x.name for x in self.grippers]:
+                raise FactoryError(f"possible_grasps: " + str(UnknownNameError(
+                    "gripper", g, [x.name for x in self.grippers])))
+            self.possible_grasps[g] = [re.compile(h) for h in hs]
+        self.preplacement_distance = preplacement_distance
+        self.pregrasp = bool(pregrasp)
+        self.graph_constraints = list(graph_constraints)
+        self.graph_options = dict(graph_options or {})
+        # objects: the models carrying handles, in order of first handle
+        self.objects: list[str] = []
+        for h in self.handles:
+            if h.model not in self.objects:
+                self.objects.append(h.model)
+        for o in self.objects:
+            if root_freeflyer(self.space, next(h.link for h in self.handles if h.model == o)) is None:
+                raise FactoryError(f"object {o!r}: its handles must be on a link of a free-flyer "
+                                   "root joint")
+        self._user_placements = dict(placements or {})
+        for o in self._user_placements:
+            if o not in self.objects:
+                raise FactoryError("placements: " + str(UnknownNameError("object", o, self.objects)))
+        self._grasp_cache: dict[tuple[int, int], GraspConstraints] = {}
+        self._placements: dict[str, PlacementConstraints] = {}
+        self.states: list[GeneratedState] = []
+        self.transitions: list[GeneratedTransition] = []
+
+    # -- derived constraints --------------------------------------------------------------
+    def grasp(self, gi: int, hi: int) -> GraspConstraints:
+        """The constraints of gripper ``gi`` holding handle ``hi`` (made once)."""
+        key = (gi, hi)
+        if key not in self._grasp_cache:
+            self._grasp_cache[key] = grasp_constraints(self.space, self.grippers[gi], self.handles[hi])
+        return self._grasp_cache[key]
+
+    def placement(self, obj: str) -> PlacementConstraints:
+        """How object ``obj`` rests (user-given, derived from its contact surfaces, or its
+        root joint locked if it has none)."""
+        if obj in self._placements:
+            return self._placements[obj]
+        if obj in self._user_placements:
+            p = self._user_placements[obj]
+        else:
+            own = [c for c in self.semantics.contacts if c.model == obj]
+            pairs = [(c, i, s, j) for c in own for i in range(len(c.polygons))
+                     for s in self.supports if s.model != obj for j in range(len(s.polygons))]
+            if not own:
+                p = locked_placement(self.space, obj, root_freeflyer(
+                    self.space, next(h.link for h in self.handles if h.model == obj)).name)
+            elif not pairs:
+                raise FactoryError(f"object {obj!r} has contact surfaces but there is no support "
+                                   "surface (environment_contacts)")
+            elif len(pairs) > 1:
+                raise FactoryError(
+                    f"object {obj!r}: {len(pairs)} possible contact pairs "
+                    f"({', '.join(sorted({f'{c.name} on {s.name}' for c, _, s, _ in pairs}))}); "
+                    "only one is supported: restrict environment_contacts or give the placement")
+            else:
+                c, i, s, j = pairs[0]
+                p = contact_placement(self.space, c, s, i, j, self.preplacement_distance)
+        self._placements[obj] = p
+        return p
+
+    # -- structure ------------------------------------------------------------------------
+    def _allowed_pair(self, gi: int, hi: int) -> bool:
+        g, h = self.grippers[gi], self.handles[hi]
+        if g.model == h.model:
+            return False
+        pats = self.possible_grasps.get(g.name)
+        return pats is None or any(p.fullmatch(h.name) for p in pats)
+
+    def _valid(self, grasps: tuple[int | None, ...]) -> bool:
+        used = [h for h in grasps if h is not None]
+        if len(used) != len(set(used)):
+            return False
+        if not all(self._allowed_pair(gi, h) for gi, h in enumerate(grasps) if h is not None):
+            return False
+        # no object carried (through grasps) by itself
+        carried_by: dict[str, set[str]] = {}
+        for gi, h in enumerate(grasps):
+            if h is not None:
+                carried_by.setdefault(self.handles[h].model, set()).add(self.grippers[gi].model)
+        for start in carried_by:
+            seen, todo = set(), list(carried_by[start])
+            while todo:
+                m = todo.pop()
+                if m == start:
+                    return False
+                if m not in seen:
+                    seen.add(m)
+                    todo.extend(carried_by.get(m, ()))
+        if not used or not self.rules:
+            return True
+        held = {g.name: (self.handles[h].name if h is not None else None)
+                for g, h in zip(self.grippers, grasps)}
+        for r in self.rules:
+            if r.matches(held):
+                return r.link
+        return False
+
+    def _held_objects(self, grasps) -> set[str]:
+        return {self.handles[h].model for h in grasps if h is not None}
+
+    def _state_constraints(self, grasps, skip_object: str | None = None) -> list[Constraint]:
+        out: list[Constraint] = []
+        for gi, h in enumerate(grasps):
+            if h is not None:
+                out.append(self.grasp(gi, h).grasp)
+        held = self._held_objects(grasps)
+        for o in self.objects:
+            if o not in held and o != skip_object:
+                out.extend(self.placement(o).placement)
+        return out
+
+    def _loop_constraints(self, grasps, skip_object: str | None = None) -> list[Constraint]:
+        out: list[Constraint] = []
+        for gi, h in enumerate(grasps):
+            if h is not None and self.grasp(gi, h).complement is not None:
+                out.append(self.grasp(gi, h).complement)
+        held = self._held_objects(grasps)
+        for o in self.objects:
+            if o not in held and o != skip_object:
+                out.extend(self.placement(o).complement)
+        return out
+
+    def enumerate_states(self) -> list[tuple[int | None, ...]]:
+        """Valid grasp tuples (per gripper: handle index or ``None``), more grasps first."""
+        n, m = len(self.grippers), len(self.handles)
+        out = [t for t in itertools.product([None, *range(m)], repeat=n) if self._valid(t)]
+        out.sort(key=lambda t: -sum(h is not None for h in t))
+        return out
+
+    def build(self, graph=None):
+        """Make the states, loops and chains and return the graph.
+
+        Args:
+            graph: an empty :class:`~foliation.manipulation.ConstraintGraph` to fill
+                (default: a new one with ``graph_options``).
+
+        The generated structure is also in :attr:`states` and :attr:`transitions`.
+        """
+        from foliation.manipulation.graph import ConstraintGraph
+
+        if graph is None:
+            graph = ConstraintGraph(self.robot, self.space, **self.graph_options)
+        for c in self.graph_constraints:
+            graph.add_global_constraint(c)
+        gnames = [g.name for g in self.grippers]
+        hnames = [h.name for h in self.handles]
+        tuples = self.enumerate_states()
+        valid = set(tuples)
+        self.states, self.transitions = [], []
+        names = {}
+        for t in tuples:
+            names[t] = state_name(gnames, hnames, t)
+            graph.add_state(names[t], self._state_constraints(t))
+            self.states.append(GeneratedState(names[t], t))
+        for t in tuples:
+            name = f"Loop | {_part(t)}"
+            graph.add_transition(name, names[t], names[t], names[t],
+                                 constraints=self._loop_constraints(t))
+            self.transitions.append(GeneratedTransition(name, names[t], names[t], "loop"))
+        for t in tuples:
+            for gi, hi in itertools.product(range(len(gnames)), range(len(hnames))):
+                if t[gi] is not None or hi in t:
+                    continue
+                t2 = tuple(hi if k == gi else x for k, x in enumerate(t))
+                if t2 not in valid:
+                    continue
+                self._add_chains(graph, t, t2, gi, hi, names)
+        return graph
+
+    def _add_chains(self, graph, t, t2, gi, hi, names) -> None:
+        g, h = self.grippers[gi], self.handles[hi]
+        obj = h.model
+        placed = obj not in self._held_objects(t)
+        pl = self.placement(obj)
+        gc = self.grasp(gi, hi)
+        fname = f"{g.name} > {h.name} | {_part(t)}"
+        bname = f"{g.name} < {h.name} | {_part(t2)}"
+        base = self._state_constraints(t, skip_object=obj)      # grasps of t, other placements
+        before = self._loop_constraints(t)      # keeps the object's placement complement
+        after = self._loop_constraints(t2)      # keeps the new grasp's complement
+        # chain: list of (state name, kind, constraints)
+        chain = [(names[t], "state", None)]
+        if self.pregrasp:
+            chain.append((f"{fname}_pregrasp", "pregrasp",
+                          base + [gc.pregrasp] + (list(pl.placement) if placed else [])))
+        if placed and pl.placement:
+            chain.append((f"{fname}_intersec", "intersec", base + [gc.grasp] + list(pl.placement)))
+            if pl.preplacement:
+                chain.append((f"{fname}_preplace", "preplace", base + [gc.grasp] + list(pl.preplacement)))
+        chain.append((names[t2], "state", None))
+        for name, kind, cs in chain[1:-1]:
+            graph.add_state(name, cs, waypoint=True)
+            self.states.append(GeneratedState(name, t2 if kind != "pregrasp" else t, True, kind))
+        kinds = [k for _, k, _ in chain]
+        fw, bw = [], []
+        for a in range(len(chain) - 1):
+            b = a + 1
+            if kinds[a] in ("state", "pregrasp"):
+                # the grasp is not made yet at the start: the object stays as in t
+                containing, own = names[t], before
+            elif kinds[a] == "intersec":
+                # the object leaves its placement straight (placement complement kept)
+                containing, own = names[t2], after + list(pl.complement)
+            else:
+                containing, own = names[t2], after
+            sa, sb = chain[a][0], chain[b][0]
+            fn, bn = f"{fname}_{a}{b}", f"{bname}_{b}{a}"
+            graph.add_transition(fn, sa, sb, containing, constraints=own, selectable=False)
+            graph.add_transition(bn, sb, sa, containing, constraints=own, selectable=False)
+            fw.append(fn)
+            bw.insert(0, bn)
+        graph.add_chain(fname, fw)
+        graph.add_chain(bname, bw)
+        wps = tuple(n for n, _, _ in chain[1:-1])
+        self.transitions.append(GeneratedTransition(fname, names[t], names[t2], "grasp", tuple(fw), wps))
+        self.transitions.append(GeneratedTransition(bname, names[t2], names[t], "release", tuple(bw),
+                                                    wps[::-1]))
+
+    # -- inspection -----------------------------------------------------------------------
+    def summary(self) -> str:
+        """States and transitions, one a line (waypoints and sub-transitions indented)."""
+        lines = [f"{sum(not s.waypoint for s in self.states)} states, "
+                 f"{len(self.transitions)} transitions"]
+        for s in self.states:
+            if not s.waypoint:
+                lines.append(f"state {s.name}")
+        for t in self.transitions:
+            lines.append(f"{t.kind:8s} {t.name}: {t.source} -> {t.target}")
+            for w in t.waypoints:
+                lines.append(f"           via {w}")
+        return "\n".join(lines)
