@@ -353,42 +353,52 @@ class ConstraintGraph:
         return Solver(self.space, imp, explicit=exp, options=self.solver_options)
 
     def _merge_world_poses(self, constraints: list[Constraint]) -> list[Constraint]:
-        """Replace implicit constraints that together fix an object's whole pose in the
-        world (placement and its complement: rows z, rx, ry and x, y, rz) by one explicit
-        constraint with a parameterizable pose, so that paths of a leaf where the object
-        rests need no Newton iterations. Only when no explicit constraint already sets
-        that object, and for equality rows on a free-flyer root joint frame."""
+        """Replace implicit constraints that together fix an object's whole pose relative
+        to one frame (placement and its complement, rows z, rx, ry and x, y, rz; a grasp
+        with a free rotation and its complement) by one explicit constraint whose pose is
+        parameterizable. On a leaf that pose is constant, so the object's configuration is
+        computed instead of iterated. Only for path solvers (the leaf is set from the
+        path's start), equality rows, frames on an object's free-flyer root body, and when
+        no explicit constraint already sets that object."""
         model = self.space.model
-        groups: dict[int, list[ImplicitConstraint]] = {}
+        groups: dict[tuple[int, int | None], list[ImplicitConstraint]] = {}
         explicit_out = {c.joint.id for c in constraints if isinstance(c, ExplicitPose)}
+        roots = {j.id: j for j in self.space.joints
+                 if j.type == "freeflyer" and int(model.parents[j.id]) == 0}
         for c in constraints:
             if not (isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation)):
                 continue
             f = c.function
-            if f._f1 is not None or f._f2 is None or c._has_inequality:
+            if f._f2 is None or c._has_inequality:
                 continue
-            fr = model.frames[f._f2]
-            jid = int(fr.parentJoint)
-            try:
-                ji = next(j for j in self.space.joints if j.id == jid)
-            except StopIteration:
+            jid = int(model.frames[f._f2].parentJoint)
+            if jid not in roots or jid in explicit_out:
                 continue
-            if ji.type != "freeflyer" or int(model.parents[jid]) != 0 or jid in explicit_out:
-                continue
-            if not (fr.placement.isIdentity() and f._o2.isIdentity()):
-                continue
-            groups.setdefault(jid, []).append(c)
+            if f._f1 is not None:
+                j1 = int(model.frames[f._f1].parentJoint)
+                anc = j1
+                carried = False
+                while anc > 0:
+                    carried |= anc == jid
+                    anc = int(model.parents[anc])
+                if carried:
+                    continue
+            groups.setdefault((jid, f._f1), []).append(c)
         out = list(constraints)
-        for jid, cs in groups.items():
+        merged_joints = set()
+        for (jid, f1), cs in groups.items():
+            if jid in merged_joints:
+                continue
             mask = np.zeros(6, dtype=bool)
             for c in cs:
                 mask |= c.function.mask
             if not mask.all():
                 continue
-            name = model.names[jid]
-            merged = ExplicitPose(self.space, name, None, None, constant_rhs=False,
+            frame = None if f1 is None else model.frames[f1].name
+            merged = ExplicitPose(self.space, model.names[jid], frame, None, constant_rhs=False,
                                   name=" + ".join(c.name for c in cs))
             out = [c for c in out if all(c is not x for x in cs)] + [merged]
+            merged_joints.add(jid)
         return out
 
     def finalize(self) -> None:

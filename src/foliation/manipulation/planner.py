@@ -3,8 +3,9 @@
 Each iteration:
 
 1. shoot a random configuration ``q_rand``;
-2. for each connected component and each state, take the node of that state nearest to
-   ``q_rand`` (as HPP does), select an outgoing
+2. for each connected component and each state (waypoint states aside), take the node of
+   that state nearest to ``q_rand`` (as HPP does), and the nearest node of any state when
+   the component has nodes in waypoint states; select an outgoing
    transition of its state at random by weight, generate a target configuration
    (``q_rand`` projected onto the target state, on ``q_near``'s leaf), and extend along the
    transition: project the straight path ``q_near -> q_proj`` on the leaf and keep the
@@ -209,10 +210,18 @@ class ManipulationRRT:
         new_nodes = []
         for cc in rm.components():
             tags = {rm.tag(n) for n in cc}
+            nears = []
             for s in g.states:
-                if s.name not in tags:
+                if s.waypoint or s.name not in tags:
                     continue
-                near = rm.nearest(q_rand, component=cc[0], tag=s.name)[0]
+                nears.append(rm.nearest(q_rand, component=cc[0], tag=s.name)[0])
+            if any(g.state(t).waypoint for t in tags):
+                # one more from the nearest node whatever its state, so that chains
+                # interrupted in a waypoint state go on
+                nearest = rm.nearest(q_rand, component=cc[0])[0]
+                if nearest not in nears:
+                    nears.append(nearest)
+            for near in nears:
                 new = self.extend(near, q_rand, rng)
                 if new is not None:
                     new_nodes.append(new)
