@@ -566,6 +566,60 @@ class ConstraintGraph:
             return TransitionPathResult(False, proj.path, f, False)
         return TransitionPathResult(True, proj.path, None, True)
 
+    def chain_waypoints(self, chain: Chain | str, q0: np.ndarray, q1: np.ndarray
+                        ) -> list[np.ndarray] | None:
+        """Waypoint configurations of a chain from ``q0`` to ``q1``, or None.
+
+        Waypoint ``i`` is generated like a target of sub-transition ``i`` from waypoint
+        ``i - 1`` (Newton from waypoint ``i - 1``, then from ``q1``), and also on the leaves through ``q1`` of the own
+        (parameterizable) constraints of the sub-transitions after it: these hold along the
+        rest of the chain, so the chain can end exactly at ``q1`` (the released object
+        where ``q1`` has it). The last sub-transition must then share its leaf with ``q1``.
+        """
+        self.finalize()
+        c = self.chain(chain) if isinstance(chain, str) else chain
+        subs = c.transitions
+        ws = [np.array(q0, dtype=float)]
+        for i, t in enumerate(subs[:-1]):
+            solver, extra_rows = self._chain_solver(c, i)
+            rhs = solver.rhs_from_configuration(ws[-1])
+            if extra_rows.any():
+                rhs[extra_rows] = solver.rhs_from_configuration(q1)[extra_rows]
+            res = solver.solve(ws[-1], rhs)
+            if not res.success:
+                res = solver.solve(q1, rhs)
+                if not res.success:
+                    return None
+            ws.append(res.q)
+        if not self.same_leaf(subs[-1], ws[-1], q1):
+            return None
+        ws.append(np.array(q1, dtype=float))
+        return ws
+
+    def _chain_solver(self, chain: Chain, i: int):
+        key = (chain.name, i)
+        cache = self.__dict__.setdefault("_chain_solvers", {})
+        if key not in cache:
+            t = chain.transitions[i]
+            g = list(self.global_constraints)
+            base = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
+            extra = []
+            for later in chain.transitions[i + 1:]:
+                extra += [x for x in later.constraints
+                          if isinstance(x, ImplicitConstraint) and not x.constant_rhs
+                          and all(x is not y for y in base) and all(x is not y for y in extra)]
+            solver = self._solver(base + extra)
+            rows = np.zeros(solver.rhs_size, dtype=bool)
+            for k, con in enumerate(solver.constraints):
+                if any(con is x for x in extra):
+                    rows[solver._constraint_rows[k]] = True
+            cache[key] = (solver, rows)
+        return cache[key]
+
+    def chains_between(self, a: State, b: State) -> list[Chain]:
+        """Chains from ``a`` to ``b``."""
+        return [c for c in self.chains if c.source is a and c.target is b]
+
     def reset_stats(self) -> None:
         for t in self.transitions:
             t.stats = TransitionStats()

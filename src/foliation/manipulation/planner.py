@@ -249,7 +249,10 @@ class ManipulationRRT:
         for k, t in enumerate(steps):
             if isinstance(choice, Chain):
                 t.stats.chosen += 1
-            new, complete = self._extend_one(node, t, q_rand)
+            # the first leg aims at the random configuration; the next ones start their
+            # Newton iterations from the waypoint just reached (a small move)
+            guess = q_rand if k == 0 else rm.configuration(node)
+            new, complete = self._extend_one(node, t, guess)
             if new is None:
                 break
             last = node = new
@@ -303,7 +306,8 @@ class ManipulationRRT:
                     break
 
     def _connect_pair(self, a: int, b: int) -> bool:
-        """Add an edge a -> b through a transition whose leaf both share, if valid."""
+        """Add an edge a -> b through a transition whose leaf both share, or a chain of
+        edges through waypoint configurations, if valid."""
         g, rm = self.graph, self.roadmap
         qa, qb = rm.configuration(a), rm.configuration(b)
         sa, sb = g.state(rm.tag(a)), g.state(rm.tag(b))
@@ -317,6 +321,25 @@ class ManipulationRRT:
                         rm.add_edge(a, b, res.path, t.name)
                     else:
                         rm.add_edge(b, a, res.path, t.name)
+                    return True
+            for c in g.chains_between(src, dst):
+                ws = g.chain_waypoints(c, qs, qd)
+                if ws is None:
+                    continue
+                paths = []
+                for t, w0, w1 in zip(c.transitions, ws[:-1], ws[1:]):
+                    res = g.validate_transition_path(t, w0, w1)
+                    if not res.valid:
+                        break
+                    paths.append(res.path)
+                else:
+                    c.stats.success += 1
+                    nodes = [a if forward else b]
+                    for t, w in zip(c.transitions[:-1], ws[1:-1]):
+                        nodes.append(rm.add_node(w, tag=t.target.name))
+                    nodes.append(b if forward else a)
+                    for t, p, n0, n1 in zip(c.transitions, paths, nodes[:-1], nodes[1:]):
+                        rm.add_edge(n0, n1, p, t.name)
                     return True
         return False
 
