@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-RESULTS = Path(__file__).parent / "results"
+RESULTS = Path(os.environ.get("FOLIATION_BENCH_RESULTS", Path(__file__).parent / "results"))
 
 
 def machine() -> dict:
