@@ -205,3 +205,15 @@ def test_by_hand_example_runs():
 
 def test_python_problem_example_runs():
     assert _run_example("02_grasp_ball_in_python.py", "--seed", "1") == 0
+
+
+def test_goal_state_instead_of_configurations():
+    from foliation.manipulation.planner import ManipulationProblem, ManipulationRRT
+    from foliation.planners import PlannerOptions
+
+    pb = load_problem(resolve_problem("grasp-ball")).build()
+    goal = ManipulationProblem(pb.graph, pb.q_init, [], goal_state="grasp")
+    res = ManipulationRRT(goal, PlannerOptions(time_limit=60)).solve(np.random.default_rng(0))
+    assert res.solved
+    assert pb.graph.state_of(res.path.end).name == "grasp"
+    assert pb.graph.state_of(res.path.initial).name == "placement"
