@@ -12,34 +12,19 @@ longer than the input.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from foliation.manipulation.graph import ConstraintGraph
+from foliation.optimization.shortcut import ShortcutOptions
 from foliation.paths.path import PathVector
 from foliation.planners.roadmap import Edge
 
 __all__ = ["TransitionShortcutOptions", "shortcut_along_transitions"]
 
 
-@dataclass(frozen=True)
-class TransitionShortcutOptions:
-    """Options of :func:`shortcut_along_transitions`.
-
-    Attributes:
-        iterations: shortcut attempts per run of edges.
-        min_gain: relative length gain (0..1) below which a shortcut is not taken.
-    """
-
-    iterations: int = 30
-    min_gain: float = 1e-3
-
-    def __post_init__(self):
-        if self.iterations < 0:
-            raise ValueError(f"iterations must be >= 0, got {self.iterations}")
-        if not 0 <= self.min_gain < 1:
-            raise ValueError(f"min_gain must be in [0, 1), got {self.min_gain}")
+TransitionShortcutOptions = ShortcutOptions
+"""Options of :func:`shortcut_along_transitions`: those of the plain random shortcut
+(``iterations`` are per run of same-transition edges)."""
 
 
 def _runs(graph: ConstraintGraph, edges: list[Edge]) -> list[list[Edge]]:
