@@ -179,15 +179,10 @@ def _load_ur5_ball_ground(name: str, with_box: bool):
         scene_file("ground.urdf"), scene_file("ground.srdf"), SE3.Identity(),
     )
     if with_box:
-        # The open box of the course: four thin walls, loaded at identity then moved (as the
-        # course script does) so that the box is centred on (0.3, 0, 0.04).
-        urdf.loadModel(robot, 0, "box", "anchor", scene_file("box.urdf"), "", SE3.Identity())
-        gm = robot.geomModel()  # a reference: changing a placement changes HPP's model
-        centres = {0: (0.34, 0, 0.04), 1: (0.26, 0, 0.04), 2: (0.3, 0.04, 0.04),
-                   3: (0.3, -0.04, 0.04)}
-        for k, xyz in centres.items():
-            gid = gm.getGeometryId(f"box/base_link_{k}")
-            gm.geometryObjects[gid].placement = SE3(np.eye(3), np.array(xyz, dtype=float))
+        # The open box of the course: the four thin walls of box.urdf where the course
+        # script moves them, an 8 cm open cube centred on (0.3, 0, 0.04); the project ships
+        # them already placed (open_box.urdf), the same file foliation loads.
+        urdf.loadModel(robot, 0, "box", "anchor", scene_file("open_box.urdf"), "", SE3.Identity())
     return robot
 
 
