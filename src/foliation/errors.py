@@ -19,6 +19,7 @@ __all__ = [
     "BoundsError",
     "ProblemFileError",
     "PathFileError",
+    "ConstraintError",
     "PlanningError",
     "MissingExtraError",
     "close_matches",
@@ -75,6 +76,11 @@ class ProblemFileError(FoliationError):
 
 class PathFileError(FoliationError):
     """A path or trajectory file is malformed or does not match its problem."""
+
+
+class ConstraintError(FoliationError, ValueError):
+    """A constraint or solver is misused: wrong sizes, inconsistent comparison types or
+    right-hand sides, a constant right-hand side that is asked to change."""
 
 
 class PlanningError(FoliationError):

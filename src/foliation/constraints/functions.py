@@ -35,7 +35,7 @@ import numpy as np
 import pinocchio as pin
 
 from foliation.configuration.space import ConfigurationSpace
-from foliation.errors import FoliationError, UnknownNameError
+from foliation.errors import ConstraintError, UnknownNameError
 
 __all__ = [
     "ConstraintError",
@@ -52,11 +52,6 @@ __all__ = [
 ]
 
 _LOCAL = pin.ReferenceFrame.LOCAL
-
-
-class ConstraintError(FoliationError, ValueError):
-    """A constraint or solver is misused: wrong sizes, inconsistent comparison types or
-    right-hand sides, a constant right-hand side that is asked to change."""
 
 
 def frame_id(model: pin.Model, name: str | None) -> int | None:

@@ -217,7 +217,7 @@ class GraphFactory:
         self.possible_grasps = {}
         for g, hs in (possible_grasps or {}).items():
             if g not in [x.name for x in self.grippers]:
-                raise FactoryError(f"possible_grasps: " + str(UnknownNameError(
+                raise FactoryError("possible_grasps: " + str(UnknownNameError(
                     "gripper", g, [x.name for x in self.grippers])))
             self.possible_grasps[g] = [re.compile(h) for h in hs]
         self.preplacement_distance = preplacement_distance

@@ -42,7 +42,6 @@ from foliation.constraints.functions import RelativeTransformation
 from foliation.constraints.implicit import ImplicitConstraint
 from foliation.errors import FoliationError, UnknownNameError
 from foliation.model.composite import CompositeRobot
-from foliation.paths.constrained import ConstrainedPath
 from foliation.paths.path import Path, StraightPath
 from foliation.paths.projectors import (
     DichotomyProjector,

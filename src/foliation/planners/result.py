@@ -5,8 +5,7 @@ from __future__ import annotations
 import enum
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from foliation.paths.path import PathVector
 from foliation.planners.roadmap import Edge, Roadmap

@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from foliation.errors import PathFileError
-from foliation.planners.problem import PlanningProblem
 from foliation.problems.pathfile import path_from_document, segment_pieces
 from foliation.validation.validators import CertifiedValidator
 
@@ -106,7 +105,6 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
                          f"path through the waypoints", n)
     graph = getattr(problem, "graph", None)
     solver = getattr(problem, "solver", None)
-    ends = np.array([b for _, b in seg_bounds])
     # constraints along the path
     for k, (s, pieces) in enumerate(groups):
         if graph is None and solver is None:

@@ -31,7 +31,6 @@ An unsolved run writes ``solved: false`` with empty ``waypoints``, ``segments`` 
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
