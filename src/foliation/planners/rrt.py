@@ -166,8 +166,9 @@ class DiffusingRRT(Planner):
     """HPP's diffusing planner: every connected component grows towards each sample.
 
     Each iteration extends the nearest node of every component towards a random sample,
-    then tries to connect each new node directly to the ``connect_neighbours`` nearest
-    nodes of every other component.
+    then tries to join the new nodes to each other and to the nearest nodes of the other
+    components found in this iteration; a join that fails still keeps its valid prefix
+    (a greedy step towards the other component).
     """
 
     name = "diffusing"
@@ -177,20 +178,27 @@ class DiffusingRRT(Planner):
         q_rand = self.problem.sample(rng)
         if q_rand is None:
             return
-        new_nodes = []
+        new_nodes, nears = [], []
         for cc in rm.components():
             near = rm.nearest(q_rand, component=cc[0])[0]
+            nears.append(near)
             new = self._extend(near, q_rand, self.options.max_extension)
             if new is not None:
                 new_nodes.append(new)
-        for new in new_nodes:
-            q_new = rm.configuration(new)
-            for cc in rm.components():
-                if rm.connected(cc[0], new):
-                    continue
-                for other in rm.nearest(q_new, component=cc[0], k=self.options.connect_neighbours):
-                    if self._connect(new, other):
-                        break
+        for i, a in enumerate(new_nodes):
+            for b in new_nodes[i + 1:] + nears:
+                if not rm.connected(a, b):
+                    self._join(a, b)
+
+    def _join(self, a: int, b: int) -> None:
+        """Direct path from node ``a`` to node ``b``: an edge if valid, else its prefix."""
+        rm = self.roadmap
+        res = self.problem.direct_path(rm.configuration(a), rm.configuration(b))
+        if res.valid:
+            rm.add_edge(a, b, res.path)
+        elif res.prefix.length > _MIN_EXTENSION:
+            n = rm.add_node(res.prefix.end)
+            rm.add_edge(a, n, res.prefix)
 
 
 class PRM(Planner):
