@@ -118,3 +118,15 @@ def test_step_by_step_example_runs():
     ex = Path(__file__).parent.parent / "examples" / "01_step_by_step_birrt.py"
     mod = runpy.run_path(str(ex))
     assert mod["main"](["--seed", "0"]) == 0
+
+
+def test_unwritable_output_exits_2(tmp_path, capsys):
+    folder = tmp_path / "afolder"
+    folder.mkdir()
+    assert main(["solve", "ur5-obstacles", "-o", str(folder), "-q"]) == 2
+    assert "is a folder" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["graph", "grasp-ball", "-o", str(blocker / "g.svg")]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "error" in err

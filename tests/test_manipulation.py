@@ -217,3 +217,13 @@ def test_goal_state_instead_of_configurations():
     assert res.solved
     assert pb.graph.state_of(res.path.end).name == "grasp"
     assert pb.graph.state_of(res.path.initial).name == "placement"
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_factory_solution_passes_check(tmp_path, seed):
+    """Edges meet their nodes exactly, also through chains of sub-transitions (the
+    projected end of a path is joined to the node it connects to)."""
+    out = tmp_path / "path.json"
+    assert main(["solve", "grasp-ball-factory", "--seed", str(seed), "--time-limit", "60",
+                 "-o", str(out), "-q"]) == 0
+    assert main(["check", "grasp-ball-factory", str(out)]) == 0

@@ -110,6 +110,24 @@ def _cmd_examples(args) -> int:
     return EXIT_OK
 
 
+def _check_writable(path: str | None, what: str) -> None:
+    """Fail before planning if an output file cannot be written."""
+    if path is None:
+        return
+    import os
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        raise FoliationError(f"{what} {path!r} is a folder; give a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    probe = parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        raise FoliationError(f"{what} {path!r} cannot be written (folder {str(probe)!r} is not writable)")
+
+
 def _cmd_solve(args) -> int:
     from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
     from foliation.planners.rrt import make_planner
@@ -117,6 +135,8 @@ def _cmd_solve(args) -> int:
     from foliation.problems.problem import load_problem, resolve_problem
 
     spec = load_problem(resolve_problem(args.problem))
+    _check_writable(args.output, "output file")
+    _check_writable(getattr(args, "trajectory", None), "trajectory file")
     opts = spec.planner.options
     kw = {}
     if args.time_limit is not None:
@@ -192,7 +212,10 @@ def _cmd_solve(args) -> int:
              result.status.value, s.cpu_time_s, s.wall_time_s, s.iterations, s.nodes,
              f", length {path.length:.4g}" if path is not None else "")
     if args.output:
-        write_path_file(doc, args.output)
+        try:
+            write_path_file(doc, args.output)
+        except OSError as exc:
+            raise FoliationError(f"cannot write the path file {args.output!r}: {exc}") from None
     else:
         json.dump(doc, sys.stdout)
         sys.stdout.write("\n")
@@ -256,7 +279,11 @@ def _cmd_graph(args) -> int:
                        use_dot=not args.no_dot)
     else:
         raise FoliationError(f"{out}: the output must end with .dot, .svg or .html")
-    write_text_atomic(out, text)
+    _check_writable(out, "output file")
+    try:
+        write_text_atomic(out, text)
+    except OSError as exc:
+        raise FoliationError(f"cannot write {out!r}: {exc}") from None
     log.info("%s: %d states, %d transitions, %d chains -> %s", spec.name, len(graph.states),
              len(graph.transitions), len(graph.chains), out)
     return EXIT_OK
@@ -280,6 +307,9 @@ def main(argv: list[str] | None = None) -> int:
                     "view": view.run, "plot": plot.run, "graph": _cmd_graph}
         return commands[args.command](args)
     except FoliationError as exc:
+        print(f"foliation: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # a file that cannot be read or written
         print(f"foliation: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

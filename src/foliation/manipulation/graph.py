@@ -619,6 +619,28 @@ class ConstraintGraph:
         """Chains from ``a`` to ``b``."""
         return [c for c in self.chains if c.source is a and c.target is b]
 
+    def valid_path_between(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray,
+                           max_gap: float = 1e-3) -> Path | None:
+        """The valid path of a transition from ``q0`` to exactly ``q1``, or None.
+
+        The projected path ends at the projection of ``q1``, which can differ from ``q1``
+        by the solver's tolerance (an object's pose recomputed by an explicit constraint);
+        a gap up to ``max_gap`` is closed by a straight piece, validated with the
+        transition's collision semantics, so that consecutive paths meet exactly.
+        """
+        res = self.validate_transition_path(transition, q0, q1)
+        if not res.valid:
+            return None
+        path = res.path
+        if self.space.distance(path.end, q1) > 0.0:
+            from foliation.paths.path import PathVector
+
+            gap = StraightPath(self.space, path.end, q1)
+            if gap.length > max_gap or not self._tr(transition).validator.validate(gap).valid:
+                return None
+            path = PathVector(self.space, [path, gap])
+        return path
+
     def reset_stats(self) -> None:
         for t in self.transitions:
             t.stats = TransitionStats()

@@ -315,33 +315,39 @@ class ManipulationRRT:
             for t in g.transitions_between(src, dst):
                 if not g.same_leaf(t, qs, qd):
                     continue
-                res = g.validate_transition_path(t, qs, qd)
-                if res.valid:
+                path = self._leg(t, qs, qd)
+                if path is not None:
                     if forward:
-                        rm.add_edge(a, b, res.path, t.name)
+                        rm.add_edge(a, b, path, t.name)
                     else:
-                        rm.add_edge(b, a, res.path, t.name)
+                        rm.add_edge(b, a, path, t.name)
                     return True
             for c in g.chains_between(src, dst):
                 ws = g.chain_waypoints(c, qs, qd)
                 if ws is None:
                     continue
-                paths = []
-                for t, w0, w1 in zip(c.transitions, ws[:-1], ws[1:]):
-                    res = g.validate_transition_path(t, w0, w1)
-                    if not res.valid:
+                paths, ends = [], []
+                w = ws[0]
+                for t, target in zip(c.transitions, ws[1:]):
+                    path = self._leg(t, w, target)
+                    if path is None:
                         break
-                    paths.append(res.path)
+                    paths.append(path)
+                    w = path.end
+                    ends.append(w)
                 else:
                     c.stats.success += 1
                     nodes = [a if forward else b]
-                    for t, w in zip(c.transitions[:-1], ws[1:-1]):
-                        nodes.append(rm.add_node(w, tag=t.target.name))
+                    for t, q in zip(c.transitions[:-1], ends[:-1]):
+                        nodes.append(rm.add_node(q, tag=t.target.name))
                     nodes.append(b if forward else a)
                     for t, p, n0, n1 in zip(c.transitions, paths, nodes[:-1], nodes[1:]):
                         rm.add_edge(n0, n1, p, t.name)
                     return True
         return False
+
+    def _leg(self, t: Transition, q0: np.ndarray, q1: np.ndarray):
+        return self.graph.valid_path_between(t, q0, q1)
 
     def _sample_goal(self, rng) -> None:
         """Project a random configuration onto the goal state and add it as a goal."""

@@ -60,13 +60,13 @@ def shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge], rng: n
                 q0, q1 = current(t0), current(t1)
                 if space.distance(q0, q1) >= (t1 - t0) * (1.0 - opts.min_gain):
                     continue
-                res = graph.validate_transition_path(label, q0, q1)
-                if not res.valid:
+                direct = graph.valid_path_between(label, q0, q1)
+                if direct is None:
                     continue
                 new = PathVector(space)
                 if t0 > 0:
                     new.append(current.extract(0.0, t0))
-                new.append(res.path)
+                new.append(direct)
                 if t1 < L:
                     new.append(current.extract(t1, L))
                 if new.length < L:
