@@ -344,6 +344,10 @@ class RelativeTransformation(DifferentiableFunction):
         a = R[:, k]
         ai, aj, ak = a[i], a[j], a[k]
         rho = np.hypot(ai, aj)
+        if rho < 1e-6 and ak < 0:
+            # upside down: every axis gives a swing of angle pi; pick one (e_i) so that the
+            # value (norm pi) and the Jacobian stay finite
+            ai, rho = 1e-6, 1e-6
         phi = np.arctan2(rho, ak)
         if phi < 1e-3:
             p2 = phi * phi
