@@ -77,15 +77,32 @@ def test_missing_urdf(tmp_path, doc):
 
 
 def test_relative_paths_are_relative_to_file(tmp_path):
+    import os
+    import shutil
+
+    from foliation.model.resources import bundled_scenes_dir
+
+    scenes = tmp_path / "scenes"
+    shutil.copytree(bundled_scenes_dir(), scenes)
     src = resolve_problem("ur5-obstacles")
-    spec = load_problem(src)
+    d = yaml.safe_load(src.read_text())
+    for m in d["models"]:
+        m["urdf"] = m["urdf"].replace("package://foliation/", "")   # scenes/... relative
+    p = write(tmp_path, d)
+    spec = load_problem(p)
     sub = tmp_path / "a" / "b"
     dump_problem(spec, sub / "copy.yaml")
     text = (sub / "copy.yaml").read_text()
-    assert "scenes/wall.urdf" in text and "../" in text  # rewritten relative to the new folder
+    assert os.path.join("..", "..", "scenes", "wall.urdf") in text  # rewritten for the new folder
     again = load_problem(sub / "copy.yaml")
-    pb = again.build()
-    assert pb.robot.collision_model.ngeoms == spec.build().robot.collision_model.ngeoms
+    assert again.build().robot.collision_model.ngeoms == spec.build().robot.collision_model.ngeoms
+
+
+def test_bundled_problem_copied_elsewhere_still_loads(tmp_path):
+    src = resolve_problem("grasp-ball")
+    (tmp_path / "copy.yaml").write_text(src.read_text())
+    pb = load_problem(tmp_path / "copy.yaml").build()
+    assert pb.graph.state_of(pb.q_init).name == "placement"
 
 
 def test_round_trip(tmp_path):

@@ -9,9 +9,9 @@ models:
   - name: ur5
     urdf: package://example-robot-data/robots/ur_description/urdf/ur5_gripper.urdf
     srdf: package://example-robot-data/robots/ur_description/srdf/ur5_gripper.srdf
-  - {name: pokeball, urdf: scenes/pokeball.urdf, srdf: scenes/pokeball.srdf,
+  - {name: pokeball, urdf: package://foliation/scenes/pokeball.urdf, srdf: package://foliation/scenes/pokeball.srdf,
      root_joint: freeflyer, kind: object}
-  - {name: ground, urdf: scenes/ground.urdf, srdf: scenes/ground.srdf, kind: environment}
+  - {name: ground, urdf: package://foliation/scenes/ground.urdf, srdf: package://foliation/scenes/ground.srdf, kind: environment}
 bounds:
   pokeball/root_joint: [-0.4, 0.4, -0.4, 0.4, -0.1, 2, -1.0001, 1.0001, -1.0001, 1.0001,
                         -1.0001, 1.0001, -1.0001, 1.0001]

@@ -7,8 +7,8 @@ models:
   - name: ur5
     urdf: package://example-robot-data/robots/ur_description/urdf/ur5_gripper.urdf
     srdf: package://example-robot-data/robots/ur_description/srdf/ur5_gripper.srdf
-  - {name: pokeball, urdf: scenes/pokeball.urdf, root_joint: freeflyer, kind: object}
-  - {name: ground, urdf: scenes/ground.urdf, kind: environment}
+  - {name: pokeball, urdf: package://foliation/scenes/pokeball.urdf, root_joint: freeflyer, kind: object}
+  - {name: ground, urdf: package://foliation/scenes/ground.urdf, kind: environment}
 bounds:
   pokeball/root_joint: [-0.4, 0.4, -0.4, 0.4, -0.1, 2, -1.0001, 1.0001, -1.0001, 1.0001,
                         -1.0001, 1.0001, -1.0001, 1.0001]

@@ -9,12 +9,12 @@ models:
   - name: ur3
     urdf: package://example-robot-data/robots/ur_description/urdf/ur3_gripper.urdf
     srdf: package://example-robot-data/robots/ur_description/srdf/ur3_gripper.srdf
-  - {name: sphere0, urdf: scenes/construction_set/sphere.urdf,
-     srdf: scenes/construction_set/sphere.srdf, root_joint: freeflyer, kind: object}
-  - {name: sphere1, urdf: scenes/construction_set/sphere.urdf,
-     srdf: scenes/construction_set/sphere.srdf, root_joint: freeflyer, kind: object}
-  - {name: ground, urdf: scenes/construction_set/ground.urdf,
-     srdf: scenes/construction_set/ground.srdf, kind: environment}
+  - {name: sphere0, urdf: package://foliation/scenes/construction_set/sphere.urdf,
+     srdf: package://foliation/scenes/construction_set/sphere.srdf, root_joint: freeflyer, kind: object}
+  - {name: sphere1, urdf: package://foliation/scenes/construction_set/sphere.urdf,
+     srdf: package://foliation/scenes/construction_set/sphere.srdf, root_joint: freeflyer, kind: object}
+  - {name: ground, urdf: package://foliation/scenes/construction_set/ground.urdf,
+     srdf: package://foliation/scenes/construction_set/ground.srdf, kind: environment}
 bounds:
   ur3/shoulder_pan_joint: [-3.141592653589793, 4]
   ur3/shoulder_lift_joint: [-3.141592653589793, 0]

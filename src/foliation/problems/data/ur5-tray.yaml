@@ -9,9 +9,9 @@ models:
   - name: ur5
     urdf: package://example-robot-data/robots/ur_description/urdf/ur5_joint_limited_robot.urdf
     srdf: package://example-robot-data/robots/ur_description/srdf/ur5_joint_limited_robot.srdf
-  - {name: obstacles, urdf: scenes/obstacles.urdf, kind: environment}
-  - {name: table, urdf: scenes/table.urdf, kind: environment}
-  - {name: wall, urdf: scenes/wall.urdf, kind: environment}
+  - {name: obstacles, urdf: package://foliation/scenes/obstacles.urdf, kind: environment}
+  - {name: table, urdf: package://foliation/scenes/table.urdf, kind: environment}
+  - {name: wall, urdf: package://foliation/scenes/wall.urdf, kind: environment}
 constraints:
   tray:                       # tool0 at z = 0.3 with its z axis vertical, up
     type: transformation
