@@ -209,7 +209,7 @@ class ManipulationRRT:
             self._sample_goal(rng)
         new_nodes = []
         for cc in rm.components():
-            tags = {rm.tag(n) for n in cc}
+            tags = rm.tags_in_component(cc[0])
             nears = []
             for s in g.states:
                 if s.waypoint or s.name not in tags:

@@ -9,6 +9,7 @@ has passed the problem's validator.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,7 @@ import numpy as np
 from foliation.paths.path import Path, PathVector
 from foliation.planners.problem import PlanningProblem
 
-__all__ = ["ShortcutOptions", "random_shortcut"]
+__all__ = ["ShortcutOptions", "random_shortcut", "shortcut_path"]
 
 
 @dataclass(frozen=True)
@@ -38,11 +39,12 @@ class ShortcutOptions:
             raise ValueError(f"min_gain must be in [0, 1), got {self.min_gain}")
 
 
-def random_shortcut(problem: PlanningProblem, path: Path, rng: np.random.Generator,
-                    options: ShortcutOptions | None = None) -> PathVector:
-    """Shorten ``path`` by random shortcuts; return a path never longer than ``path``."""
+def shortcut_path(space, path: Path, direct: Callable[[np.ndarray, np.ndarray], Path | None],
+                  rng: np.random.Generator, options: ShortcutOptions | None = None) -> PathVector:
+    """The random shortcut loop: ``direct(q0, q1)`` returns a valid path from ``q0`` to
+    exactly ``q1``, or ``None``; a shortcut replaces the piece between two random
+    parameters when it is shorter. Never returns a longer path."""
     opts = options or ShortcutOptions()
-    space = problem.space
     current = path if isinstance(path, PathVector) else PathVector(space, [path])
     for _ in range(opts.iterations):
         L = current.length
@@ -54,16 +56,26 @@ def random_shortcut(problem: PlanningProblem, path: Path, rng: np.random.Generat
         q0, q1 = current(t0), current(t1)
         if space.distance(q0, q1) >= (t1 - t0) * (1.0 - opts.min_gain):
             continue
-        res = problem.direct_path(q0, q1)
-        if not res.valid:
+        piece = direct(q0, q1)
+        if piece is None:
             continue
-        direct = res.path
         new = PathVector(space)
         if t0 > 0:
             new.append(current.extract(0.0, t0))
-        new.append(direct)
+        new.append(piece)
         if t1 < L:
             new.append(current.extract(t1, L))
         if new.length < L:
             current = new
     return current
+
+
+def random_shortcut(problem: PlanningProblem, path: Path, rng: np.random.Generator,
+                    options: ShortcutOptions | None = None) -> PathVector:
+    """Shorten ``path`` by random shortcuts; return a path never longer than ``path``."""
+
+    def direct(q0, q1):
+        res = problem.direct_path(q0, q1)
+        return res.path if res.valid else None
+
+    return shortcut_path(problem.space, path, direct, rng, options)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from foliation.manipulation.graph import ConstraintGraph
-from foliation.optimization.shortcut import ShortcutOptions
+from foliation.optimization.shortcut import ShortcutOptions, shortcut_path
 from foliation.paths.path import PathVector
 from foliation.planners.roadmap import Edge
 
@@ -50,26 +50,8 @@ def shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge], rng: n
         label = run[0].label
         current = PathVector(space, [e.path for e in run])
         if label is not None:
-            for _ in range(opts.iterations):
-                L = current.length
-                if L <= 0:
-                    break
-                t0, t1 = np.sort(rng.uniform(0.0, L, 2))
-                if t1 - t0 < 1e-9 * max(L, 1.0):
-                    continue
-                q0, q1 = current(t0), current(t1)
-                if space.distance(q0, q1) >= (t1 - t0) * (1.0 - opts.min_gain):
-                    continue
-                direct = graph.valid_path_between(label, q0, q1)
-                if direct is None:
-                    continue
-                new = PathVector(space)
-                if t0 > 0:
-                    new.append(current.extract(0.0, t0))
-                new.append(direct)
-                if t1 < L:
-                    new.append(current.extract(t1, L))
-                if new.length < L:
-                    current = new
+            current = shortcut_path(space, current,
+                                    lambda q0, q1, t=label: graph.valid_path_between(t, q0, q1),
+                                    rng, opts)
         out.append(Edge(run[0].start, run[-1].end, current, label))
     return out

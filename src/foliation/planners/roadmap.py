@@ -55,6 +55,8 @@ class Roadmap:
         self._Q = np.empty((64, space.nq))
         self._n = 0
         self._tags: list[Hashable] = []
+        self._tag_code = np.empty(64, dtype=np.int64)   # node -> small integer of its tag
+        self._codes: dict[Hashable, int] = {}
         self._cc_of: list[int] = []          # node -> component id
         self._cc_nodes: dict[int, list[int]] = {}
         self.edges: list[Edge] = []
@@ -82,8 +84,10 @@ class Roadmap:
         """Add a configuration as a new node in its own component; return its index."""
         if self._n == len(self._Q):
             self._Q = np.concatenate([self._Q, np.empty_like(self._Q)])
+            self._tag_code = np.concatenate([self._tag_code, np.empty_like(self._tag_code)])
         i = self._n
         self._Q[i] = q
+        self._tag_code[i] = self._codes.setdefault(tag, len(self._codes))
         self._n += 1
         self._tags.append(tag)
         self._cc_of.append(i)
@@ -123,6 +127,12 @@ class Roadmap:
         """Nodes of each component (copies)."""
         return [list(v) for v in self._cc_nodes.values()]
 
+    def tags_in_component(self, node: int) -> set:
+        """The tags of the nodes in the component of ``node``."""
+        codes = np.unique(self._tag_code[np.asarray(self._cc_nodes[self._cc_of[node]])])
+        names = {c: t for t, c in self._codes.items()}
+        return {names[int(c)] for c in codes}
+
     def connected(self, a: int, b: int) -> bool:
         return self._cc_of[a] == self._cc_of[b]
 
@@ -145,7 +155,10 @@ class Roadmap:
         if exclude is not None:
             idx = idx[np.asarray([self._cc_of[i] != self._cc_of[exclude] for i in idx], dtype=bool)]
         if tag is not ...:
-            idx = idx[np.asarray([self._tags[i] == tag for i in idx], dtype=bool)]
+            code = self._codes.get(tag)
+            if code is None:
+                return []
+            idx = idx[self._tag_code[idx] == code]
         if idx.size == 0:
             return []
         d = self._dist.squared(q, self._Q[idx])
