@@ -88,6 +88,28 @@ def test_solve_grasp_ball_and_check(tmp_path, problem, seed):
     assert independent_check(problem, doc)
 
 
+def test_manipulation_trajectory_stops_only_where_the_transition_changes(tmp_path):
+    """Projected segments are many short straight pieces: the trajectory runs through
+    them and stands still at grasps, releases and sharp corners only."""
+    from foliation.optimization.trajectory import read_trajectory
+
+    out, tf = tmp_path / "path.json", tmp_path / "traj.json"
+    assert main(["solve", "grasp-ball", "--seed", "1", "--time-limit", "60", "-o", str(out),
+                 "--trajectory", str(tf), "-q"]) == 0
+    doc, traj = json.loads(out.read_text()), read_trajectory(tf)
+    pieces = len(doc["waypoints"]) - 1
+    assert len(traj.segments) < pieces / 10, f"{len(traj.segments)} stops for {pieces} pieces"
+
+    def runs(labels):
+        return [a for i, a in enumerate(labels) if i == 0 or labels[i - 1] != a]
+    assert runs([g.transition for g in traj.segments]) == runs([g["transition"] for g in doc["segments"]])
+    for a, b in zip(traj.segments[:-1], traj.segments[1:]):
+        k = round(a.t1 / traj.dt)
+        assert np.all(traj.v[k] == 0), f"moving between {a.transition} and {b.transition}"
+    assert np.all(np.abs(traj.v) <= traj.velocity_limit * (1 + 1e-6))
+    assert np.all(np.abs(traj.a) <= traj.acceleration_limit * (1 + 1e-6))
+
+
 def test_check_rejects_teleported_ball(tmp_path):
     out = tmp_path / "path.json"
     assert main(["solve", "grasp-ball", "--seed", "1", "--time-limit", "60", "-o", str(out), "-q"]) == 0

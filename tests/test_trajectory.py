@@ -59,13 +59,14 @@ def test_samples_are_dt_apart_and_segments_tile_time(retimed):
     _, path, traj = retimed
     assert np.allclose(np.diff(traj.t), 0.01, rtol=0, atol=1e-12) and traj.t[0] == 0
     segs = traj.segments
-    assert len(segs) == len(path.paths)
+    assert 1 <= len(segs) <= len(path.paths)
     assert segs[0].t0 == 0 and segs[-1].t1 == pytest.approx(traj.duration, abs=1e-12)
+    assert segs[0].s0 == 0 and segs[-1].s1 == pytest.approx(path.length, abs=1e-12)
+    knots = np.array([b for _, b in path.segment_bounds()])
     for a, b in zip(segs[:-1], segs[1:]):
         assert a.t1 == b.t0 and a.s1 == pytest.approx(b.s0, abs=1e-12)
-    for g, (s0, s1) in zip(segs, path.segment_bounds()):
-        assert g.s0 == pytest.approx(s0, abs=1e-12) and g.s1 == pytest.approx(s1, abs=1e-12)
-        assert g.transition is None
+        assert np.min(np.abs(knots - a.s1)) < 1e-12  # segments end where pieces end
+    assert all(g.transition is None for g in segs)
 
 
 def test_stands_still_at_every_segment_boundary(retimed):
@@ -111,11 +112,80 @@ def test_each_segment_is_time_optimal(retimed):
 
 
 @pytest.mark.skipif(not toppra_available(), reason="toppra (extra trajectory) is not installed")
-def test_toppra_and_trapezoid_agree_on_straight_paths(planned):
-    problem, path = planned
-    a = retime(path, problem.space, RetimingOptions(method="toppra"))
-    b = retime(path, problem.space, RetimingOptions(method="trapezoid"))
-    assert a.duration == pytest.approx(b.duration, abs=0.01 * len(path.paths) + 0.02 * b.duration)
+def test_toppra_beats_the_conservative_trapezoid_on_a_curved_path():
+    """A projected (curved) path of ur5-tray: toppra follows the curvature, the trapezoid
+    takes the worst derivatives of the whole piece; both keep the limits."""
+    problem = load_problem(resolve_problem("ur5-tray")).build()
+    q0 = problem.q_init
+    q1 = problem.solver.solve(q0 + np.array([0.6, -0.3, 0.4, 0.2, 0.0, 0.5])).q
+    curved = problem.steer(q0, q1)
+    assert not isinstance(curved, StraightPath) and curved.length > 0.3
+    a = retime(curved, problem.space, RetimingOptions(method="toppra"))
+    b = retime(curved, problem.space, RetimingOptions(method="trapezoid"))
+    for traj in (a, b):
+        _assert_within_limits(traj)
+        assert len(traj.segments) == 1 and np.all(traj.v[[0, -1]] == 0)
+    assert a.duration <= b.duration + a.dt
+
+
+def _polyline(space, q0, directions, lengths):
+    """Straight pieces from q0 along unit tangent directions (weighted norm 1)."""
+    pieces, q = [], np.array(q0, dtype=float)
+    for d, L in zip(directions, lengths):
+        d = np.asarray(d, dtype=float)
+        step = d / space.distance(q, space.integrate(q, d))  # unit weighted speed
+        q1 = space.integrate(q, step * L)
+        pieces.append(StraightPath(space, q, q1))
+        q = q1
+    return PathVector(space, pieces)
+
+
+@pytest.mark.parametrize("method", ["toppra", "trapezoid"])
+def test_collinear_and_gently_bent_pieces_are_traversed_without_stopping(planned, method):
+    problem, _ = planned
+    space = problem.space
+    q0 = problem.q_init
+    whole = StraightPath(space, q0, space.integrate(q0, np.array([0.8, -0.5, 0.3, 0.0, 0.2, 0.1])))
+    split = PathVector(space, [whole.extract(a, b) for a, b in
+                               zip(np.linspace(0, whole.length, 8)[:-1], np.linspace(0, whole.length, 8)[1:])])
+    opts = RetimingOptions(method=method)
+    one, many = retime(whole, space, opts), retime(split, space, opts)
+    assert len(many.segments) == 1
+    assert many.duration == pytest.approx(one.duration, abs=2 * one.dt)
+    # chords of an arc of shoulder_pan/shoulder_lift, then a sharp (90 degree) turn
+    u = np.linspace(0.0, 1.5, 61)
+    arc = [np.array([-np.sin(x), np.cos(x), 0, 0, 0, 0]) for x in u[:-1]]
+    turn = np.array([0, 0, 1.0, 0, 0, 0])
+    bent = _polyline(space, q0, arc + [turn], [0.02] * len(arc) + [0.3])
+    traj = retime(bent, space, opts)
+    _assert_within_limits(traj)
+    assert len(traj.segments) == 2, "the arc is one segment, the sharp turn stops"
+    assert traj.segments[0].s1 == pytest.approx(0.02 * len(arc), abs=1e-9)
+    knots = [b for _, b in bent.segment_bounds()][:len(arc) - 1]
+    inside = (traj.s > 0.05) & (traj.s < knots[-1] - 0.05)
+    assert np.all(np.linalg.norm(traj.v[inside], axis=1) > 0), "stopped inside the arc"
+    err = max(np.linalg.norm(space.difference(bent(s), q)) for s, q in zip(traj.s, traj.q))
+    assert err < 1e-9, "left the polyline"
+    # what the samples do: their velocity jumps at most a_max dt per corner
+    fd = np.array([space.difference(a, b) for a, b in zip(traj.q[:-1], traj.q[1:])]) / traj.dt
+    jump = np.abs(np.diff(fd, axis=0)) / traj.dt
+    assert np.all(jump <= 2 * traj.acceleration_limit * (1 + 1e-6) + 1e-9)
+    assert np.max(np.abs(fd - 0.5 * (traj.v[:-1] + traj.v[1:]))) <= np.max(traj.acceleration_limit) * traj.dt
+
+
+def test_label_changes_and_zero_tolerance_stop_the_robot(planned):
+    problem, _ = planned
+    space = problem.space
+    q0 = problem.q_init
+    whole = StraightPath(space, q0, space.integrate(q0, np.array([0.8, -0.5, 0.3, 0.0, 0.2, 0.1])))
+    split = PathVector(space, [whole.extract(0, 0.3), whole.extract(0.3, 0.6), whole.extract(0.6, whole.length)])
+    traj = retime(split, space, transitions=["a", "a", "b"])
+    assert [g.transition for g in traj.segments] == ["a", "b"]
+    k = round(traj.segments[0].t1 / traj.dt)
+    assert np.all(traj.v[k] == 0)
+    assert len(retime(split, space, RetimingOptions(corner_tolerance=0)).segments) == 3
+    with pytest.raises(ValueError, match="corner_tolerance"):
+        RetimingOptions(corner_tolerance=-1)
 
 
 def test_custom_limits_and_free_flyer_defaults(ur5_pokeball, pokeball_space, rng):
@@ -243,7 +313,9 @@ def test_solve_writes_the_trajectory(tmp_path):
     traj = read_trajectory(traj_file)
     assert traj.dt == pytest.approx(0.02) and traj.problem == "ur5-obstacles"
     assert [dict(j) for j in traj.layout] == doc["layout"]
-    assert [g.s1 for g in traj.segments] == pytest.approx([g["t1"] for g in doc["segments"]])
+    ends = np.array([g["t1"] for g in doc["segments"]])  # a segment per piece, or several
+    assert all(np.min(np.abs(ends - g.s1)) < 1e-6 for g in traj.segments)
+    assert traj.segments[-1].s1 == pytest.approx(ends[-1], abs=1e-6)
     assert main(["solve", "ur5-obstacles", "--seed", "0", "-o", str(out), "--trajectory",
                  str(tmp_path / "traj.csv"), "-q"]) == 0
     assert read_trajectory(tmp_path / "traj.csv").q.shape[1] == 6

@@ -5,12 +5,20 @@ space), says *where* to go; a trajectory says *when*: ``q(t) = p(s(t))``. The pa
 is retimed, never replaced by a spline through its waypoints, so every configuration of
 the trajectory is one that path validation accepted.
 
-For each segment of the path (each piece of a :class:`~foliation.paths.path.PathVector`)
-:func:`retime` finds a time-optimal ``s(t)`` that starts and ends at rest (so that grasps
-and releases happen with the robot standing still) under box limits on the tangent
+The path's pieces are grouped into segments. A segment is a run of consecutive pieces with
+the same label (constraint graph transition) that are straight and meet at corners whose
+change of direction is at most ``corner_tolerance``: the chords of a projected curve, or a
+straight motion split into pieces. :func:`retime` finds, for each segment, a time-optimal
+``s(t)`` that starts and ends at rest (so that grasps and releases happen with the robot
+standing still, and sharp corners are taken from rest) under box limits on the tangent
 velocity ``v = p'(s) s'`` and acceleration ``a = p'(s) s'' + p''(s) s'^2``::
 
     |v_i(t)| <= v_max_i,     |a_i(t)| <= a_max_i     for every tangent coordinate i
+
+Inside a segment of several pieces, ``q(t)`` still follows the polyline exactly; ``v`` and
+``a`` are those of the smooth curve the chords approximate (``p'`` interpolated linearly
+between the pieces' midpoints), and each corner is passed slowly enough that the
+polyline's velocity jump there is at most ``a_max dt`` (what one sample period allows).
 
 ``p'(s)`` and ``p''(s)`` are tangent vectors (shape ``(nv,)``) obtained from the space's
 ``difference`` over a small ``ds``, so rotations of free-flyers are handled on the
@@ -18,14 +26,21 @@ manifold. Two methods:
 
 * ``toppra`` (extra ``trajectory``): TOPP-RA with the path parameter as toppra's path
   variable, on a grid of ``grid_step``; time between grid points at constant ``s''``.
+  It is used for curved pieces (a :class:`~foliation.paths.constrained.ConstrainedPath`);
+  straight ones get the trapezoid, which is exact there, and segments of several
+  straight pieces the grid pass below, whatever the method.
 * ``trapezoid`` (no dependency): a trapezoidal ``s'(t)`` profile per segment, its cruise
   speed and acceleration set by the most limiting coordinate over the segment. On a
   straight segment ``p'`` is constant and ``p''`` zero, so this is exactly time optimal;
-  on curved segments it is conservative.
+  on curved segments it is conservative. Segments of several pieces get the
+  time-optimal ``s'(s)`` on a grid (knots, midpoints and ``grid_step``) from a forward
+  (accelerate) and a backward (brake) pass under the same limits and the corner caps.
 
 ``auto`` uses toppra when it is installed, else the trapezoid. Each segment's duration is
 rounded up to a multiple of ``dt`` (slowing it down by less than ``dt``, which keeps the
-limits), so segment boundaries fall on samples and samples are exactly ``dt`` apart.
+limits), so segment boundaries fall on samples and samples are exactly ``dt`` apart; a
+segment whose samples would exceed a limit (between grid points) is slowed down uniformly
+until none does.
 
 Velocity limits come from the URDF (``model.velocityLimit``, one per tangent coordinate);
 coordinates without a finite positive limit (free-flyer objects, unlimited joints) take
@@ -93,6 +108,9 @@ class RetimingOptions:
             curved segments).
         min_grid_points: fewest toppra grid intervals per segment.
         derivative_step: ``ds`` of the finite differences giving ``p'`` and ``p''``.
+        corner_tolerance: largest change of direction (per coordinate of ``p'``, whose
+            weighted norm is 1) at which two consecutive straight pieces with the same
+            label are traversed without stopping; 0 stops at every piece boundary.
     """
 
     dt: float = 0.01
@@ -106,6 +124,7 @@ class RetimingOptions:
     grid_step: float = 0.01
     min_grid_points: int = 20
     derivative_step: float = 1e-4
+    corner_tolerance: float = 0.1
 
     def __post_init__(self):
         if not (self.dt > 0 and math.isfinite(self.dt)):
@@ -119,6 +138,8 @@ class RetimingOptions:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be positive and finite, got {v}")
+        if not (self.corner_tolerance >= 0 and math.isfinite(self.corner_tolerance)):
+            raise ValueError(f"corner_tolerance must be >= 0 and finite, got {self.corner_tolerance}")
         if self.min_grid_points < 1:
             raise ValueError(f"min_grid_points must be >= 1, got {self.min_grid_points}")
         for name in ("velocity_limits", "acceleration_limits"):
@@ -393,15 +414,150 @@ def _pieces(path: Path) -> list[Path]:
     return path.paths if isinstance(path, PathVector) else [path]
 
 
+class _Piece:
+    """The geometry of one piece: derivatives by finite differences."""
+
+    def __init__(self, space: ConfigurationSpace, piece: Path, h: float):
+        self.space, self.piece, self.h = space, piece, h
+        self.length = piece.length
+        self.corners: list[tuple[float, float]] = []  # (s, speed cap)
+        self.knots: list[float] = []
+
+    def __call__(self, s: float) -> np.ndarray:
+        return self.piece(s)
+
+    def derivatives(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        return _derivatives(self.space, self.piece, s, self.h)
+
+
+class _Chain:
+    """Consecutive straight pieces traversed without stopping.
+
+    ``q(s)`` is the polyline itself. The reported derivatives are those of the smooth curve
+    whose ``p'`` goes linearly from one piece's direction to the next between the pieces'
+    midpoints (``p''`` constant there): the curvature the chords approximate. They differ
+    from the polyline's own direction by at most half the direction change at a corner,
+    and each corner is passed at a speed ``s'`` where the polyline's velocity jump
+    ``|d_next - d| s'`` is at most ``a_max dt`` per coordinate.
+    """
+
+    def __init__(self, space: ConfigurationSpace, pieces: list[Path], amax: np.ndarray, dt: float):
+        self.pieces = pieces
+        lengths = np.array([p.length for p in pieces])
+        self.ends = np.cumsum(lengths)
+        starts = self.ends - lengths
+        self.length = float(self.ends[-1])
+        self.d = np.array([space.difference(p.q0, p.q1) / p.length for p in pieces])
+        self.mids = starts + 0.5 * lengths
+        self.knots = [float(x) for x in self.ends[:-1]]
+        jumps = np.abs(np.diff(self.d, axis=0))
+        with np.errstate(divide="ignore"):
+            caps = np.min(np.where(jumps > 0, amax * dt / np.where(jumps > 0, jumps, 1.0), np.inf), axis=1)
+        self.corners = list(zip(self.knots, (float(c) for c in caps)))
+
+    def __call__(self, s: float) -> np.ndarray:
+        i = min(int(np.searchsorted(self.ends, s, side="left")), len(self.pieces) - 1)
+        start = self.ends[i] - self.pieces[i].length
+        return self.pieces[i](min(max(s - start, 0.0), self.pieces[i].length))
+
+    def derivatives(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        m = self.mids
+        if s <= m[0]:
+            return self.d[0].copy(), np.zeros_like(self.d[0])
+        if s >= m[-1]:
+            return self.d[-1].copy(), np.zeros_like(self.d[-1])
+        j = min(int(np.searchsorted(m, s, side="right")) - 1, len(m) - 2)
+        h = m[j + 1] - m[j]
+        u = (s - m[j]) / h
+        dd = self.d[j + 1] - self.d[j]
+        return self.d[j] + u * dd, dd / h
+
+
+def _is_straight(piece: Path) -> bool:
+    from foliation.paths.path import StraightPath
+    return isinstance(piece, StraightPath) and piece.length > 0
+
+
+def _runs(space: ConfigurationSpace, pieces: list[Path], labels: Sequence[str | None],
+          opts: RetimingOptions) -> list[tuple[list[Path], str | None]]:
+    """Group pieces into runs traversed without stopping: same label, straight pieces,
+    direction change at each corner at most ``corner_tolerance`` per coordinate."""
+    runs: list[tuple[list[Path], str | None]] = []
+    prev_dir = None
+    for piece, label in zip(pieces, labels):
+        d = (space.difference(piece.q0, piece.q1) / piece.length) if _is_straight(piece) else None
+        if (runs and d is not None and prev_dir is not None and runs[-1][1] == label
+                and float(np.max(np.abs(d - prev_dir))) <= opts.corner_tolerance):
+            runs[-1][0].append(piece)
+        else:
+            runs.append(([piece], label))
+        prev_dir = d
+    return runs
+
+
+def _chain_profile(space, geom, vmax: np.ndarray, amax: np.ndarray, opts: RetimingOptions) -> _Profile:
+    """Time-optimal ``s'(s)`` on a grid by a forward and a backward pass, under the
+    velocity and acceleration limits (half of the acceleration budget kept for the
+    curvature term where the path curves) and the corner speed caps of ``geom``."""
+    L = geom.length
+    n = max(int(math.ceil(L / opts.grid_step)), 2)
+    pts = set(np.linspace(0.0, L, n + 1).tolist())
+    pts.update(geom.knots)
+    if isinstance(geom, _Chain):
+        pts.update(float(x) for x in geom.mids)
+    s = np.array(sorted(x for x in pts if 0.0 <= x <= L))
+    s = s[np.concatenate([[True], np.diff(s) > 1e-12])]
+    m = len(s)
+    d1 = np.empty((m, space.nv))
+    d2 = np.empty((m - 1, space.nv))
+    for j, x in enumerate(s):
+        d1[j] = geom.derivatives(float(x))[0]
+    for j in range(m - 1):  # p'' is constant on each grid interval
+        d2[j] = np.abs(geom.derivatives(float(0.5 * (s[j] + s[j + 1])))[1])
+    a1 = np.abs(d1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cap_v = np.min(np.where(a1 > 0, vmax / np.where(a1 > 0, a1, 1.0), np.inf), axis=1)
+        curv = np.min(np.where(d2 > 0, amax / (2 * np.where(d2 > 0, d2, 1.0)), np.inf), axis=1)
+    x_cap = cap_v ** 2
+    x_cap[:-1] = np.minimum(x_cap[:-1], curv)
+    x_cap[1:] = np.minimum(x_cap[1:], curv)
+    for sc, cap in geom.corners:
+        j = int(np.argmin(np.abs(s - sc)))
+        x_cap[j] = min(x_cap[j], cap * cap)
+    # tangential acceleration allowed on each interval, at both of its ends
+    A = np.full(m - 1, np.inf)
+    for end in (0, 1):
+        a = a1[end:m - 1 + end]
+        X = x_cap[end:m - 1 + end]
+        room = amax - d2 * np.minimum(X, curv)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            A = np.minimum(A, np.min(np.where(a > 0, room / np.where(a > 0, a, 1.0), np.inf), axis=1))
+    if not np.all(np.isfinite(x_cap)) or np.any(A <= 0) or not np.all(np.isfinite(A)):
+        raise ArithmeticError("segment does not move every coordinate it should, or curves too much")
+    x = np.minimum(x_cap, np.inf)
+    x[0] = x[-1] = 0.0
+    ds = np.diff(s)
+    for j in range(m - 1):  # forward: accelerate as much as allowed
+        x[j + 1] = min(x[j + 1], x[j] + 2 * A[j] * ds[j])
+    for j in range(m - 2, -1, -1):  # backward: brake in time
+        x[j] = min(x[j], x[j + 1] + 2 * A[j] * ds[j])
+    return _Profile.from_speeds(s, np.sqrt(np.maximum(x, 0.0)))
+
+
 def retime(path: Path, space: ConfigurationSpace | None = None, options: RetimingOptions | None = None,
            transitions: Sequence[str | None] | None = None, problem: str | None = None) -> Trajectory:
     """Time-optimal trajectory along ``path``, at rest at every segment boundary.
 
+    Consecutive straight pieces with the same label whose directions differ by at most
+    ``options.corner_tolerance`` are one segment, traversed without stopping (see
+    :class:`RetimingOptions`); the robot stops between labels and at sharper corners.
+
     Args:
-        path: the path to follow (its pieces are the segments).
+        path: the path to follow (a :class:`~foliation.paths.path.PathVector` of pieces).
         space: its configuration space (default ``path.space``).
         options: limits, method, ``dt``.
-        transitions: optional label of each segment (constraint graph transition).
+        transitions: optional label of each piece (constraint graph transition); the robot
+            stands still wherever the label changes.
         problem: problem name, stored in the result.
 
     Returns:
@@ -421,7 +577,7 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
     if not pieces:
         raise ValueError("cannot retime an empty path")
     if transitions is not None and len(transitions) != len(pieces):
-        raise ValueError(f"got {len(transitions)} transitions for {len(pieces)} segments")
+        raise ValueError(f"got {len(transitions)} transitions for {len(pieces)} pieces")
     vmax = velocity_limits(space, opts)
     amax = acceleration_limits(space, opts)
     method = opts.method
@@ -434,41 +590,60 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
     ts, ss, qs, vs, accs = [], [], [], [], []
     segments = []
     k0, s_off = 0, 0.0
-    fallbacks = 0
-    for i, piece in enumerate(pieces):
-        L = piece.length
-        label = transitions[i] if transitions is not None else None
+    fallbacks = slowed = 0
+    labels = list(transitions) if transitions is not None else [None] * len(pieces)
+    runs = _runs(space, pieces, labels, opts)
+    for i, (run, label) in enumerate(runs):
+        L = sum(p.length for p in run)
         if L <= 0:
             segments.append(TrajectorySegment(k0 * dt, k0 * dt, s_off, s_off, label))
             continue
-        try:
-            prof = (_toppra if method == "toppra" else _trapezoid)(space, piece, vmax, amax, opts)
-        except ArithmeticError as exc:
-            if method != "toppra":
-                raise
-            log.warning("segment %d: %s; using the trapezoidal profile", i, exc)
-            fallbacks += 1
-            prof = _trapezoid(space, piece, vmax, amax, opts)
-        n = max(int(math.ceil(prof.duration / dt - 1e-9)), 1)
-        k = prof.duration / (n * dt)  # time scale <= 1: slower by less than dt
+        if len(run) > 1:
+            geom = _Chain(space, run, amax, dt)
+            prof = _chain_profile(space, geom, vmax, amax, opts)
+        else:
+            geom = _Piece(space, run[0], opts.derivative_step)
+            curved = method == "toppra" and not _is_straight(run[0])
+            try:  # on a straight piece the trapezoid is exactly time optimal
+                prof = (_toppra if curved else _trapezoid)(space, run[0], vmax, amax, opts)
+            except ArithmeticError as exc:
+                if method != "toppra":
+                    raise
+                log.warning("segment %d: %s; using the trapezoidal profile", i, exc)
+                fallbacks += 1
+                prof = _trapezoid(space, run[0], vmax, amax, opts)
+        scale = 1.0
+        for _ in range(8):  # slow down uniformly until every sample is within the limits
+            n = max(int(math.ceil(scale * prof.duration / dt - 1e-9)), 1)
+            k = prof.duration / (n * dt)  # time scale <= 1/scale: slower by less than dt
+            samples = []
+            for j in range(n + 1):
+                s, sd, sdd = prof.at(j * dt * k)
+                sd, sdd = sd * k, sdd * k * k
+                if j == n:
+                    s, sd = L, 0.0
+                elif j == 0:
+                    s, sd = 0.0, 0.0
+                d1, d2 = geom.derivatives(s)
+                samples.append((s, d1 * sd, d1 * sdd + d2 * sd * sd))
+            s0, _, sdd0 = prof.at(0.0)
+            a_first = geom.derivatives(0.0)[0] * sdd0 * k * k
+            worst = max(max(float(np.max(np.abs(v) / vmax)), math.sqrt(float(np.max(np.abs(a) / amax))))
+                        for _, v, a in samples + [(0.0, 0 * vmax, a_first)])
+            if worst <= 1 + 1e-9:
+                break
+            scale *= worst * (1 + 1e-6)
+            slowed += 1
         first = 0 if not ts else 1   # the shared boundary sample is written once
         for j in range(first, n + 1):
-            s, sd, sdd = prof.at(j * dt * k)
-            sd, sdd = sd * k, sdd * k * k
-            if j == n:
-                s, sd = L, 0.0
-            elif j == 0:
-                s, sd = 0.0, 0.0
-            d1, d2 = _derivatives(space, piece, s, opts.derivative_step)
+            s, v, a = samples[j]
             ts.append((k0 + j) * dt)
             ss.append(s_off + s)
-            qs.append(piece(s))
-            vs.append(d1 * sd)
-            accs.append(d1 * sdd + d2 * sd * sd)
+            qs.append(geom(s))
+            vs.append(v)
+            accs.append(a)
         if first == 1:  # boundary sample: velocity zero; acceleration of the new segment
-            s, sd, sdd = prof.at(0.0)
-            d1, _ = _derivatives(space, piece, 0.0, opts.derivative_step)
-            accs[-(n + 1)] = d1 * sdd * k * k
+            accs[-(n + 1)] = a_first
         segments.append(TrajectorySegment(k0 * dt, (k0 + n) * dt, s_off, s_off + L, label))
         k0 += n
         s_off += L
@@ -482,7 +657,8 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
         v=np.array(vs), a=np.array(accs), segments=tuple(segments), velocity_limit=vmax,
         acceleration_limit=amax, position_lower=space.lower, position_upper=space.upper,
         method=method, problem=problem,
-        stats={"cpu_time_s": cpu, "segments": len(pieces), "toppra_fallbacks": fallbacks,
+        stats={"cpu_time_s": cpu, "pieces": len(pieces), "segments": len(segments),
+               "toppra_fallbacks": fallbacks, "slowed_down": slowed,
                "path_length": float(path.length)})
 
 
