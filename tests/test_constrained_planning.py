@@ -16,7 +16,12 @@ import pytest
 
 from foliation.cli.main import main
 from foliation.model.reach import geometry_reach
-from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
+from foliation.optimization.shortcut import (
+    PartialShortcutOptions,
+    ShortcutOptions,
+    partial_shortcut,
+    random_shortcut,
+)
 from foliation.paths.path import PathVector, StraightPath
 from foliation.planners import PlannerOptions, make_planner
 from foliation.problems import load_problem, resolve_problem
@@ -129,6 +134,11 @@ def test_birrt_solves_ur5_tray(problem, seed):
     assert short.length <= path.length
     check_constraints(problem, short)
     check_collisions(problem, short)
+    partial = partial_shortcut(problem, short, rng, PartialShortcutOptions(20))
+    assert partial.length <= short.length
+    assert problem.space.distance(partial.end, problem.q_goals[0]) < 1e-9
+    check_constraints(problem, partial)
+    check_collisions(problem, partial)
 
 
 def test_cli_solve_check_and_corrupted_file(problem, tmp_path, capsys):

@@ -7,7 +7,9 @@ import pinocchio as pin
 import pytest
 
 from foliation.errors import PlanningError
-from foliation.optimization.shortcut import random_shortcut
+from foliation.errors import UnknownNameError
+from foliation.optimization.shortcut import PartialShortcutOptions, partial_shortcut, random_shortcut
+from foliation.paths.path import PathVector, StraightPath
 from foliation.planners import PlannerOptions, Roadmap, Status, make_planner
 from foliation.problems import load_problem, resolve_problem
 
@@ -54,6 +56,40 @@ def test_planner_solves_ur5_obstacles_with_valid_paths(spec, planner, seed):
     assert space_close(problem.space, short.initial, problem.q_init)
     assert space_close(problem.space, short.end, problem.q_goals[0])
     assert dense_collision_free(problem, short)
+    partial = partial_shortcut(problem, short, np.random.default_rng(seed))
+    assert partial.length <= short.length + 1e-12
+    assert space_close(problem.space, partial.initial, problem.q_init)
+    assert space_close(problem.space, partial.end, problem.q_goals[0])
+    assert dense_collision_free(problem, partial)
+
+
+def test_partial_shortcut_straightens_one_joint_and_keeps_the_others(spec):
+    """The wrist turns 0.8 rad and back while the arm moves: moving the wrist alone
+    removes the detour; the other joints keep their motion."""
+    problem = spec.build()
+    space = problem.space
+    q0 = problem.q_init
+    q2 = q0 + np.array([-0.3, -0.1, 0.1, 0.0, 0.0, 0.0])
+    q1 = 0.5 * (q0 + q2)
+    q1[5] += 0.8
+    path = PathVector(space, [StraightPath(space, q0, q1), StraightPath(space, q1, q2)])
+    assert problem.validator.validate(path).valid
+    out = partial_shortcut(problem, path, np.random.default_rng(0),
+                           PartialShortcutOptions(20, groups=(("ur5/wrist_3_joint",),)))
+    ideal = space.distance(q0, q2)  # the wrist detour is most of the gap to the straight path
+    assert out.length < ideal + 0.3 * (path.length - ideal)
+    assert dense_collision_free(problem, out)
+    assert space_close(space, out.initial, q0) and space_close(space, out.end, q2)
+    t, qs = out.sample(0.01)
+    assert np.max(qs[:, 5]) < q0[5] + 0.4, "the wrist detour is still there"
+    for k in (0, 1, 2):  # the other joints still go straight from q0 to q2
+        u = (qs[:, k] - q0[k]) / (q2[k] - q0[k])
+        assert np.all(np.diff(u) >= -1e-9)
+    with pytest.raises(UnknownNameError, match="wrist_3_joint"):
+        partial_shortcut(problem, path, np.random.default_rng(0),
+                         PartialShortcutOptions(1, groups=(("ur5/wrist3_joint",),)))
+    with pytest.raises(ValueError, match="groups"):
+        PartialShortcutOptions(groups=((),))
 
 
 def space_close(space, a, b, tol=1e-9):

@@ -118,3 +118,15 @@ def test_round_trip(tmp_path):
 def test_missing_file():
     with pytest.raises(ProblemFileError, match="no such problem file"):
         resolve_problem("/no/such/problem.yaml")
+
+
+def test_optimization_iterations_are_checked(tmp_path, doc):
+    doc["optimization"] = {"shortcut_iterations": 10, "partial_shortcut_iterations": 5}
+    spec = load_problem(write(tmp_path, doc))
+    assert (spec.shortcut_iterations, spec.partial_shortcut_iterations) == (10, 5)
+    doc["optimization"] = {"partial_shortcut_iterations": -1}
+    with pytest.raises(ProblemFileError, match="partial_shortcut_iterations.*>= 0"):
+        load_problem(write(tmp_path, doc, "neg.yaml"))
+    doc["optimization"] = {"partial_shortcut": 3}
+    with pytest.raises(ProblemFileError, match="partial_shortcut_iterations"):
+        load_problem(write(tmp_path, doc, "typo.yaml"))

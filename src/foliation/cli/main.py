@@ -129,7 +129,12 @@ def _check_writable(path: str | None, what: str) -> None:
 
 
 def _cmd_solve(args) -> int:
-    from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
+    from foliation.optimization.shortcut import (
+        PartialShortcutOptions,
+        ShortcutOptions,
+        partial_shortcut,
+        random_shortcut,
+    )
     from foliation.planners.rrt import make_planner
     from foliation.problems.pathfile import path_document, write_path_file
     from foliation.problems.problem import load_problem, resolve_problem
@@ -168,16 +173,21 @@ def _cmd_solve(args) -> int:
         if result.solved:
             edges = result.edges
             extra["length_before_optimization"] = sum(e.path.length for e in edges)
-            if spec.shortcut_iterations > 0 and not args.no_shortcut:
+            if not args.no_shortcut and (spec.shortcut_iterations or spec.partial_shortcut_iterations):
                 import time
 
                 from foliation.optimization.transition_shortcut import (
                     TransitionShortcutOptions,
+                    partial_shortcut_along_transitions,
                     shortcut_along_transitions,
                 )
                 t0 = time.process_time()
-                edges = shortcut_along_transitions(problem.graph, edges, rng,
-                                                   TransitionShortcutOptions(spec.shortcut_iterations))
+                if spec.shortcut_iterations:
+                    edges = shortcut_along_transitions(problem.graph, edges, rng,
+                                                       TransitionShortcutOptions(spec.shortcut_iterations))
+                if spec.partial_shortcut_iterations:
+                    edges = partial_shortcut_along_transitions(
+                        problem.graph, edges, rng, PartialShortcutOptions(spec.partial_shortcut_iterations))
                 extra["optimization_cpu_time_s"] = time.process_time() - t0
             segs = solution_segments(problem.graph, result, edges=edges)
             seg_paths = [s.path for s in segs]
@@ -193,10 +203,14 @@ def _cmd_solve(args) -> int:
         path = result.path
         if path is not None:
             extra["length_before_optimization"] = path.length
-            if spec.shortcut_iterations > 0 and not args.no_shortcut:
+            if not args.no_shortcut and (spec.shortcut_iterations or spec.partial_shortcut_iterations):
                 import time
                 t0 = time.process_time()
-                path = random_shortcut(problem, path, rng, ShortcutOptions(spec.shortcut_iterations))
+                if spec.shortcut_iterations:
+                    path = random_shortcut(problem, path, rng, ShortcutOptions(spec.shortcut_iterations))
+                if spec.partial_shortcut_iterations:
+                    path = partial_shortcut(problem, path, rng,
+                                            PartialShortcutOptions(spec.partial_shortcut_iterations))
                 extra["optimization_cpu_time_s"] = time.process_time() - t0
             if hasattr(problem, "straighten"):  # constrained: the straight pieces certified
                 path = problem.straighten(path)

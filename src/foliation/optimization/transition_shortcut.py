@@ -8,6 +8,11 @@ the piece between them if it is valid (projected continuously, collision free wi
 transition's collision semantics) and shorter. A shortcut never crosses a change of state
 or of leaf, so grasps and releases happen at the same configurations; the result is never
 longer than the input.
+
+:func:`partial_shortcut_along_transitions` does the same with partial shortcuts (one joint
+group moved straight, see :mod:`foliation.optimization.shortcut`): the modified knots are
+projected onto the run's leaf (the transition's path constraints, right-hand side of the
+run's start) and joined by the transition's valid paths.
 """
 
 from __future__ import annotations
@@ -15,11 +20,18 @@ from __future__ import annotations
 import numpy as np
 
 from foliation.manipulation.graph import ConstraintGraph
-from foliation.optimization.shortcut import ShortcutOptions, shortcut_path
+from foliation.optimization.shortcut import (
+    PartialShortcutOptions,
+    ShortcutOptions,
+    joint_groups,
+    partial_shortcut_path,
+    shortcut_path,
+)
 from foliation.paths.path import PathVector
 from foliation.planners.roadmap import Edge
 
-__all__ = ["TransitionShortcutOptions", "shortcut_along_transitions"]
+__all__ = ["TransitionShortcutOptions", "shortcut_along_transitions",
+           "partial_shortcut_along_transitions"]
 
 
 TransitionShortcutOptions = ShortcutOptions
@@ -53,5 +65,31 @@ def shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge], rng: n
             current = shortcut_path(space, current,
                                     lambda q0, q1, t=label: graph.valid_path_between(t, q0, q1),
                                     rng, opts)
+        out.append(Edge(run[0].start, run[-1].end, current, label))
+    return out
+
+
+def partial_shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge], rng: np.random.Generator,
+                                       options: PartialShortcutOptions | None = None) -> list[Edge]:
+    """Partial shortcuts of a manipulation path given as oriented edges, each on its own
+    leaf; return the new edges (one per run of same-transition, same-leaf edges)."""
+    opts = options or PartialShortcutOptions()
+    space = graph.space
+    groups = joint_groups(space, opts.groups)
+    out: list[Edge] = []
+    for run in _runs(graph, edges):
+        label = run[0].label
+        current = PathVector(space, [e.path for e in run])
+        if label is not None:
+            solver = graph.path_solver(label)
+            rhs = solver.rhs_from_configuration(current.initial)
+
+            def project(q, solver=solver, rhs=rhs):
+                res = solver.solve(q, rhs)
+                return res.q if res.success else None
+
+            current = partial_shortcut_path(space, current,
+                                            lambda q0, q1, t=label: graph.valid_path_between(t, q0, q1),
+                                            rng, groups, opts, project)
         out.append(Edge(run[0].start, run[-1].end, current, label))
     return out

@@ -61,7 +61,7 @@ _MODEL_KEYS = ("name", "urdf", "srdf", "root_joint", "placement", "kind")
 _PLANNER_KEYS = ("name", "time_limit", "clock", "max_iterations", "max_extension",
                  "connect_neighbours")
 _VALIDATION_KEYS = ("method", "step", "min_clearance")
-_OPTIMIZATION_KEYS = ("shortcut_iterations",)
+_OPTIMIZATION_KEYS = ("shortcut_iterations", "partial_shortcut_iterations")
 VALIDATION_METHODS = ("certified", "discretized")
 
 
@@ -112,6 +112,8 @@ class ProblemSpec:
         planner: planner settings.
         validation: validation settings.
         shortcut_iterations: random shortcut attempts after solving (0: none).
+        partial_shortcut_iterations: partial shortcut attempts (one joint moved straight)
+            after the random shortcut (0: none).
         description: free text.
         source: the file it was read from (``None`` if built in Python).
         package_dirs: extra folders for ``package://`` URIs (relative to the file).
@@ -126,6 +128,7 @@ class ProblemSpec:
     planner: PlannerSettings = field(default_factory=PlannerSettings)
     validation: ValidationSettings = field(default_factory=ValidationSettings)
     shortcut_iterations: int = 50
+    partial_shortcut_iterations: int = 30
     description: str = ""
     source: Path | None = None
     package_dirs: tuple[str, ...] = ()
@@ -398,6 +401,11 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
     check_keys(od, where / "optimization", _OPTIMIZATION_KEYS)
     shortcut = int(expect(od.get("shortcut_iterations", 50), int,
                           where / "optimization" / "shortcut_iterations", "an integer"))
+    partial = int(expect(od.get("partial_shortcut_iterations", 30), int,
+                         where / "optimization" / "partial_shortcut_iterations", "an integer"))
+    for key, n in (("shortcut_iterations", shortcut), ("partial_shortcut_iterations", partial)):
+        if n < 0:
+            raise (where / "optimization" / key).error(f"expected an integer >= 0, got {n}")
     name = doc.get("name") or (source.stem if source is not None else "problem")
     pdirs = doc.get("package_dirs", []) or []
     if not isinstance(pdirs, list) or not all(isinstance(x, str) for x in pdirs):
@@ -434,6 +442,7 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
         bounds=_parse_joint_lists(doc.get("bounds", {}) or {}, where / "bounds"),
         weights=_parse_joint_lists(doc.get("weights", {}) or {}, where / "weights"),
         planner=planner, validation=validation, shortcut_iterations=shortcut,
+        partial_shortcut_iterations=partial,
         description=str(doc.get("description", "") or ""), source=source,
         package_dirs=tuple(pdirs))
 
@@ -509,7 +518,8 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
                       "connect_neighbours": o.connect_neighbours}
     v = spec.validation
     doc["validation"] = {"method": v.method, "step": v.step, "min_clearance": v.min_clearance}
-    doc["optimization"] = {"shortcut_iterations": spec.shortcut_iterations}
+    doc["optimization"] = {"shortcut_iterations": spec.shortcut_iterations,
+                           "partial_shortcut_iterations": spec.partial_shortcut_iterations}
     if spec.solver:
         doc["solver"] = dict(spec.solver)
     if spec.constraints:
