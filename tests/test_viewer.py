@@ -173,6 +173,42 @@ def test_viewer_api_shows_and_plays(problem, solved):
             v.show([0.0])
 
 
+@pytest.fixture(scope="module")
+def grasp_ball(tmp_path_factory):
+    out = tmp_path_factory.mktemp("view-grasp") / "path.json"
+    assert main(["solve", "grasp-ball", "--seed", "1", "-o", str(out), "-q"]) == 0
+    return load_problem(resolve_problem("grasp-ball")).build(), out
+
+
+def test_viewer_draws_the_constraint_graph_with_the_current_state(grasp_ball):
+    pytest.importorskip("viser", reason="the viewer needs the viewer extra (viser)")
+    from foliation.viewer import Viewer
+
+    problem, solved = grasp_ball
+    doc = json.loads(solved.read_text())
+    states = doc["samples"]["states"]
+    k = states.index("grasp")  # the first sample with the ball in the gripper
+    with Viewer(problem.robot, problem.space, port=_free_port()) as v:
+        assert v.graph_picture is None and v.graph_state is None
+        v.show_graph(problem.graph, doc["stats"]["transitions"])
+        assert v.graph_state is None  # the neutral configuration is in no state
+        v.show(problem.q_init)
+        assert v.graph_state == "placement"
+        svg = v.graph_picture
+        assert svg.startswith("<svg") and 'width="100%"' in svg.split(">", 1)[0]
+        for name in ("placement", "grasp", "transfer", "transit", "chosen"):
+            assert name in svg
+        v.play(doc, start=False)
+        v.seek(doc["samples"]["t"][k])
+        assert v.graph_state == "grasp"
+        assert v.graph_picture != svg  # the highlight moved
+        v.show(problem.q_init)
+        assert v.graph_state == "placement"
+        with pytest.raises(ValueError, match="coordinates"):
+            other = load_problem(resolve_problem("ur5-obstacles")).build()
+            Viewer.show_graph(v, type("G", (), {"space": other.space})())
+
+
 def test_viewer_without_viser_names_the_extra(problem, monkeypatch):
     monkeypatch.setitem(sys.modules, "viser", None)
     from foliation.viewer import Viewer
@@ -273,9 +309,9 @@ def scene_statistics(png: bytes, box=(320, 150, 930, 790)) -> dict:
     return {"colours": colours, "red": red}
 
 
-def _start_view(pathfile: Path, port: int):
+def _start_view(pathfile: Path, port: int, problem: str = "ur5-obstacles"):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "foliation", "view", "ur5-obstacles",
+    proc = subprocess.Popen([sys.executable, "-m", "foliation", "view", problem,
                              "--path", str(pathfile), "--port", str(port)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     line = proc.stdout.readline()  # printed once the server is up
@@ -329,3 +365,32 @@ def test_view_renders_in_a_browser(solved, tmp_path):
             proc.kill()
             rc = None
     assert rc == 0
+
+
+@pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
+                    "(apt-get install -y chromium)")
+def test_view_shows_the_constraint_graph_in_a_browser(grasp_ball):
+    pytest.importorskip("viser", reason="the viewer needs the viewer extra (viser)")
+    _, solved = grasp_ball
+    proc, url = _start_view(solved, _free_port(), "grasp-ball")
+    browser = None
+    try:
+        browser = Chromium()
+        browser.open(url)
+        deadline = time.monotonic() + 60
+        n = 0
+        while time.monotonic() < deadline and not n:
+            n = browser.eval("Array.from(document.querySelectorAll('svg')).filter("
+                             "s => s.textContent.includes('transfer')).length") or 0
+            time.sleep(0.5)
+        assert n >= 1, "no constraint graph picture in the page"
+        text = browser.eval("document.body.innerText") or ""
+        assert "Constraint graph" in text
+    finally:
+        if browser is not None:
+            browser.close()
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()

@@ -4,7 +4,9 @@
 viser server on 127.0.0.1, prints its address on stdout and runs until Ctrl-C (exit 0).
 ``--path`` takes a path file (``foliation solve -o``; its roadmap is shown when it was
 written with ``--roadmap``) or a trajectory file (``foliation solve --trajectory``,
-``.json`` or ``.csv``), played in real time.
+``.json`` or ``.csv``), played in real time. A problem with a constraint graph also shows
+the graph, the current state highlighted (with the per-transition statistics of the path
+file, when it has them).
 """
 
 from __future__ import annotations
@@ -79,6 +81,10 @@ def run(args) -> int:
     viewer = Viewer(problem.robot, problem.space, port=args.port, show_collision=args.collision,
                     frame=args.frame)
     try:
+        graph = getattr(problem, "graph", None)
+        if graph is not None:
+            stats = item.get("stats", {}).get("transitions") if isinstance(item, dict) else None
+            viewer.show_graph(graph, stats)
         viewer.show(problem.q_init)
         if item is not None:
             viewer.play(item, start=not args.paused)

@@ -85,6 +85,7 @@ def _svg_fallback(graph: ConstraintGraph, stats: dict | None, highlight: str | N
     pos = {s.name: (cx + R * math.cos(2 * math.pi * i / n - math.pi / 2),
                     cy + R * math.sin(2 * math.pi * i / n - math.pi / 2)) for i, s in enumerate(states)}
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.0f}" height="{H:.0f}" '
+           f'viewBox="0 0 {W:.0f} {H:.0f}" '
            'font-family="Helvetica" font-size="11">',
            '<defs><marker id="a" viewBox="0 0 10 10" refX="10" refY="5" markerWidth="7" '
            'markerHeight="7" orient="auto"><path d="M0,0 L10,5 L0,10 z"/></marker></defs>']

@@ -5,7 +5,9 @@ browser. The scene shows every robot, object and obstacle with its visual geomet
 (collision geometry on a toggle); the side panel has one slider per joint coordinate
 (within the joint bounds), a path player (play/pause, time slider, speed, loop), the
 current segment's labels, and toggles for the end-effector trace of the path and the
-roadmap's end-effector positions.
+roadmap's end-effector positions. Given a constraint graph (:meth:`Viewer.show_graph`), the
+panel also draws the graph, the current state highlighted: the state of the path's sample
+while playing, the state of the configuration after :meth:`Viewer.show`.
 
 Example::
 
@@ -13,6 +15,7 @@ Example::
     v = Viewer(robot, space)          # serves on http://127.0.0.1:8080
     v.show(q)                         # one configuration
     v.play(path)                      # a Path, Trajectory, path file document or samples
+    v.show_graph(graph)               # a constraint graph, current state highlighted
     v.wait()                          # until Ctrl-C
 
 Not thread-safe beyond what it does itself: the viewer owns its pinocchio Data and
@@ -25,6 +28,7 @@ import contextlib
 import io
 import logging
 import math
+import re
 import threading
 import time
 from collections.abc import Sequence
@@ -111,6 +115,11 @@ class Viewer:
         self._time = 0.0
         self._playing = False
         self._closed = threading.Event()
+        self._graph = None
+        self._graph_stats: dict | None = None
+        self._graph_svgs: dict[str | None, str] = {}
+        self._graph_html = None
+        self._graph_state: str | None = ""
         banner = io.StringIO()  # viser prints its address banner on stdout: keep stdout clean
         with contextlib.redirect_stdout(banner):
             self._server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -291,6 +300,77 @@ class Viewer:
             self._playing = False
             self._play_button.label = "play"
             self._apply(q)
+            if self._graph is not None:
+                self._highlight(self._state_of(q))
+
+    def show_graph(self, graph, stats: dict | None = None) -> None:
+        """Draw a constraint graph in the side panel and highlight the current state.
+
+        Args:
+            graph: a :class:`~foliation.manipulation.graph.ConstraintGraph` over this
+                viewer's configuration space.
+            stats: optional per-transition statistics (a path file's
+                ``stats.transitions``), written on the edges.
+        """
+        if graph.space.nq != self.space.nq:
+            raise ValueError(f"the graph is over {graph.space.nq} coordinates, the viewer {self.space.nq}")
+        with self._lock:
+            self._graph, self._graph_stats, self._graph_svgs = graph, stats, {}
+            if self._graph_html is None:
+                with self._server.gui.add_folder("Constraint graph"):
+                    self._graph_html = self._server.gui.add_html(self._graph_svg(None))
+            self._graph_state = ""
+            state = None
+            if self._timeline is not None:
+                state = self._timeline_state(self._time)
+            if state is None:
+                state = self._state_of(self._q)
+            self._highlight(state)
+
+    @property
+    def graph_picture(self) -> str | None:
+        """The SVG of the constraint graph as shown (``None`` before :meth:`show_graph`)."""
+        return self._graph_html.content if self._graph_html is not None else None
+
+    @property
+    def graph_state(self) -> str | None:
+        """The state highlighted in the constraint graph (``None``: none)."""
+        return self._graph_state or None
+
+    def _state_of(self, q: np.ndarray) -> str | None:
+        try:
+            return self._graph.state_of(q).name
+        except Exception:  # noqa: BLE001 - a configuration in no state highlights nothing
+            return None
+
+    def _timeline_state(self, t: float) -> str | None:
+        tl = self._timeline
+        st = tl.state_at(t)
+        if st is None:
+            i = tl.segment_index(t)
+            st = tl.segments[i].state if i is not None else None
+        return st
+
+    def _graph_svg(self, state: str | None) -> str:
+        svg = self._graph_svgs.get(state)
+        if svg is None:
+            from foliation.manipulation.export import to_svg
+
+            svg = to_svg(self._graph, self._graph_stats, highlight=state)
+            svg = svg[svg.find("<svg"):]  # no XML prologue inside the page
+
+            def fit(m):  # scale to the panel's width, keeping the aspect ratio
+                tag = re.sub(r'\s(width|height)="[^"]*"', "", m.group(0))
+                return tag.replace("<svg", '<svg width="100%"', 1)
+            svg = re.sub(r"<svg\b[^>]*>", fit, svg, count=1)
+            self._graph_svgs[state] = svg
+        return svg
+
+    def _highlight(self, state: str | None) -> None:
+        if self._graph_html is None or state == self._graph_state:
+            return
+        self._graph_state = state
+        self._graph_html.content = self._graph_svg(state)
 
     def _apply(self, q: np.ndarray, sync_sliders: bool = True) -> None:
         self._q = np.array(q, dtype=float)
@@ -389,6 +469,8 @@ class Viewer:
         if sync_slider and abs(self._time_slider.value - t) > 1e-9:
             self._time_slider.value = t
         self._label.content = tl.describe(t)
+        if self._graph is not None:
+            self._highlight(self._timeline_state(t))
 
     def _run(self) -> None:
         last = time.monotonic()
