@@ -209,7 +209,7 @@ def test_unknown_state_in_graph_is_reported(tmp_path):
     d["graph"]["transitions"][0]["to"] = "placment"
     p = tmp_path / "p.yaml"
     p.write_text(yaml.safe_dump(d))
-    with pytest.raises(FoliationError, match="placement"):
+    with pytest.raises(FoliationError, match=r"transitions\[0\]\.to: unknown state 'placment'.*'placement'"):
         load_problem(p).build()
 
 

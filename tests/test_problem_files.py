@@ -130,3 +130,21 @@ def test_optimization_iterations_are_checked(tmp_path, doc):
     doc["optimization"] = {"partial_shortcut": 3}
     with pytest.raises(ProblemFileError, match="partial_shortcut_iterations"):
         load_problem(write(tmp_path, doc, "typo.yaml"))
+
+
+def test_model_and_query_errors_name_the_file_and_the_key(tmp_path, doc, capsys):
+    from foliation.cli.main import main
+
+    bad = dict(doc, models=[dict(m) for m in doc["models"]])
+    bad["models"][0]["urdf"] = "package://example-robot-data/robots/ur_description/urdf/ur5_robt.urdf"
+    p = write(tmp_path, bad, "urdf.yaml")
+    with pytest.raises(ProblemFileError) as e:
+        load_problem(p).build()
+    msg = str(e.value)
+    assert str(p) in msg and "models[0]" in msg and "close matches: ur5_robot.urdf" in msg
+    oob = dict(doc, initial=[9.0, -1.57, -1.8, 0, 0.8, 0])
+    p = write(tmp_path, oob, "oob.yaml")
+    assert main(["solve", str(p), "-q", "-o", str(tmp_path / "out.json")]) == 2
+    err = capsys.readouterr().err
+    assert f"{p}: initial:" in err and "shoulder_pan_joint" in err and "outside bounds" in err
+    assert not (tmp_path / "out.json").exists()

@@ -156,6 +156,12 @@ def _cmd_solve(args) -> int:
     if args.step is not None:
         validation = replace(validation, step=args.step)
     problem = spec.build(validation)
+    if hasattr(problem, "check_queries"):  # an invalid start or goal names the file and the key
+        try:
+            problem.check_queries()
+        except FoliationError as exc:
+            key = "initial" if str(exc).startswith("initial") else "goals"
+            raise FoliationError(f"{spec.source or spec.name}: {key}: {exc}") from None
     rng = np.random.default_rng(args.seed)
     progress = _progress_printer(args.quiet)
     extra = {}

@@ -71,12 +71,30 @@ def resolve(location: str | Path, base: str | Path | None = None,
         hint = ""
         if pkg == "example-robot-data" and _example_robot_data_share() is None:
             hint = " (the example-robot-data package is not installed)"
-        raise ModelError(f"{what} {loc!r} not found{hint}; looked in: {where}")
+        raise ModelError(f"{what} {loc!r} not found{hint}; looked in: {where}"
+                         f"{_close_files(candidates)}")
     if loc.startswith("file://"):
         loc = loc[len("file://"):]
     p = Path(loc).expanduser()
     if not p.is_absolute():
         p = Path(base if base is not None else Path.cwd()) / p
     if not p.is_file():
-        raise ModelError(f"{what} {str(location)!r} not found (looked for {p})")
+        raise ModelError(f"{what} {str(location)!r} not found (looked for {p}){_close_files([p])}")
     return p.resolve()
+
+
+def _close_files(candidates) -> str:
+    """``"; close matches: a.urdf, b.urdf"`` from the folders of the candidate paths."""
+    import difflib
+
+    names: dict[str, None] = {}
+    for c in candidates:
+        folder = Path(c).parent
+        if folder.is_dir():
+            try:
+                pool = [f.name for f in folder.iterdir() if f.is_file()]
+            except OSError:
+                continue
+            for m in difflib.get_close_matches(Path(c).name, pool, n=3, cutoff=0.6):
+                names[m] = None
+    return f"; close matches: {', '.join(names)}" if names else ""

@@ -231,8 +231,13 @@ def build_graph(robot, space, constraints: Mapping[str, Any], doc: dict, where: 
                         bool(s.get("waypoint", False)))
         except FoliationError as exc:
             raise w.error(str(exc)) from None
+    known = [str(s["name"]) for s in doc["states"]]
     for i, t in enumerate(doc["transitions"]):
         w = where / "transitions" / i
+        for key in ("from", "to", "containing"):  # name the field of a misspelt state
+            if t.get(key) is not None and str(t[key]) not in known:
+                from foliation.errors import UnknownNameError
+                raise (w / key).error(str(UnknownNameError("state", str(t[key]), known)))
         try:
             g.add_transition(str(t["name"]), str(t["from"]), str(t["to"]),
                              t.get("containing"), float(t.get("weight", 1.0)),

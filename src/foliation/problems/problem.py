@@ -153,8 +153,17 @@ class ProblemSpec:
 
     # -- building -----------------------------------------------------------------------
     def build_robot(self) -> CompositeRobot:
+        """Load the models (errors name the problem file and the model)."""
         dirs = [str(self.base / d) for d in self.package_dirs]
-        return CompositeRobot.build(self.models, package_dirs=dirs)
+        try:
+            return CompositeRobot.build(self.models, package_dirs=dirs)
+        except FoliationError as exc:
+            where = Where(self.source) / "models"
+            for i, m in enumerate(self.models):
+                if f"'{m.name}'" in str(exc):
+                    where = where / i
+                    break
+            raise where.error(str(exc)) from None
 
     def build_space(self):
         """Load the models; return ``(robot, space)`` with bounds and weights set."""
@@ -242,9 +251,15 @@ class ProblemSpec:
                     raise (where / "path_constraints" / i).error(
                         str(UnknownNameError("constraint", n, constraints)))
                 cs.append(constraints[n])
-            return constrained_problem(robot, space, checker, validator, q_init, q_goals, cs,
-                                       self.solver_options(), name=self.name)
-        return PlanningProblem(robot, space, checker, validator, q_init, q_goals, name=self.name)
+            try:
+                return constrained_problem(robot, space, checker, validator, q_init, q_goals, cs,
+                                           self.solver_options(), name=self.name)
+            except FoliationError as exc:
+                raise where.error(str(exc)) from None
+        try:
+            return PlanningProblem(robot, space, checker, validator, q_init, q_goals, name=self.name)
+        except FoliationError as exc:
+            raise where.error(str(exc)) from None
 
 
 def _project(graph, q, state, where: Where):
