@@ -68,17 +68,23 @@ def shortcut_path(space, path: Path, direct: Callable[[np.ndarray, np.ndarray], 
         if space.distance(q0, q1) >= (t1 - t0) * (1.0 - opts.min_gain):
             continue
         piece = direct(q0, q1)
-        if piece is None:
-            continue
-        new = PathVector(space)
-        if t0 > 0:
-            new.append(current.extract(0.0, t0))
-        new.append(piece)
-        if t1 < L:
-            new.append(current.extract(t1, L))
-        if new.length < L:
-            current = new
+        if piece is not None:
+            current = _splice(space, current, t0, t1, [piece])
     return current
+
+
+def _splice(space, current: PathVector, t0: float, t1: float, pieces: list[Path]) -> PathVector:
+    """``current`` with its part between ``t0`` and ``t1`` replaced by ``pieces``, if
+    that is shorter; else ``current``."""
+    L = current.length
+    new = PathVector(space)
+    if t0 > 0:
+        new.append(current.extract(0.0, t0))
+    for piece in pieces:
+        new.append(piece)
+    if t1 < L:
+        new.append(current.extract(t1, L))
+    return new if new.length < L else current
 
 
 def random_shortcut(problem: PlanningProblem, path: Path, rng: np.random.Generator,
@@ -192,15 +198,7 @@ def partial_shortcut_path(space, path: Path, direct: Callable[[np.ndarray, np.nd
             if piece is not None:
                 pieces.append(piece)
         else:
-            new = PathVector(space)
-            if t0 > 0:
-                new.append(current.extract(0.0, t0))
-            for piece in pieces:
-                new.append(piece)
-            if t1 < L:
-                new.append(current.extract(t1, L))
-            if new.length < L:
-                current = new
+            current = _splice(space, current, t0, t1, pieces)
     return current
 
 
