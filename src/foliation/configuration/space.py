@@ -170,7 +170,15 @@ class ConfigurationSpace:
         hi[hi >= big] = np.inf
         self._lower = lo
         self._upper = hi
+        self._tolerant_bounds()
         self._weights = np.ones(self.nv) if weights is None else self._check_weights(weights)
+
+    _BOUND_TOL = 1e-9
+
+    def _tolerant_bounds(self) -> None:
+        """Cache the bounds widened by the default tolerance (for :meth:`within_bounds`)."""
+        self._lo_tol = self._lower - self._BOUND_TOL
+        self._hi_tol = self._upper + self._BOUND_TOL
 
     # -- layout ---------------------------------------------------------------------------
     def joint(self, name: str) -> JointInfo:
@@ -227,6 +235,7 @@ class ConfigurationSpace:
         s = slice(ji.q_offset, ji.q_offset + lo.size)
         self._lower[s] = lo
         self._upper[s] = hi
+        self._tolerant_bounds()
 
     def joint_bounds(self, joint: str) -> tuple[np.ndarray, np.ndarray]:
         """``(lower, upper)`` of one joint's coordinates."""
@@ -302,6 +311,8 @@ class ConfigurationSpace:
 
     def within_bounds(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         """Whether every coordinate of ``q`` lies within bounds (up to ``tol``)."""
+        if tol == self._BOUND_TOL:  # the common case: one fused comparison, no temporaries
+            return bool(np.logical_and(q >= self._lo_tol, q <= self._hi_tol).all())
         return bool(np.all(q >= self._lower - tol) and np.all(q <= self._upper + tol))
 
     def bounds_violation(self, q: np.ndarray, tol: float = 1e-9) -> str | None:

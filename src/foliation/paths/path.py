@@ -9,6 +9,7 @@ how far the robot's bodies have travelled, in metres.
 from __future__ import annotations
 
 import abc
+import bisect
 from collections.abc import Sequence
 
 import numpy as np
@@ -138,7 +139,7 @@ class PathVector(Path):
         return list(zip(starts, self._ends))
 
     def _locate(self, t: float) -> tuple[int, float]:
-        i = int(np.searchsorted(self._ends, t, side="left"))
+        i = bisect.bisect_left(self._ends, t)  # the ends are a Python list: no array made
         i = min(i, len(self._paths) - 1)
         start = self._ends[i - 1] if i > 0 else 0.0
         return i, t - start
