@@ -320,3 +320,25 @@ def test_solve_writes_the_trajectory(tmp_path):
                  str(tmp_path / "traj.csv"), "-q"]) == 0
     assert read_trajectory(tmp_path / "traj.csv").q.shape[1] == 6
     assert main(["solve", "ur5-obstacles", "--dt", "-1"]) == 2
+
+
+def test_solve_takes_acceleration_limits_and_velocity_scale(tmp_path, capsys):
+    out, tf = tmp_path / "path.json", tmp_path / "traj.json"
+    assert main(["solve", "ur5-obstacles", "--seed", "0", "-o", str(out), "--trajectory", str(tf),
+                 "--acceleration", "1.5", "--velocity-scale", "0.5", "-q"]) == 0
+    traj = read_trajectory(tf)
+    np.testing.assert_allclose(traj.acceleration_limit, 1.5)
+    spec = load_problem(resolve_problem("ur5-obstacles"))
+    urdf = np.array(spec.build().space.model.velocityLimit)
+    np.testing.assert_allclose(traj.velocity_limit, 0.5 * urdf)
+    _assert_within_limits(traj)
+    per = ",".join(["1", "2", "3", "4", "5", "6"])
+    assert main(["solve", "ur5-obstacles", "--seed", "0", "-o", str(out), "--trajectory", str(tf),
+                 "--acceleration", per, "-q"]) == 0
+    np.testing.assert_allclose(read_trajectory(tf).acceleration_limit, [1, 2, 3, 4, 5, 6])
+    tf.unlink()
+    for bad, msg in ((["--acceleration", "1,2"], "1 or 6 numbers"), (["--acceleration", "fast"], "numbers"),
+                     (["--velocity-scale", "2"], "velocity_scale")):
+        assert main(["solve", "ur5-obstacles", "-o", str(out), "--trajectory", str(tf), "-q", *bad]) == 2
+        assert msg in capsys.readouterr().err
+        assert not tf.exists()

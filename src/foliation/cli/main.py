@@ -71,6 +71,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="also write the retimed trajectory (.json, or .csv by extension)")
     s.add_argument("--dt", type=_positive(float), default=0.01,
                    help="sampling period of the trajectory in seconds (default 0.01)")
+    s.add_argument("--velocity-scale", type=_positive(float), default=1.0, metavar="F",
+                   help="fraction in (0, 1] of the URDF velocity limits to use (default 1)")
+    s.add_argument("--acceleration", metavar="A[,A...]",
+                   help="acceleration limits (rad/s^2, m/s^2): one number for every tangent "
+                   "coordinate or one per coordinate (default: 2 x the velocity limits per second)")
     # -- end timed trajectory --
     c = sub.add_parser("check", help="re-validate a path file against its problem")
     c.add_argument("problem", help="problem file or bundled example name")
@@ -156,6 +161,7 @@ def _cmd_solve(args) -> int:
     if args.step is not None:
         validation = replace(validation, step=args.step)
     problem = spec.build(validation)
+    retiming = _retiming_options(args, problem.space.nv) if args.trajectory else None  # fail early
     if hasattr(problem, "check_queries"):  # an invalid start or goal names the file and the key
         try:
             problem.check_queries()
@@ -244,20 +250,43 @@ def _cmd_solve(args) -> int:
         if path is None:
             log.info("no trajectory written: %s is not solved", spec.name)
         else:
-            from foliation.optimization.trajectory import RetimingOptions, retime, write_trajectory
+            from foliation.optimization.trajectory import retime, write_trajectory
             logging.getLogger("toppra").setLevel(logging.DEBUG if args.verbose else logging.WARNING)
             from foliation.paths.path import PathVector as _PV
             transitions = None
             if labels is not None and seg_paths is not None:  # one label per straight piece
                 transitions = [lab.get("transition") for sp, lab in zip(seg_paths, labels)
                                for _ in (sp.paths if isinstance(sp, _PV) else [sp])]
-            traj = retime(path, problem.space, RetimingOptions(dt=args.dt), transitions,
+            traj = retime(path, problem.space, retiming, transitions,
                           problem=spec.name)
             write_trajectory(traj, args.trajectory)
             log.info("trajectory: %.3f s (%s, %d samples, %.3f s CPU) written to %s", traj.duration,
                      traj.method, len(traj.t), traj.stats["cpu_time_s"], args.trajectory)
     # -- end timed trajectory --
     return EXIT_OK if result.solved else EXIT_FAILED
+
+
+def _retiming_options(args, nv: int):
+    """RetimingOptions from ``--dt``, ``--velocity-scale`` and ``--acceleration``."""
+    from foliation.optimization.trajectory import RetimingOptions
+
+    acc = None
+    if args.acceleration is not None:
+        try:
+            acc = [float(x) for x in args.acceleration.split(",")]
+        except ValueError:
+            raise FoliationError(f"--acceleration: expected numbers separated by commas, "
+                                 f"got {args.acceleration!r}") from None
+        if len(acc) == 1:
+            acc = acc * nv
+        if len(acc) != nv:
+            raise FoliationError(f"--acceleration: expected 1 or {nv} numbers (one per tangent "
+                                 f"coordinate), got {len(acc)}")
+    try:
+        return RetimingOptions(dt=args.dt, velocity_scale=args.velocity_scale,
+                               acceleration_limits=None if acc is None else tuple(acc))
+    except ValueError as exc:
+        raise FoliationError(f"trajectory options: {exc}") from None
 
 
 def _cmd_check(args) -> int:
