@@ -49,17 +49,41 @@ PROBLEM_SETTINGS = {
         "validations": ["discretized", "dichotomy"],
         "budget": 60.0,
     },
+    # Graphs made by HPP's ConstraintGraphFactory (see README.md).
+    "grasp-ball-factory": {
+        "planners": ["manipulation"],
+        "validations": ["dichotomy", "discretized"],
+        "budget": 30.0,
+    },
+    "grasp-ball-in-box-factory": {
+        "planners": ["manipulation"],
+        "validations": ["discretized", "dichotomy"],
+        "budget": 60.0,
+        "step": 0.01,  # as the course's box script
+    },
+    "ur3-spheres": {  # as HPP's benchmark: Dichotomy, Progressive projector 0.01
+        "planners": ["manipulation"],
+        "validations": ["dichotomy"],
+        "budget": 60.0,
+    },
 }
+DEFAULT_STEP = 0.05  # discretized validation step of a problem that names none
 SUPPORTED_PLANNERS = {
     "ur5-obstacles": ("birrt", "diffusing"),
     "grasp-ball": ("manipulation",),
     "grasp-ball-in-box": ("manipulation",),
+    "grasp-ball-factory": ("manipulation",),
+    "grasp-ball-in-box-factory": ("manipulation",),
+    "ur3-spheres": ("manipulation",),
 }
 VALIDATIONS = ("discretized", "dichotomy", "progressive")
 QUICK = {  # --quick: the headline setting of each problem, 3 seeds
     "ur5-obstacles": {"planners": ["birrt"], "validations": ["discretized"]},
     "grasp-ball": {"planners": ["manipulation"], "validations": ["discretized"]},
     "grasp-ball-in-box": {"planners": ["manipulation"], "validations": ["discretized"]},
+    "grasp-ball-factory": {"planners": ["manipulation"], "validations": ["discretized"]},
+    "grasp-ball-in-box-factory": {"planners": ["manipulation"], "validations": ["discretized"]},
+    "ur3-spheres": {"planners": ["manipulation"], "validations": ["dichotomy"]},
 }
 
 
@@ -207,7 +231,9 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true",
                     help="headline setting of each problem only, 3 seeds")
-    ap.add_argument("--step", type=float, default=0.05, help="discretized validation step")
+    ap.add_argument("--step", type=float, default=None,
+                    help="discretized validation step (default: the problem's, 0.01 on "
+                         "grasp-ball-in-box-factory, 0.05 elsewhere)")
     ap.add_argument("--cpu-budget", type=float, default=None,
                     help="override the per-problem CPU budget (s)")
     ap.add_argument("--python", default=None,
@@ -241,6 +267,8 @@ def main(argv=None) -> int:
     for p in problems:
         s = QUICK[p] if args.quick else PROBLEM_SETTINGS[p]
         budget = args.cpu_budget or PROBLEM_SETTINGS[p]["budget"]
+        step = args.step if args.step is not None else \
+            PROBLEM_SETTINGS[p].get("step", DEFAULT_STEP)
         supported = SUPPORTED_PLANNERS[p]
         planners = [x for x in split_list(args.planners) if x in supported] \
             if want_planners else s["planners"]
@@ -248,7 +276,7 @@ def main(argv=None) -> int:
         for planner in planners:
             for val in validations:
                 for seed in seeds:
-                    plan.append((p, planner, val, seed, budget))
+                    plan.append((p, planner, val, step, seed, budget))
     if not plan:
         ap.error("nothing to run with these filters")
 
@@ -260,13 +288,13 @@ def main(argv=None) -> int:
         "python": python,
         "machine": {"platform": platform.platform(), "nproc": os.cpu_count()},
         "seeds": seeds,
-        "step": args.step,
+        "step": args.step if args.step is not None else "per problem",
         "note": "one fresh process per run; CPU time of the planning only; failures "
                 "counted at the budget in the summary",
     }
     runs = []
-    for i, (p, planner, val, seed, budget) in enumerate(plan, 1):
-        rec = run_one(python, p, planner, val, args.step, seed, budget, args.solver_arg)
+    for i, (p, planner, val, step, seed, budget) in enumerate(plan, 1):
+        rec = run_one(python, p, planner, val, step, seed, budget, args.solver_arg)
         runs.append(rec)
         status = "ok " if rec.get("solved") else "FAIL"
         sys.stderr.write(
