@@ -17,6 +17,14 @@ Settings (HPP side -> ours):
   Discretized 0.05 -> discretized 0.05. pyhpp cannot exclude the gripper-ball pairs per
   transition, which handicaps its continuous validation.
 - grasp-ball-in-box, five-state graph: Discretized 0.01 -> discretized 0.01 and certified.
+- grasp-ball-factory (graph of HPP's ConstraintGraphFactory on HPP's side, of ours on
+  ours), Progressive projector 0.1: Dichotomy -> certified; Discretized 0.05 ->
+  discretized 0.05; CPU budget 30 s.
+- grasp-ball-in-box-factory: Discretized 0.01 -> discretized 0.01; Dichotomy -> certified;
+  60 s.
+- ur3-spheres (HPP's benchmark), Progressive projector 0.01 on HPP's side: Dichotomy ->
+  certified; 60 s.
+Footnotes printed under the table (FOOTNOTES) say where the two sides still differ.
 """
 
 from __future__ import annotations
@@ -46,7 +54,44 @@ SETTINGS = [
     ("grasp-ball", "manipulation", "discretized", 0.05, "discretized", 30, 10),
     ("grasp-ball-in-box", "manipulation", "discretized", 0.01, "discretized", 60, 20),
     ("grasp-ball-in-box", "manipulation", "discretized", 0.01, "certified", 60, 20),
+    ("grasp-ball-factory", "manipulation", "dichotomy", None, "certified", 30, 10),
+    ("grasp-ball-factory", "manipulation", "discretized", 0.05, "discretized", 30, 10),
+    ("grasp-ball-in-box-factory", "manipulation", "discretized", 0.01, "discretized", 60, 20),
+    ("grasp-ball-in-box-factory", "manipulation", "dichotomy", None, "certified", 60, 20),
+    ("ur3-spheres", "manipulation", "dichotomy", None, "certified", 60, 20),
 ]
+
+# Where HPP's side differs from ours (benchmarks/hpp/README.md has the details).
+FOOTNOTES = {
+    "pairs": "pyhpp cannot exclude gripper-object pairs per transition: its continuous "
+             "validation checks the held object against the fingers (a 2.5 mm gap for the "
+             "ball), which slows it down.",
+    "factory": "HPP's graph is made by pyhpp's ConstraintGraphFactory from the same "
+               "gripper, handle and contact surfaces (placement complement kept from "
+               "grasp-while-placed to preplacement, as ours). It differs from ours in: loop "
+               "transitions of weight 0 (ours 1: HPP moves within a state only through the "
+               "partial paths of its grasp/release chains); its contact placement leaves "
+               "the ball 0.07 mm above the ground; Dichotomy checks collisions only, not "
+               "joint bounds, so some HPP paths take the held ball past its x bound.",
+    "ur3": "As HPP's benchmark: graph of pyhpp's ConstraintGraphFactory with the "
+           "placements given as constraints, plus level-set transitions (weight 10) that "
+           "ours does not have, loops of weight 0 (ours 1); HPP's path projector is "
+           "Progressive 0.01, ours progressive 0.1 (ur3-spheres.yaml). HPP's own script "
+           "assigns its validation and projector as attributes, which pyhpp ignores; "
+           "here they are set.",
+}
+
+
+def footnotes(problem: str, planner: str, hpp_validation: str) -> list:
+    """Keys of FOOTNOTES that apply to a row."""
+    keys = []
+    if planner == "manipulation" and hpp_validation == "dichotomy":
+        keys.append("pairs")
+    if problem.endswith("-factory"):
+        keys.append("factory")
+    if problem == "ur3-spheres":
+        keys.append("ur3")
+    return keys
 
 
 def run(cmd, budget) -> dict:
@@ -94,6 +139,7 @@ def main(argv=None):
               file=sys.stderr)
     payload = {"machine": machine(), "seeds": seeds, "rows": []}
     rows = []
+    marks = {}  # footnote key -> number, in order of first use
     for problem, hplanner, hval, step, ours_val, budget, qbudget in SETTINGS:
         if args.problems and problem not in args.problems:
             continue
@@ -122,13 +168,17 @@ def main(argv=None):
         hs = summary(hpp_runs, b) if hpp_runs else None
         us = summary(our_runs, b)
         ratio = us["cpu_median_s"] / hs["cpu_median_s"] if hs and hs["cpu_median_s"] > 0 else None
+        keys = footnotes(problem, hplanner, hval)
         payload["rows"].append({"problem": problem, "planner": hplanner, "hpp_validation": hval,
+                                "footnotes": [FOOTNOTES[k] for k in keys],
                                 "our_validation": ours_val, "step": step, "budget_cpu_s": b,
                                 "hpp": hs, "ours": us, "ratio": ratio,
                                 "hpp_runs": hpp_runs, "our_runs": our_runs})
         hv = f"{hval}{' ' + str(step) if step else ''}"
         ov = f"{ours_val}{' ' + str(step) if ours_val == 'discretized' else ''}"
-        note = " (1)" if problem.startswith("grasp") and hval == "dichotomy" else ""
+        for k in keys:
+            marks.setdefault(k, len(marks) + 1)
+        note = "".join(f" ({marks[k]})" for k in keys)
         rows.append(f"| {problem} | {hplanner} | {hv}{note} | {ov} | {b:g} | "
                     f"{hs['solved'] if hs else '-'}/{hs['runs'] if hs else '-'} | "
                     f"{fmt(hs['cpu_median_s']) if hs else '-'} | {us['solved']}/{us['runs']} | "
@@ -144,8 +194,7 @@ def main(argv=None):
         "| problem | planner | HPP validation | our validation | budget (s) | HPP solved | "
         "HPP CPU median (s) | ours solved | our CPU median (s) | ratio ours/HPP | nodes HPP / ours |",
         "|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
-        "(1) pyhpp cannot exclude gripper-object pairs per transition: its continuous validation "
-        "checks the held ball against the fingers (a 2.5 mm gap), which slows it down.", ""])
+        *[f"({n}) {FOOTNOTES[k]}" for k, n in marks.items()], ""])
     out = write(args.out or ("compare-quick" if args.quick else "compare"), payload, table)
     print(table)
     print(f"written {out}")

@@ -24,3 +24,42 @@ def test_compare_runner_one_seed(tmp_path):
     assert all(r["our_runs"][0]["solved"] for r in rows)
     table = (tmp_path / "t.md").read_text()
     assert "| ur5-obstacles | birrt | dichotomy | certified |" in table
+
+
+def _load(name, path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_compare_settings_pair_the_closest_validations():
+    compare = _load("bench_compare", ROOT / "benchmarks" / "compare.py")
+    from foliation.problems import resolve_problem
+
+    for problem, planner, hval, step, ours, budget, quick in compare.SETTINGS:
+        resolve_problem(problem)  # each row names a bundled problem
+        assert (hval, ours) in {("dichotomy", "certified"), ("discretized", "discretized"),
+                                ("discretized", "certified")}, problem
+        assert (step is None) == (hval == "dichotomy"), problem
+        assert 0 < quick <= budget
+    rows = {(p, v): (s, b) for p, _, v, s, _, b, _ in compare.SETTINGS}
+    assert rows[("grasp-ball-factory", "discretized")] == (0.05, 30)
+    assert rows[("grasp-ball-in-box-factory", "discretized")] == (0.01, 60)
+    assert rows[("ur3-spheres", "dichotomy")] == (None, 60)
+    assert compare.footnotes("ur3-spheres", "manipulation", "dichotomy") == ["pairs", "ur3"]
+    assert compare.footnotes("grasp-ball-factory", "manipulation", "discretized") == ["factory"]
+    assert compare.footnotes("ur5-obstacles", "birrt", "dichotomy") == []
+
+
+def test_hpp_driver_knows_the_problems_of_the_hpp_solver():
+    # Both files only import pyhpp when solving, so they load without HPP.
+    run_hpp = _load("bench_run_hpp", ROOT / "benchmarks" / "hpp" / "run_hpp.py")
+    solver = _load("bench_hpp_solve", ROOT / "benchmarks" / "hpp" / "hpp_solve.py")
+    assert set(run_hpp.PROBLEM_SETTINGS) == set(solver.PROBLEMS) == set(run_hpp.QUICK)
+    assert run_hpp.PROBLEM_SETTINGS["grasp-ball-in-box-factory"]["step"] == 0.01
+    args = solver.parse_args(["--problem", "ur3-spheres", "--seed", "7"])
+    assert (args.planner, args.projector_step, args.hash_seed) == ("manipulation", 0.01, 7)
+    assert solver.parse_args(["--problem", "grasp-ball-factory"]).projector_step == 0.1

@@ -572,22 +572,30 @@ def make_planner(name: str, problem):
 
 
 def check_path(problem, path, samples: int) -> dict:
-    """Validate `samples` evenly spaced configurations of the path (collision + bounds)."""
+    """Validate `samples` evenly spaced configurations of the path (collision + bounds).
+
+    invalid counts the refused samples; of them, out_of_bounds those refused for a joint
+    bound only (the report of JointBoundValidation), projection those whose evaluation
+    failed; the others collide."""
     tr = path.timeRange()
     t0, t1 = tr.first, tr.second
-    invalid, first = 0, None
+    invalid, bounds, projection, first = 0, 0, 0, None
     for k in range(samples):
         t = t0 + (t1 - t0) * k / max(samples - 1, 1)
         q, ok = path.eval(t)
         if not ok:
             invalid += 1
+            projection += 1
             first = first or f"t={t:.4f}: path evaluation failed (projection)"
             continue
         valid, report = problem.isConfigValid(q)
         if not valid:
             invalid += 1
+            if "out of range" in report and "ollision" not in report:
+                bounds += 1
             first = first or f"t={t:.4f}: {report.strip()}"
-    return {"samples": samples, "invalid": invalid, "first_invalid": first}
+    return {"samples": samples, "invalid": invalid, "out_of_bounds": bounds,
+            "projection": projection, "first_invalid": first}
 
 
 # --------------------------------------------------------------------------------------

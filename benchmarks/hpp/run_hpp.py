@@ -157,6 +157,9 @@ def summarise(runs: list) -> list:
         nodes = [r["nodes"] for r in solved if r.get("nodes") is not None]
         lengths = [r["path_length"] for r in solved if r.get("path_length") is not None]
         bad = [r for r in solved if (r.get("path_check") or {}).get("invalid")]
+        # refused only for joint bounds (Dichotomy checks collisions only)
+        bounds_only = [r for r in bad if r["path_check"].get("out_of_bounds") is not None
+                       and r["path_check"]["out_of_bounds"] == r["path_check"]["invalid"]]
         errors = sorted({r["error"] for r in rs if r.get("error")})
         rows.append({
             "problem": problem, "planner": planner, "validation": validation, "step": step,
@@ -169,6 +172,7 @@ def summarise(runs: list) -> list:
             "median_nodes": statistics.median(nodes) if nodes else None,
             "median_path_length": statistics.median(lengths) if lengths else None,
             "paths_with_invalid_samples": len(bad),
+            "paths_out_of_bounds_only": len(bounds_only),
             "errors": errors[:5],
         })
     return rows
@@ -180,6 +184,11 @@ def fmt(x, digits=3):
     if isinstance(x, float):
         return f"{x:.{digits}g}" if abs(x) < 1e4 else f"{x:.0f}"
     return str(x)
+
+
+def bad_paths(row: dict) -> str:
+    n, b = row["paths_with_invalid_samples"], row.get("paths_out_of_bounds_only") or 0
+    return f"{n} ({b} bounds only)" if b else str(n)
 
 
 def markdown(rows: list) -> str:
@@ -196,12 +205,12 @@ def markdown(rows: list) -> str:
         out.append("| {} | {} | {} | {} | {}/{} | {} | {} | {} | {} | {} | {} |".format(
             r["problem"], r["planner"], val, fmt(r["cpu_budget_s"]), r["solved"], r["runs"],
             fmt(r["median_cpu_s"]), fmt(r["max_cpu_s"]), fmt(r["median_wall_s"]),
-            fmt(r["median_nodes"]), fmt(r["median_path_length"]),
-            r["paths_with_invalid_samples"]))
+            fmt(r["median_nodes"]), fmt(r["median_path_length"]), bad_paths(r)))
     out.append("")
     out.append("CPU statistics count a failure at the budget; nodes and length are over the "
                "solved runs; bad paths = solved runs whose path, re-checked at 2001 samples, "
-               "has an invalid configuration.")
+               "has an invalid configuration; \"bounds only\": of them, paths whose invalid "
+               "samples all break a joint bound and none collides.")
     return "\n".join(out)
 
 
