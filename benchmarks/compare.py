@@ -69,10 +69,11 @@ FOOTNOTES = {
     "factory": "HPP's graph is made by pyhpp's ConstraintGraphFactory from the same "
                "gripper, handle and contact surfaces (placement complement kept from "
                "grasp-while-placed to preplacement, as ours). It differs from ours in: loop "
-               "transitions of weight 0 (ours 1: HPP moves within a state only through the "
-               "partial paths of its grasp/release chains); its contact placement leaves "
-               "the ball 0.07 mm above the ground; Dichotomy checks collisions only, not "
-               "joint bounds, so some HPP paths take the held ball past its x bound.",
+               "transitions of weight 0 (ours 1: HPP never extends along a loop, its "
+               "transit and transfer motions come from partial grasp/release chains); its "
+               "contact placement leaves the ball 0.07 mm above the ground; Dichotomy "
+               "checks collisions only, not joint bounds, so some HPP paths take the held "
+               "ball slightly (mm) past its x or y bound.",
     "ur3": "As HPP's benchmark: graph of pyhpp's ConstraintGraphFactory with the "
            "placements given as constraints, plus level-set transitions (weight 10) that "
            "ours does not have, loops of weight 0 (ours 1); HPP's path projector is "
