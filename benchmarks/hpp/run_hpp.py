@@ -8,6 +8,7 @@ environment made by ``setup_hpp.sh``, through ``hpp_solve.py``. Examples::
     python benchmarks/hpp/run_hpp.py --problems ur5-obstacles --planners birrt \
         --validations discretized --seeds 20
     python benchmarks/hpp/run_hpp.py --problems grasp-ball --validations discretized --seeds 5
+    python benchmarks/hpp/run_hpp.py --problems grasp-ball-factory,grasp-ball-in-box-factory,ur3-spheres
 
 Writes ``benchmarks/results/hpp-<date>.json`` (never overwrites: ``-2``, ``-3``... are
 appended) and prints a markdown table. CPU statistics count a failure at the budget.
