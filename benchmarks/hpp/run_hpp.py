@@ -8,6 +8,7 @@ environment made by ``setup_hpp.sh``, through ``hpp_solve.py``. Examples::
     python benchmarks/hpp/run_hpp.py --problems ur5-obstacles --planners birrt \
         --validations discretized --seeds 20
     python benchmarks/hpp/run_hpp.py --problems grasp-ball --validations discretized --seeds 5
+    python benchmarks/hpp/run_hpp.py --problems grasp-ball-factory,grasp-ball-in-box-factory,ur3-spheres
 
 Writes ``benchmarks/results/hpp-<date>.json`` (never overwrites: ``-2``, ``-3``... are
 appended) and prints a markdown table. CPU statistics count a failure at the budget.
@@ -49,17 +50,41 @@ PROBLEM_SETTINGS = {
         "validations": ["discretized", "dichotomy"],
         "budget": 60.0,
     },
+    # Graphs made by HPP's ConstraintGraphFactory (see README.md).
+    "grasp-ball-factory": {
+        "planners": ["manipulation"],
+        "validations": ["dichotomy", "discretized"],
+        "budget": 30.0,
+    },
+    "grasp-ball-in-box-factory": {
+        "planners": ["manipulation"],
+        "validations": ["discretized", "dichotomy"],
+        "budget": 60.0,
+        "step": 0.01,  # as the course's box script
+    },
+    "ur3-spheres": {  # as HPP's benchmark: Dichotomy, Progressive projector 0.01
+        "planners": ["manipulation"],
+        "validations": ["dichotomy"],
+        "budget": 60.0,
+    },
 }
+DEFAULT_STEP = 0.05  # discretized validation step of a problem that names none
 SUPPORTED_PLANNERS = {
     "ur5-obstacles": ("birrt", "diffusing"),
     "grasp-ball": ("manipulation",),
     "grasp-ball-in-box": ("manipulation",),
+    "grasp-ball-factory": ("manipulation",),
+    "grasp-ball-in-box-factory": ("manipulation",),
+    "ur3-spheres": ("manipulation",),
 }
 VALIDATIONS = ("discretized", "dichotomy", "progressive")
 QUICK = {  # --quick: the headline setting of each problem, 3 seeds
     "ur5-obstacles": {"planners": ["birrt"], "validations": ["discretized"]},
     "grasp-ball": {"planners": ["manipulation"], "validations": ["discretized"]},
     "grasp-ball-in-box": {"planners": ["manipulation"], "validations": ["discretized"]},
+    "grasp-ball-factory": {"planners": ["manipulation"], "validations": ["discretized"]},
+    "grasp-ball-in-box-factory": {"planners": ["manipulation"], "validations": ["discretized"]},
+    "ur3-spheres": {"planners": ["manipulation"], "validations": ["dichotomy"]},
 }
 
 
@@ -133,6 +158,9 @@ def summarise(runs: list) -> list:
         nodes = [r["nodes"] for r in solved if r.get("nodes") is not None]
         lengths = [r["path_length"] for r in solved if r.get("path_length") is not None]
         bad = [r for r in solved if (r.get("path_check") or {}).get("invalid")]
+        # refused only for joint bounds (Dichotomy checks collisions only)
+        bounds_only = [r for r in bad if r["path_check"].get("out_of_bounds") is not None
+                       and r["path_check"]["out_of_bounds"] == r["path_check"]["invalid"]]
         errors = sorted({r["error"] for r in rs if r.get("error")})
         rows.append({
             "problem": problem, "planner": planner, "validation": validation, "step": step,
@@ -145,6 +173,7 @@ def summarise(runs: list) -> list:
             "median_nodes": statistics.median(nodes) if nodes else None,
             "median_path_length": statistics.median(lengths) if lengths else None,
             "paths_with_invalid_samples": len(bad),
+            "paths_out_of_bounds_only": len(bounds_only),
             "errors": errors[:5],
         })
     return rows
@@ -156,6 +185,11 @@ def fmt(x, digits=3):
     if isinstance(x, float):
         return f"{x:.{digits}g}" if abs(x) < 1e4 else f"{x:.0f}"
     return str(x)
+
+
+def bad_paths(row: dict) -> str:
+    n, b = row["paths_with_invalid_samples"], row.get("paths_out_of_bounds_only") or 0
+    return f"{n} ({b} bounds only)" if b else str(n)
 
 
 def markdown(rows: list) -> str:
@@ -172,12 +206,12 @@ def markdown(rows: list) -> str:
         out.append("| {} | {} | {} | {} | {}/{} | {} | {} | {} | {} | {} | {} |".format(
             r["problem"], r["planner"], val, fmt(r["cpu_budget_s"]), r["solved"], r["runs"],
             fmt(r["median_cpu_s"]), fmt(r["max_cpu_s"]), fmt(r["median_wall_s"]),
-            fmt(r["median_nodes"]), fmt(r["median_path_length"]),
-            r["paths_with_invalid_samples"]))
+            fmt(r["median_nodes"]), fmt(r["median_path_length"]), bad_paths(r)))
     out.append("")
     out.append("CPU statistics count a failure at the budget; nodes and length are over the "
                "solved runs; bad paths = solved runs whose path, re-checked at 2001 samples, "
-               "has an invalid configuration.")
+               "has an invalid configuration; \"bounds only\": of them, paths whose invalid "
+               "samples all break a joint bound and none collides.")
     return "\n".join(out)
 
 
@@ -207,7 +241,9 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true",
                     help="headline setting of each problem only, 3 seeds")
-    ap.add_argument("--step", type=float, default=0.05, help="discretized validation step")
+    ap.add_argument("--step", type=float, default=None,
+                    help="discretized validation step (default: the problem's, 0.01 on "
+                         "grasp-ball-in-box-factory, 0.05 elsewhere)")
     ap.add_argument("--cpu-budget", type=float, default=None,
                     help="override the per-problem CPU budget (s)")
     ap.add_argument("--python", default=None,
@@ -241,6 +277,8 @@ def main(argv=None) -> int:
     for p in problems:
         s = QUICK[p] if args.quick else PROBLEM_SETTINGS[p]
         budget = args.cpu_budget or PROBLEM_SETTINGS[p]["budget"]
+        step = args.step if args.step is not None else \
+            PROBLEM_SETTINGS[p].get("step", DEFAULT_STEP)
         supported = SUPPORTED_PLANNERS[p]
         planners = [x for x in split_list(args.planners) if x in supported] \
             if want_planners else s["planners"]
@@ -248,7 +286,7 @@ def main(argv=None) -> int:
         for planner in planners:
             for val in validations:
                 for seed in seeds:
-                    plan.append((p, planner, val, seed, budget))
+                    plan.append((p, planner, val, step, seed, budget))
     if not plan:
         ap.error("nothing to run with these filters")
 
@@ -260,13 +298,13 @@ def main(argv=None) -> int:
         "python": python,
         "machine": {"platform": platform.platform(), "nproc": os.cpu_count()},
         "seeds": seeds,
-        "step": args.step,
+        "step": args.step if args.step is not None else "per problem",
         "note": "one fresh process per run; CPU time of the planning only; failures "
                 "counted at the budget in the summary",
     }
     runs = []
-    for i, (p, planner, val, seed, budget) in enumerate(plan, 1):
-        rec = run_one(python, p, planner, val, args.step, seed, budget, args.solver_arg)
+    for i, (p, planner, val, step, seed, budget) in enumerate(plan, 1):
+        rec = run_one(python, p, planner, val, step, seed, budget, args.solver_arg)
         runs.append(rec)
         status = "ok " if rec.get("solved") else "FAIL"
         sys.stderr.write(
