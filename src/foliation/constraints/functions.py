@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Callable, Sequence
+from math import atan2, hypot, pi
 
 import numpy as np
 import pinocchio as pin
@@ -108,7 +109,7 @@ def _to_space_tangent(jac: np.ndarray, q: np.ndarray, blocks) -> None:
     """In place: pinocchio model-tangent columns -> this space's tangent (see module doc)."""
     for s, o, kind in blocks:
         if kind == "freeflyer":
-            x, y, z, w = q[o + 3], q[o + 4], q[o + 5], q[o + 6]
+            x, y, z, w = q[o + 3:o + 7].tolist()
             # R^T of the unit quaternion (x, y, z, w)
             RT = np.array([
                 [1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)],
@@ -116,7 +117,7 @@ def _to_space_tangent(jac: np.ndarray, q: np.ndarray, blocks) -> None:
                 [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)],
             ])
         else:
-            c, sn = q[o + 2], q[o + 3]
+            c, sn = q[o + 2:o + 4].tolist()
             RT = np.array([[c, sn], [-sn, c]])
         jac[:, s] = jac[:, s] @ RT
 
@@ -138,6 +139,13 @@ class DifferentiableFunction(abc.ABC):
     """
 
     needs_kinematics: bool = True
+
+    _tangent_blocks: list | None = None
+    """Set (a list, maybe empty) by functions that also implement
+    ``_value_jacobian_model``: the Jacobian in pinocchio's model tangent, which the
+    columns of these free-flyer and planar joints turn into the space's tangent
+    (:func:`_to_space_tangent`). A solver stacking several such functions converts once
+    for all of them instead of once per function."""
 
     def __init__(self, space: ConfigurationSpace, m: int, name: str):
         self.space = space
@@ -300,8 +308,10 @@ class RelativeTransformation(DifferentiableFunction):
         if self._rot_mode == "twist":
             self.periodic[-1] = True
         self._blocks = _free_joints_in_support(space, [f for f in (self._f1, self._f2) if f is not None])
-        self._full = bool(mask.all())
-        self._B = np.zeros((6, 6))
+        self._tangent_blocks = self._blocks
+        self._tsel_list = [int(x) for x in self._tsel]
+        self._blockwise = self._nt in (0, 3) and self._rot_mode in (None, "log3")
+        self._C = np.zeros((self.m, 6))
 
     @property
     def offset1(self) -> pin.SE3:
@@ -326,123 +336,137 @@ class RelativeTransformation(DifferentiableFunction):
         else:
             T2 = data.oMf[self._f2] * self._o2
         if self._f1 is None:
-            return self._T1inv * T2
-        return (data.oMf[self._f1] * self._o1).actInv(T2)
+            return T2 if self._A1 is None else self._T1inv * T2
+        T1 = data.oMf[self._f1] if self._A1 is None else data.oMf[self._f1] * self._o1
+        return T1.actInv(T2)
 
-    def _rot_value(self, R: np.ndarray, out: np.ndarray) -> None:
+    def _rows(self, M: pin.SE3, out: np.ndarray, C: np.ndarray | None) -> None:
+        """Write the selected rows of ``M`` into ``out``; with ``C`` (``(m, 6)``), also the
+        derivative of those rows with respect to the body velocity of ``M`` (translation
+        velocity in ``T2``, angular velocity in ``T2``), so that ``jac = C @ J_M``.
+
+        Whole blocks (all translation rows, ``log3``) are numpy copies; the other cases go
+        through Python floats: a few numpy calls per evaluation, not dozens."""
+        nt = self._nt
         mode = self._rot_mode
+        R = M.rotation
+        if self._blockwise:
+            if nt:
+                out[:3] = M.translation
+                if C is not None:
+                    C[:3, :3] = R
+            if mode is not None:
+                out[nt:] = pin.log3(R)
+                if C is not None:
+                    C[nt:, 3:] = pin.Jlog3(R)
+            return
+        r = R.tolist()
+        t = M.translation.tolist()
+        vals = [t[x] for x in self._tsel_list]
+        rows = None
+        if C is not None:
+            # d u = R v (the position of T2 in T1 moves with T2's velocity, rotated into T1)
+            rows = [r[x] + [0.0, 0.0, 0.0] for x in self._tsel_list]
         if mode == "log3":
-            out[:] = pin.log3(R)
+            vals += pin.log3(R).tolist()
+            if rows is not None:
+                rows += [[0.0, 0.0, 0.0] + g for g in pin.Jlog3(R).tolist()]
         elif mode == "swing":
-            s = self._swing(R)[0]
-            out[:] = s if self._swing_i_first else s[::-1]
+            i, j, k = self._i, self._j, self._k
+            ai0, aj0, ak = r[i][k], r[j][k], r[k][k]  # a = R e_k
+            ai, rho = ai0, hypot(ai0, aj0)
+            if rho < 1e-6 and ak < 0:
+                # upside down: every axis gives a swing of angle pi; pick one (e_i) so that
+                # the value (norm pi) and the Jacobian stay finite
+                ai, rho = 1e-6, 1e-6
+            phi = atan2(rho, ak)
+            if phi < 1e-3:
+                p2 = phi * phi
+                c = 1.0 + p2 / 6.0
+                h = -2.0 / 3.0 - p2 / 5.0
+            else:
+                c = phi / rho
+                h = (ak * rho - phi) / (rho * rho * rho)
+            # s = c (-a_j, a_i): components i and j of the swing rotation vector
+            si, sj = -c * aj0, c * ai
+            if rows is not None:
+                # da = R (w x e_k) = R[:, i] w_j - R[:, j] w_i (w: angular velocity of T2,
+                # the k component does not move a); dc = h (a_i da_i + a_j da_j) - da_k;
+                # ds_i = -c da_j - a_j dc, ds_j = c da_i + a_i dc. Coefficients of w_j, w_i:
+                rii, rij, rji, rjj = r[i][i], r[i][j], r[j][i], r[j][j]
+                dcj = h * (ai0 * rii + aj0 * rji) - r[k][i]
+                dci = r[k][j] - h * (ai0 * rij + aj0 * rjj)
+                Ji = [0.0] * 6
+                Jj = [0.0] * 6
+                Ji[3 + j] = -c * rji - aj0 * dcj
+                Ji[3 + i] = c * rjj - aj0 * dci
+                Jj[3 + j] = c * rii + ai0 * dcj
+                Jj[3 + i] = -c * rij + ai0 * dci
+            if self._swing_i_first:
+                vals += [si, sj]
+                if rows is not None:
+                    rows += [Ji, Jj]
+            else:
+                vals += [sj, si]
+                if rows is not None:
+                    rows += [Jj, Ji]
         elif mode == "twist":
-            out[0] = self._twist(R)[0]
-
-    def _swing(self, R: np.ndarray):
-        i, j, k = self._i, self._j, self._k
-        a = R[:, k]
-        ai, aj, ak = a[i], a[j], a[k]
-        rho = np.hypot(ai, aj)
-        if rho < 1e-6 and ak < 0:
-            # upside down: every axis gives a swing of angle pi; pick one (e_i) so that the
-            # value (norm pi) and the Jacobian stay finite
-            ai, rho = 1e-6, 1e-6
-        phi = np.arctan2(rho, ak)
-        if phi < 1e-3:
-            p2 = phi * phi
-            c = 1.0 + p2 / 6.0
-            h = -2.0 / 3.0 - p2 / 5.0
-        else:
-            c = phi / rho
-            h = (ak * rho - phi) / (rho * rho * rho)
-        return np.array([-c * aj, c * ai]), c, h, a
-
-    def _twist(self, R: np.ndarray):
-        qx, qy, qz, qw = pin.Quaternion(R).coeffs()
-        v = (qx, qy, qz)
-        w = qw
-        vk = v[self._k]
-        psi = 2.0 * np.arctan2(vk, w)
-        if psi > np.pi:
-            psi -= 2 * np.pi
-        elif psi <= -np.pi:
-            psi += 2 * np.pi
-        return psi, w, v
+            i, j, k = self._i, self._j, self._k
+            v = pin.SE3ToXYZQUAT(M).tolist()  # x, y, z, qx, qy, qz, qw
+            w, vi, vj, vk = v[6], v[3 + i], v[3 + j], v[3 + k]
+            psi = 2.0 * atan2(vk, w)
+            if psi > pi:
+                psi -= 2 * pi
+            elif psi <= -pi:
+                psi += 2 * pi
+            vals.append(psi)
+            if rows is not None:
+                n2 = w * w + vk * vk
+                gx = [0.0, 0.0, 0.0]
+                gx[k] = 1.0
+                gx[j] = (w * vi + vk * vj) / n2
+                gx[i] = (vk * vi - w * vj) / n2
+                rows.append([0.0, 0.0, 0.0] + gx)
+        out[:] = vals
+        if rows is not None:
+            C[:] = rows
 
     def _value(self, q, data, out):
-        M = self._M(data)
-        nt = self._nt
-        if nt:
-            out[:nt] = M.translation[self._tsel]
-        if self._rot_mode is not None:
-            self._rot_value(M.rotation, out[nt:])
+        self._rows(self._M(data), out, None)
 
     def _value_jacobian(self, q, data, out, jac):
+        self._value_jacobian_model(q, data, out, jac)
+        if self._blocks:
+            _to_space_tangent(jac, q, self._blocks)
+
+    def _value_jacobian_model(self, q, data, out, jac):
+        """As ``_value_jacobian``, the Jacobian in pinocchio's model tangent."""
         model = self.model
         M = self._M(data)
+        C = self._C
+        self._rows(M, out, C)
         # body velocity of M = T1^-1 T2 (6 x nv), in the pinocchio model tangent
         if self._f2 is not None:
             J = pin.getFrameJacobian(model, data, self._f2, _LOCAL)
             if self._A2 is not None:
-                J = self._A2 @ J
+                C = C @ self._A2
         else:
             J = None
         if self._f1 is not None:
             J1 = pin.getFrameJacobian(model, data, self._f1, _LOCAL)
-            A = M.inverse().action
-            if self._A1 is not None:
-                A = A @ self._A1
-            J = -(A @ J1) if J is None else J - A @ J1
-        R = M.rotation
-        nt = self._nt
-        if self._full:
-            B = self._B
-            B[:3, :3] = R
-            B[3:, 3:] = pin.Jlog3(R)
-            out[:3] = M.translation
-            out[3:] = pin.log3(R)
-            np.matmul(B, J, out=jac)
-            if self._blocks:
-                _to_space_tangent(jac, q, self._blocks)
-            return
-        if nt == 3:
-            out[:3] = M.translation
-            np.matmul(R, J[:3], out=jac[:3])
-        elif nt:
-            out[:nt] = M.translation[self._tsel]
-            np.matmul(R[self._tsel], J[:3], out=jac[:nt])
-        mode = self._rot_mode
-        if mode is not None:
-            Jw = J[3:]
-            ro = out[nt:]
-            rj = jac[nt:]
-            if mode == "log3":
-                ro[:] = pin.log3(R)
-                np.matmul(pin.Jlog3(R), Jw, out=rj)
-            elif mode == "swing":
-                i, j, k = self._i, self._j, self._k
-                s, c, h, a = self._swing(R)
-                # da = -R [e_k]x w = R[:, i] w_j - R[:, j] w_i
-                Ja = np.outer(R[:, i], Jw[j]) - np.outer(R[:, j], Jw[i])
-                dc = h * (a[i] * Ja[i] + a[j] * Ja[j]) - Ja[k]
-                Js_i = -c * Ja[j] - a[j] * dc
-                Js_j = c * Ja[i] + a[i] * dc
-                if self._swing_i_first:
-                    ro[0], ro[1] = s[0], s[1]
-                    rj[0], rj[1] = Js_i, Js_j
-                else:
-                    ro[0], ro[1] = s[1], s[0]
-                    rj[0], rj[1] = Js_j, Js_i
+            # Ad(M^-1) Ad(offset1^-1) = Ad((offset1 M)^-1)
+            A = (M.inverse() if self._A1 is None else (self._o1 * M).inverse()).action
+            if J is None:
+                np.matmul(-(self._C @ A), J1, out=jac)
+            elif C is self._C:
+                # body velocity of M: J2 - Ad(T2^-1 T1) J1
+                J -= A @ J1
+                np.matmul(C, J, out=jac)
             else:
-                i, j, k = self._i, self._j, self._k
-                psi, w, v = self._twist(R)
-                vi, vj, vk = v[i], v[j], v[k]
-                n2 = w * w + vk * vk
-                ro[0] = psi
-                rj[0] = Jw[k] + ((w * vi + vk * vj) * Jw[j] + (vk * vi - w * vj) * Jw[i]) / n2
-        if self._blocks:
-            _to_space_tangent(jac, q, self._blocks)
+                np.matmul(C, J, out=jac)
+                jac -= (self._C @ A) @ J1
+        else:
+            np.matmul(C, J, out=jac)
 
 
 class Transformation(RelativeTransformation):

@@ -32,7 +32,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
-from math import sqrt
+from math import pi, sqrt
 
 import numpy as np
 import pinocchio as pin
@@ -40,7 +40,7 @@ from scipy.linalg import lapack
 
 from foliation.configuration.space import ConfigurationSpace
 from foliation.constraints.explicit import ExplicitPose
-from foliation.constraints.functions import ConstraintError
+from foliation.constraints.functions import ConstraintError, _to_space_tangent
 from foliation.constraints.implicit import ImplicitConstraint
 
 __all__ = ["LineSearch", "PseudoInverse", "SolverOptions", "ProjectionStatus", "ProjectionResult",
@@ -105,6 +105,16 @@ class SolverOptions:
     stop_on_error_increase: bool = True
     """Constant and increasing schedules: stop (status ``ERROR_INCREASED``) as soon as the
     squared error of the first unsatisfied priority level increases."""
+    min_predicted_decrease: float = 1e-3
+    """Stop (status ``LOCAL_MINIMUM``) when the Newton direction ``dq`` (bounds taken
+    into account) would, on the linearized constraints, reduce the squared error by less
+    than this fraction of it: ``||e||^2 - ||e - J dq||^2 < min_predicted_decrease
+    ||e||^2``. The residual is then almost orthogonal to the range of the Jacobian, so
+    no step along the Newton direction can decrease it much: a local minimum of the error
+    (or a singular configuration, or joints held at their bounds), which later steps
+    almost never leave. For a full-rank, square or wide, unsaturated Jacobian the
+    predicted decrease is the whole error, so converging starts are unaffected. In
+    [0, 1); 0 disables the test."""
     stall_iterations: int = 0
     """Stop (status ``INFEASIBLE``) after this many consecutive iterations that each
     fail to divide the error by ``1 / stall_ratio``: a likely local minimum, abandoned
@@ -136,6 +146,9 @@ class SolverOptions:
             raise ConstraintError(f"armijo_min_alpha must be in (0, 1), got {self.armijo_min_alpha}")
         if not (self.damping >= 0 and np.isfinite(self.damping)):
             raise ConstraintError(f"damping must be >= 0, got {self.damping}")
+        if not 0 <= self.min_predicted_decrease < 1:
+            raise ConstraintError("min_predicted_decrease must be in [0, 1), "
+                                  f"got {self.min_predicted_decrease}")
         if not (isinstance(self.stall_iterations, int) and self.stall_iterations >= 0):
             raise ConstraintError(f"stall_iterations must be an integer >= 0, got {self.stall_iterations!r}")
         if not 0 < self.stall_ratio < 1:
@@ -153,6 +166,10 @@ class ProjectionStatus(enum.Enum):
     """Not converged within ``max_iterations``."""
     ERROR_INCREASED = "error_increased"
     """A step increased the error (``stop_on_error_increase``)."""
+    LOCAL_MINIMUM = "local_minimum"
+    """The linearized constraints predict (almost) no decrease of the error along the
+    Newton direction (``SolverOptions.min_predicted_decrease``): a local minimum of the
+    error, with the residual nearly orthogonal to the range of the Jacobian."""
     INFEASIBLE = "infeasible"
     """No descent possible: the Newton step vanished (local minimum of the error, or every
     useful joint at a bound), Armijo backtracking failed, or the converged configuration
@@ -290,6 +307,16 @@ class Solver:
         self._J = np.zeros((self.m, space.nv))
         # (function, value rows view, Jacobian rows view)
         self._views = [(f, self._V[sl], self._J[sl]) for f, sl in items]
+        # functions with a model-tangent Jacobian hook: one tangent conversion of the
+        # stacked Jacobian (over the union of their free joints) instead of one each
+        self._stacked_tangent = bool(items) and all(f._tangent_blocks is not None for f, _ in items)
+        blocks = {}
+        if self._stacked_tangent:
+            for f, _ in items:
+                for b in f._tangent_blocks:
+                    blocks.setdefault(b[1], b)
+        self._tangent_blocks = [blocks[k] for k in sorted(blocks)]
+        self._periodic_rows = [int(i) for i in np.nonzero(self._periodic)[0]]
         self._out_mask = np.zeros(space.nv, dtype=bool)
         for e in explicit:
             self._out_mask[e.v_slice] = True
@@ -407,8 +434,14 @@ class Solver:
             if self._kin or self.explicit:
                 pin.computeJointJacobians(model, data, q)
                 pin.updateFramePlacements(model, data)
-            for f, v, jv in self._views:
-                f._value_jacobian(q, data, v, jv)
+            if self._stacked_tangent:
+                for f, v, jv in self._views:
+                    f._value_jacobian_model(q, data, v, jv)
+                if self._tangent_blocks:
+                    _to_space_tangent(J, q, self._tangent_blocks)
+            else:
+                for f, v, jv in self._views:
+                    f._value_jacobian(q, data, v, jv)
         else:
             if self._kin:
                 pin.framesForwardKinematics(model, data, q)
@@ -416,9 +449,10 @@ class Solver:
                 f._value(q, data, v)
         if not rhs.zero:
             V -= rhs.implicit
-        if self._any_periodic:
-            p = self._periodic
-            V[p] = (V[p] + np.pi) % (2 * np.pi) - np.pi
+        for i in self._periodic_rows:
+            x = float(V[i])
+            if not -pi <= x < pi:
+                V[i] = (x + pi) % (2 * pi) - pi
         if self._any_ineq:
             inactive = (self._sup & (V > 0)) | (self._inf & (V < 0))
             V[inactive] = 0.0
@@ -433,15 +467,18 @@ class Solver:
                     J += Jo @ Jg
         return V
 
-    def _pinv_solve(self, A: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """``A^+ b`` for a small ``A`` (rows x nv)."""
+    def _pinv_solve(self, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+        """``(x, ||b - A x||^2)`` with ``x = A^+ b``, for a small ``A`` (rows x nv)."""
         if self.options.pseudo_inverse is PseudoInverse.DAMPED:
+            n = A.shape[0]
             H = A @ A.T
-            H += self._lambda_eye(H.shape[0])
+            H += self._lambda_eye(n)
             _, y, info = _dposv(H, b, overwrite_a=1)
             if info != 0:
                 return self._svd_solve(A, b)
-            return A.T @ y
+            # A x = A A^T y = (H - lambda I) y = b - lambda y
+            lam = self._lambda_eye(n)[0, 0] if n else 0.0
+            return A.T @ y, lam * lam * float(y @ y)
         return self._svd_solve(A, b)
 
     def _lambda_eye(self, n: int) -> np.ndarray:
@@ -451,12 +488,15 @@ class Solver:
             L = self._lam[n] = np.eye(n) * (d if d > 0 else 1e-12)
         return L
 
-    def _svd_solve(self, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def _svd_solve(self, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+        b2 = float(b @ b)
         u, s, vt, info = _dgesdd(A, full_matrices=0)
         if info != 0 or s.size == 0 or s[0] <= 0:
-            return np.zeros(A.shape[1])
+            return np.zeros(A.shape[1]), b2
         keep = s > max(self.options.rank_threshold, 1e-14) * s[0]
-        return vt[keep].T @ ((u[:, keep].T @ b) / s[keep])
+        c = u[:, keep].T @ b
+        # A x = U_k U_k^T b: the residual is the part of b outside the range of U_k
+        return vt[keep].T @ (c / s[keep]), max(b2 - float(c @ c), 0.0)
 
     def _pinv_matrix(self, A: np.ndarray) -> np.ndarray:
         """``A^+ A`` (nv x nv): the exact orthogonal projector onto the row space of ``A``
@@ -467,8 +507,9 @@ class Solver:
         keep = s > max(self.options.rank_threshold, 1e-10) * s[0]
         return vt[keep].T @ vt[keep]
 
-    def _direction(self, J: np.ndarray, e: np.ndarray) -> np.ndarray:
-        """``J^+ e`` with priority levels (the Newton step is ``-alpha`` times it)."""
+    def _direction(self, J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, float | None]:
+        """``J^+ e`` with priority levels (the Newton step is ``-alpha`` times it), and
+        ``||e - J dq||^2`` when it comes for free (one level), else ``None``."""
         levels = self._levels
         if len(levels) == 1:
             return self._pinv_solve(J, e)
@@ -481,26 +522,27 @@ class Solver:
                 continue
             A = Jk if N is None else Jk @ N
             rk = e[sl] - Jk @ dq
-            dq += self._pinv_solve(A, rk)
+            dq += self._pinv_solve(A, rk)[0]
             if k < last:
                 P = self._pinv_matrix(A)
                 N = (np.eye(J.shape[1]) - P) if N is None else N - P
-        return dq
+        return dq, None
 
-    def _saturated_direction(self, J: np.ndarray, e: np.ndarray, sat, bv) -> np.ndarray:
+    def _saturated_direction(self, J: np.ndarray, e: np.ndarray, sat) -> tuple[np.ndarray, float | None]:
         """``J^+ e`` with the columns of coordinates that the step would push further out
-        of their bounds zeroed (``sat``: masks from :meth:`_clamp`)."""
-        dq = self._direction(J, e)
-        if sat is not None:
-            below, above = sat
-            d = dq[bv]
-            push = (below & (d > 0)) | (above & (d < 0))  # the step is -alpha dq
-            if push.any():
-                cols = bv[push]
+        of their bounds zeroed (``sat``: from :meth:`_clamp`), and ``||e - J dq||^2`` when
+        known (see :meth:`_direction`)."""
+        dq, r2 = self._direction(J, e)
+        if sat:
+            d = dq.tolist()
+            # the step is -alpha dq: at a lower bound (+1) dq > 0 pushes out, at an upper
+            # bound (-1) dq < 0, at both (0, a locked coordinate) any dq
+            cols = [j for j, side in sat if (d[j] > 0 if side > 0 else d[j] < 0 if side < 0 else d[j] != 0)]
+            if cols:
                 J[:, cols] = 0.0
-                dq = self._direction(J, e)
+                dq, r2 = self._direction(J, e)
                 dq[cols] = 0.0
-        return dq
+        return dq, r2
 
     def _level_sq(self, V: np.ndarray) -> list[float]:
         return [float(V[sl] @ V[sl]) for sl in self._levels]
@@ -525,29 +567,41 @@ class Solver:
         return self._solve(q, r)
 
     def _bounds(self):
-        """Bounded vector coordinates (not outputs of explicit constraints): q indices, v
-        indices, lower and upper bounds (read from the space at each call)."""
+        """Bounded vector coordinates (not outputs of explicit constraints), read from the
+        space at each call, as :meth:`_clamp` takes them: q indices, tangent indices,
+        lower and upper bounds; ``None`` if there are none."""
+        if not self._nb:
+            return None
         bq = self._bq
-        return bq, self._bv, self.space.lower[bq].copy(), self.space.upper[bq].copy()
+        return (bq, self._bv.tolist(), self.space.lower[bq].tolist(), self.space.upper[bq].tolist())
 
     @staticmethod
-    def _clamp(q: np.ndarray, bq, lo, hi):
-        """Clamp in place; ``(at_lower, at_upper)`` masks if any coordinate is at a bound."""
-        x = q[bq]
-        if (x <= lo).any() or (x >= hi).any():
-            below = x <= lo
-            above = x >= hi
-            q[bq] = np.minimum(np.maximum(x, lo), hi)
-            return below, above
-        return None
+    def _clamp(q: np.ndarray, b) -> list[tuple[int, int]]:
+        """Clamp in place. Returns the coordinates at a bound, ``(tangent index, side)``
+        with side +1 at the lower bound, -1 at the upper one, 0 at both (empty list:
+        none)."""
+        bq, bv, lo, hi = b
+        # a few coordinates: Python floats are cheaper than numpy reductions
+        x = q[bq].tolist()
+        sat = []
+        for k, (v, low, high) in enumerate(zip(x, lo, hi)):
+            if v <= low:
+                sat.append((bv[k], 0 if v >= high else 1))
+                x[k] = min(low, high)
+            elif v >= high:
+                sat.append((bv[k], -1))
+                x[k] = high
+        if sat:
+            q[bq] = x
+        return sat
 
     def _solve(self, q: np.ndarray, rhs: _Rhs) -> ProjectionResult:
         opts = self.options
         integrate = self.space.integrate
-        bq, bv, lo, hi = self._bounds()
-        bounded = self._nb > 0
+        bounds = self._bounds()
+        bounded = bounds is not None
         clamp = self._clamp
-        sat = clamp(q, bq, lo, hi) if bounded else None
+        sat = clamp(q, bounds) if bounded else None
         thr = opts.error_threshold
         ls = opts.line_search
         armijo = ls is LineSearch.ARMIJO
@@ -560,6 +614,7 @@ class Solver:
         thr2 = thr * thr
         m_thr2 = self.m * thr2
         stall_limit = opts.stall_iterations
+        min_decrease = opts.min_predicted_decrease
         stall_ratio2 = opts.stall_ratio ** 2
         prev_sq = np.inf
         slow = 0
@@ -604,15 +659,25 @@ class Solver:
                 if check_increase and prev is not None and sq > prev:
                     return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, float(np.abs(e).max()), it)
                 prev = sq
-            dq = self._saturated_direction(self._J, e, sat, bv)
+            dq, r2 = self._saturated_direction(self._J, e, sat)
             if not float(dq @ dq) > 1e-28:
                 return ProjectionResult(ProjectionStatus.INFEASIBLE, q, float(np.abs(e).max()), it)
+            if min_decrease:
+                # predicted decrease ||e||^2 - ||e - J dq||^2 (J: saturated columns zeroed,
+                # as in dq); the residual of the linear model comes with dq on one level
+                if r2 is None:
+                    Jd = self._J @ dq
+                    pred = 2.0 * float(e @ Jd) - float(Jd @ Jd)
+                else:
+                    pred = sq - r2
+                if pred < min_decrease * sq:
+                    return ProjectionResult(ProjectionStatus.LOCAL_MINIMUM, q, float(np.abs(e).max()), it)
             it += 1
             if armijo:
                 a = 1.0
                 while True:
                     qt = integrate(q, dq * -a)
-                    sat_t = clamp(qt, bq, lo, hi) if bounded else None
+                    sat_t = clamp(qt, bounds) if bounded else None
                     if explicit:
                         self._apply_explicit(qt, rhs)
                     # the full step is evaluated with its Jacobian (reused by the next
@@ -630,7 +695,7 @@ class Solver:
                 q, sat, e, evaluated = qt, sat_t, et, full
             else:
                 q = integrate(q, dq * -alpha)
-                sat = clamp(q, bq, lo, hi) if bounded else None
+                sat = clamp(q, bounds) if bounded else None
                 if ls is LineSearch.INCREASING:
                     alpha = opts.alpha - opts.alpha_rate * (opts.alpha - alpha)
 
@@ -647,18 +712,18 @@ class Solver:
         return self._newton_step(q, r, self.options.alpha if alpha is None else alpha)
 
     def _newton_step(self, q: np.ndarray, rhs: _Rhs, alpha: float) -> tuple[np.ndarray, float]:
-        bq, bv, lo, hi = self._bounds()
-        sat = self._clamp(q, bq, lo, hi) if self._nb else None
+        bounds = self._bounds()
+        sat = self._clamp(q, bounds) if bounds is not None else None
         if self.explicit:
             self._apply_explicit(q, rhs)
         e = self._evaluate(q, rhs, True)
         err = float(np.abs(e).max()) if self.m else 0.0
         if err <= self.options.error_threshold:
             return q, err
-        dq = self._saturated_direction(self._J, e, sat, bv)
+        dq = self._saturated_direction(self._J, e, sat)[0]
         qn = self.space.integrate(q, -alpha * dq)
-        if self._nb:
-            self._clamp(qn, bq, lo, hi)
+        if bounds is not None:
+            self._clamp(qn, bounds)
         if self.explicit:
             self._apply_explicit(qn, rhs)
         return qn, err
