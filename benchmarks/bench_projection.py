@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_projection.py [--quick] [--seed N] [--output FILE]
+    python benchmarks/bench_projection.py [--quick] [--seeds 0,1,2] [--output FILE]
 
 Workloads, on the UR5 with gripper and a pokeball on a free-flyer:
 
@@ -13,14 +13,19 @@ b. the grasp state with explicit substitution (ball pose = wrist pose * grasp) f
 c. the grasp-ball transition target: ball in the gripper (6 rows) and on the ground at the
    leaf of its initial pose (rows z, rx, ry = (0.025, 0, 0) and x, y, rz = (0.3, 0, 0)),
    from uniformly random arm configurations, all implicit (HPP: 13% success, 1.05 ms
-   median); also with the ball pose substituted (explicit) and the grasp implicit;
+   median); also with the ball pose substituted (explicit) and the grasp implicit. Each
+   start is also projected with the local-minimum stop disabled
+   (``SolverOptions(min_predicted_decrease=0)``, the schedule without it) in the same run:
+   the table gives that variant's success rate and median and the ratio of the medians;
 d. transfer paths (implicit grasp) projected by each path projector: time per unit length.
 
 Times are per projection, CPU (``process_time``) and wall clock, excluding the solver's
 construction. Each projection is run ``--repeat`` times (default 3) and the smallest time
-kept, which filters out preemption on a shared machine; medians are over the random
-starts. Writes JSON to ``benchmarks/results/projection.json`` and a markdown table next to
-it, and prints the table.
+kept, which filters out preemption on a shared machine. Every workload runs once per seed
+(``--seeds``, default 0, 1, 2); medians and success rates are over all starts of all
+seeds, and the table also gives the range of the per-seed medians. Writes JSON to
+``benchmarks/results/projection.json`` (``projection-quick.json`` with ``--quick``) and a
+markdown table next to it, and prints the table.
 """
 
 from __future__ import annotations
@@ -94,6 +99,8 @@ def timed(fn, repeat):
 
 
 def summary(name, cpu, wall, ok, iters=None, extra=None):
+    """One workload of one seed; the raw samples are kept under ``_samples`` for
+    :func:`merge`."""
     cpu, wall, ok = np.array(cpu), np.array(wall), np.array(ok, dtype=bool)
     row = {
         "workload": name,
@@ -104,10 +111,52 @@ def summary(name, cpu, wall, ok, iters=None, extra=None):
         "median_cpu_us_success": float(np.median(cpu[ok])) if ok.any() else None,
         "p90_cpu_us": float(np.percentile(cpu, 90)),
     }
+    samples = {"cpu": cpu, "wall": wall, "ok": ok}
     if iters is not None:
         row["median_iterations"] = float(np.median(iters))
+        samples["iters"] = np.array(iters)
     if extra:
-        row.update(extra)
+        row.update({k: v for k, v in extra.items() if not k.startswith("_")})
+        samples.update({k[1:]: np.array(v) for k, v in extra.items() if k.startswith("_")})
+    row["_samples"] = samples
+    return row
+
+
+def merge(per_seed):
+    """Rows of the same workload over several seeds: statistics over all their starts,
+    with the per-seed medians."""
+    first = per_seed[0]
+    S = {k: np.concatenate([r["_samples"][k] for r in per_seed]) for k in first["_samples"]}
+    cpu, wall, ok = S["cpu"], S["wall"], S["ok"].astype(bool)
+    row = {k: v for k, v in first.items() if k != "_samples"}
+    row.update({
+        "n": int(ok.size),
+        "seeds": len(per_seed),
+        "success_rate": float(ok.mean()) if ok.size else 0.0,
+        "median_cpu_us": float(np.median(cpu)),
+        "median_wall_us": float(np.median(wall)),
+        "median_cpu_us_success": float(np.median(cpu[ok])) if ok.any() else None,
+        "p90_cpu_us": float(np.percentile(cpu, 90)),
+        "per_seed_median_cpu_us": [r["median_cpu_us"] for r in per_seed],
+    })
+    if "iters" in S:
+        row["median_iterations"] = float(np.median(S["iters"]))
+    if "cpu_nostop" in S:
+        ok0 = S["ok_nostop"].astype(bool)
+        row["nostop_success_rate"] = float(ok0.mean())
+        row["nostop_median_cpu_us"] = float(np.median(S["cpu_nostop"]))
+        row["nostop_median_wall_us"] = float(np.median(S["wall_nostop"]))
+        row["ratio_to_nostop"] = row["median_cpu_us"] / row["nostop_median_cpu_us"]
+        row["median_per_start_ratio_to_nostop"] = float(np.median(cpu / S["cpu_nostop"]))
+        row["per_seed_nostop_median_cpu_us"] = [float(np.median(r["_samples"]["cpu_nostop"]))
+                                                for r in per_seed]
+    if "inb" in S:
+        row["ball_within_bounds_rate"] = float(np.mean(S["inb"]))
+    if "per_len" in S:
+        row["median_cpu_us_per_unit_length"] = float(np.median(S["per_len"]))
+        row["median_path_length"] = float(np.median(S["length"]))
+        row["median_projections"] = float(np.median(S["nproj"]))
+        row["mean_fraction"] = float(np.mean(S["frac"]))
     return row
 
 
@@ -140,7 +189,7 @@ def bench_grasp_explicit(space, rng, n, repeat):
         ok.append(check.is_satisfied(res.q, 1e-9))
         inb.append(res.success)
     return summary("b. UR5 + ball grasp, explicit substitution", cpu, wall, ok, None,
-                   {"target_us": 50, "ball_within_bounds_rate": float(np.mean(inb))})
+                   {"target_us": 50, "ball_within_bounds_rate": float(np.mean(inb)), "_inb": inb})
 
 
 def transition_constraints(space):
@@ -154,22 +203,30 @@ def transition_constraints(space):
 
 def bench_transition(space, rng, n, repeat, explicit_ball):
     grasp, level, leaf = transition_constraints(space)
+    nostop = SolverOptions(min_predicted_decrease=0.0)
     if explicit_ball:
         place = ExplicitPose(space, BALL, None, pin.XYZQUATToSE3(BALL_START))
-        solver = Solver(space, [grasp.implicit()], explicit=[place])
+        solvers = [Solver(space, [grasp.implicit()], explicit=[place], options=o)
+                   for o in (None, nostop)]
         name = "c'. grasp-ball target, ball pose substituted, grasp implicit over the arm"
     else:
-        solver = Solver(space, [grasp.implicit(), level, leaf])
+        solvers = [Solver(space, [grasp.implicit(), level, leaf], options=o) for o in (None, nostop)]
         name = "c. grasp-ball target (grasp + placement leaf), all implicit"
     checks = [grasp.implicit(), level, leaf]
     lo, hi = space.lower[:6], space.upper[:6]
     cpu, wall, ok, its = [], [], [], []
+    cpu0, wall0, ok0 = [], [], []
     for _ in range(n):
         q0 = np.r_[rng.uniform(lo, hi), BALL_START]
-        res, c, w = timed(lambda: solver.solve(q0), repeat)
-        good = res.success and all(k.is_satisfied(res.q, 2e-4) for k in checks)
-        cpu.append(c), wall.append(w), ok.append(good), its.append(res.iterations)
-    return summary(name, cpu, wall, ok, its, {"hpp_success": 0.13, "hpp_median_us": 1050})
+        for solver, C, W, K in ((solvers[0], cpu, wall, ok), (solvers[1], cpu0, wall0, ok0)):
+            res, c, w = timed(lambda: solver.solve(q0), repeat)
+            good = res.success and all(k.is_satisfied(res.q, 2e-4) for k in checks)
+            C.append(c), W.append(w), K.append(good)
+            if solver is solvers[0]:
+                its.append(res.iterations)
+    return summary(name, cpu, wall, ok, its, {"hpp_success": 0.13, "hpp_median_us": 1050,
+                                              "_cpu_nostop": cpu0, "_wall_nostop": wall0,
+                                              "_ok_nostop": ok0})
 
 
 def bench_paths(robot, rng, n, repeat):
@@ -199,15 +256,19 @@ def bench_paths(robot, rng, n, repeat):
             "median_path_length": float(np.median([p.length for p in paths])),
             "median_projections": float(np.median(nproj)),
             "mean_fraction": float(np.mean(frac)),
+            "_per_len": per_len, "_length": [p.length for p in paths], "_nproj": nproj,
+            "_frac": frac,
         })
         rows.append(row)
     return rows
 
 
 def markdown(rows, meta):
-    lines = [f"Projection benchmark ({meta['date']}, {meta['machine']}, seed {meta['seed']}, "
+    seeds = ", ".join(str(s) for s in meta["seeds"])
+    lines = [f"Projection benchmark ({meta['date']}, {meta['machine']}, seeds {seeds}, "
              f"{'quick' if meta['quick'] else 'full'}; min of {meta['repeat']} runs per start, "
-             "medians over starts)", "",
+             "medians over the starts of all seeds, per-seed medians in brackets; load average "
+             f"{meta['load_average'][0]:.1f} at the end)", "",
              "| workload | n | success | median CPU (us) | median wall (us) | median CPU, successes (us) "
              "| iterations | notes |",
              "|---|---|---|---|---|---|---|---|"]
@@ -225,9 +286,16 @@ def markdown(rows, meta):
             notes.append(f"{r['median_cpu_us_per_unit_length'] / 1000:.2f} ms per unit length, "
                          f"{r['median_projections']:.0f} projections, "
                          f"length {r['median_path_length']:.2f}")
+        if "nostop_median_cpu_us" in r:
+            notes.append(f"without the local-minimum stop: {r['nostop_success_rate']:.1%}, "
+                         f"{r['nostop_median_cpu_us']:.0f} us CPU "
+                         f"[{' '.join(f'{x:.0f}' for x in r['per_seed_nostop_median_cpu_us'])}], "
+                         f"ratio {r['ratio_to_nostop']:.2f}")
         succ_cpu = r["median_cpu_us_success"]
+        per_seed = " ".join(f"{x:.0f}" for x in r.get("per_seed_median_cpu_us", []))
+        success = f"{r['success_rate']:.1%}" if "nostop_success_rate" in r else f"{r['success_rate']:.0%}"
         lines.append(
-            f"| {r['workload']} | {r['n']} | {r['success_rate']:.0%} | {r['median_cpu_us']:.0f} | "
+            f"| {r['workload']} | {r['n']} | {success} | {r['median_cpu_us']:.0f} [{per_seed}] | "
             f"{r['median_wall_us']:.0f} | {'-' if succ_cpu is None else f'{succ_cpu:.0f}'} | "
             f"{r.get('median_iterations', '-')} | {'; '.join(notes)} |")
     return "\n".join(lines) + "\n"
@@ -236,26 +304,39 @@ def markdown(rows, meta):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer samples")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default 0,1,2)")
     ap.add_argument("--repeat", type=int, default=3, help="runs per start (the fastest is kept)")
-    ap.add_argument("--output", type=Path, default=HERE / "results" / "projection.json")
+    ap.add_argument("--output", type=Path, default=None,
+                    help="JSON file (default results/projection.json, projection-quick.json with --quick)")
     args = ap.parse_args(argv)
+    try:
+        seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
+    except ValueError:
+        ap.error(f"--seeds: expected comma-separated integers, got {args.seeds!r}")
+    if not seeds:
+        ap.error("--seeds: at least one seed")
+    if args.output is None:
+        args.output = HERE / "results" / ("projection-quick.json" if args.quick else "projection.json")
     n = 100 if args.quick else 500
     n_paths = 10 if args.quick else 40
     robot, space = build()
-    rng = np.random.default_rng(args.seed)
-    rows = [
-        bench_tool_pose(space, rng, n, args.repeat),
-        bench_grasp_explicit(space, rng, n, args.repeat),
-        bench_transition(space, rng, n, args.repeat, explicit_ball=False),
-        bench_transition(space, rng, n, args.repeat, explicit_ball=True),
-    ]
-    rows += bench_paths(robot, rng, n_paths, args.repeat)
+    per_seed = []
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        rows = [
+            bench_tool_pose(space, rng, n, args.repeat),
+            bench_grasp_explicit(space, rng, n, args.repeat),
+            bench_transition(space, rng, n, args.repeat, explicit_ball=False),
+            bench_transition(space, rng, n, args.repeat, explicit_ball=True),
+        ]
+        rows += bench_paths(robot, rng, n_paths, args.repeat)
+        per_seed.append(rows)
+    rows = [merge([rs[k] for rs in per_seed]) for k in range(len(per_seed[0]))]
     meta = {
         "date": time.strftime("%Y-%m-%d %H:%M"),
         "machine": f"{platform.machine()}, {os.cpu_count()} cpus, python {platform.python_version()}, "
                    f"pin {pin.__version__}",
-        "seed": args.seed, "quick": args.quick, "repeat": args.repeat,
+        "seeds": seeds, "quick": args.quick, "repeat": args.repeat,
         "load_average": list(os.getloadavg()),
         "solver_options": {k: (v.name if hasattr(v, "name") else v)
                            for k, v in SolverOptions().__dict__.items()},

@@ -203,7 +203,7 @@ def test_options_pseudo_inverse_and_failures(space):
     for ls in LineSearch:
         res = Solver(space, [far], options=SolverOptions(line_search=ls)).solve(q0)
         assert res.status in (ProjectionStatus.MAX_ITERATIONS, ProjectionStatus.ERROR_INCREASED,
-                              ProjectionStatus.INFEASIBLE)
+                              ProjectionStatus.INFEASIBLE, ProjectionStatus.LOCAL_MINIMUM)
         assert res.residual > 1.0
 
 
@@ -243,6 +243,9 @@ def test_misuse_raises(space):
         SolverOptions(alpha=1.5)
     with pytest.raises(ConstraintError):
         SolverOptions(max_iterations=-1)
+    for bad in (-0.1, 1.0, float("nan")):
+        with pytest.raises(ConstraintError, match="min_predicted_decrease"):
+            SolverOptions(min_predicted_decrease=bad)
     g = ExplicitPose(space, BALL, WRIST, GRASP)
     with pytest.raises(ConstraintError):
         Solver(space, explicit=[g, g])
@@ -272,3 +275,90 @@ def test_orientation_constraint(space):
     solver = Solver(space, [ImplicitConstraint(o)])
     ok = sum(solver.solve(space.random(rng)).success for _ in range(20))
     assert ok >= 15
+
+
+def plane_model() -> ConfigurationSpace:
+    m = pin.Model()
+    j = m.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
+    m.addJoint(j, pin.JointModelPY(), pin.SE3.Identity(), "y")
+    m.lowerPositionLimit[:] = -5
+    m.upperPositionLimit[:] = 5
+    return ConfigurationSpace(m)
+
+
+def circle_and_lines(space, y_line, x_line):
+    """f(x, y) = (x^2 + y^2 - 1, y - y_line, x - x_line): three rows on two variables."""
+    return ImplicitConstraint(FunctionFromCallables(
+        space, lambda q: np.array([q[0] ** 2 + q[1] ** 2 - 1, q[1] - y_line, q[0] - x_line]),
+        lambda q: np.array([[2 * q[0], 2 * q[1]], [0.0, 1.0], [1.0, 0.0]]), 3, "circle and lines"))
+
+
+class CountingSolver(Solver):
+    """Counts the evaluations of the constraints."""
+
+    evaluations = 0
+
+    def _evaluate(self, q, rhs, jacobian):
+        self.evaluations += 1
+        return super()._evaluate(q, rhs, jacobian)
+
+
+@pytest.mark.parametrize("pseudo_inverse", list(PseudoInverse))
+@pytest.mark.parametrize("q0", [[0.3, -0.5], [1.5, 0.2], [-2.0, 3.0], [0.1, 0.1]])
+def test_local_minimum_stops_a_hopeless_start_early(q0, pseudo_inverse):
+    """The unit circle, the line y = 2 and the line x = 0.3 have no common point: Newton
+    goes to a local minimum of the error, more and more slowly. The predicted-decrease
+    test stops there after fewer evaluations than Armijo backtracking takes to give up."""
+    space = plane_model()
+    c = circle_and_lines(space, 2.0, 0.3)
+    early = CountingSolver(space, [c], options=SolverOptions(pseudo_inverse=pseudo_inverse))
+    late = CountingSolver(space, [c], options=SolverOptions(pseudo_inverse=pseudo_inverse,
+                                                            min_predicted_decrease=0.0))
+    r_early, r_late = early.solve(np.array(q0)), late.solve(np.array(q0))
+    assert r_early.status is ProjectionStatus.LOCAL_MINIMUM
+    assert not r_late.success and r_late.status is not ProjectionStatus.LOCAL_MINIMUM
+    assert r_early.iterations < r_late.iterations and early.evaluations < late.evaluations
+    # it stopped near the same minimum, not at the start
+    assert r_early.residual < 0.9 and abs(r_early.residual - r_late.residual) < 0.05
+    np.testing.assert_allclose(r_early.q, r_late.q, atol=0.1)
+
+
+@pytest.mark.parametrize("q0", [[0.3, -0.5], [1.5, 0.2], [-2.0, 3.0], [0.1, 0.1]])
+def test_local_minimum_test_lets_converging_starts_converge(q0):
+    """The same three rows through a common point (x, y) = (sqrt(3)/2, 1/2): every start
+    converges, with the test on or off, to the same point in the same iterations."""
+    space = plane_model()
+    c = circle_and_lines(space, 0.5, np.sqrt(3) / 2)
+    r_on = Solver(space, [c]).solve(np.array(q0))
+    r_off = Solver(space, [c], options=SolverOptions(min_predicted_decrease=0.0)).solve(np.array(q0))
+    assert r_on.success and r_off.success and r_on.iterations == r_off.iterations
+    np.testing.assert_allclose(r_on.q, [np.sqrt(3) / 2, 0.5], atol=1e-4)
+    np.testing.assert_array_equal(r_on.q, r_off.q)
+
+
+def test_local_minimum_test_keeps_the_successes_of_random_starts(space):
+    """Grasp-ball transition target from uniformly random arm configurations (most starts
+    fail): on these starts, every one that converges without the test converges with it,
+    to the same configuration, and the failures stop after fewer iterations."""
+    rng = np.random.default_rng(20)
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    level, leaf = placement_constraints(space)
+    constraints = [grasp.implicit(), level, leaf]
+    on = Solver(space, constraints)
+    off = Solver(space, constraints, options=SolverOptions(min_predicted_decrease=0.0))
+    successes = stopped = 0
+    its_on = its_off = 0
+    for _ in range(60):
+        q0 = np.r_[rng.uniform(space.lower[ARM], space.upper[ARM]), 0.3, 0.0, 0.025, 0, 0, 0, 1]
+        r_on, r_off = on.solve(q0), off.solve(q0)
+        if r_off.success:
+            successes += 1
+            assert r_on.success
+            np.testing.assert_allclose(r_on.q, r_off.q, atol=1e-12)
+        else:
+            assert not r_on.success
+            its_on += r_on.iterations
+            its_off += r_off.iterations
+            stopped += r_on.status is ProjectionStatus.LOCAL_MINIMUM
+    assert successes >= 5 and stopped >= 20
+    assert its_on < its_off

@@ -16,6 +16,10 @@ until the worst residual row (inf norm) is below ``error_threshold``. Here:
 * constraints may come in **priority levels**: level ``k`` is solved in the kernel of the
   levels before it (``dq += (J_k N)^+ (-e_k - J_k dq)``, ``N`` the kernel projector);
 * inequality rows (``SUPERIOR``, ``INFERIOR``) take part only while violated;
+* a start is abandoned (``LOCAL_MINIMUM``) as soon as the linearized constraints predict
+  that the Newton direction cannot reduce the error by more than a small fraction
+  (``SolverOptions.min_predicted_decrease``): the residual is nearly orthogonal to the
+  range of the Jacobian, near a local minimum of the error that is not a solution;
 * **explicit constraints** (:class:`~foliation.constraints.ExplicitPose`) are substituted:
   their outputs are recomputed from the inputs before each evaluation, the implicit
   Jacobians are composed with the outputs' derivatives (chain rule) and the output
@@ -105,16 +109,20 @@ class SolverOptions:
     stop_on_error_increase: bool = True
     """Constant and increasing schedules: stop (status ``ERROR_INCREASED``) as soon as the
     squared error of the first unsatisfied priority level increases."""
-    min_predicted_decrease: float = 1e-3
-    """Stop (status ``LOCAL_MINIMUM``) when the Newton direction ``dq`` (bounds taken
-    into account) would, on the linearized constraints, reduce the squared error by less
-    than this fraction of it: ``||e||^2 - ||e - J dq||^2 < min_predicted_decrease
-    ||e||^2``. The residual is then almost orthogonal to the range of the Jacobian, so
-    no step along the Newton direction can decrease it much: a local minimum of the error
-    (or a singular configuration, or joints held at their bounds), which later steps
-    almost never leave. For a full-rank, square or wide, unsaturated Jacobian the
-    predicted decrease is the whole error, so converging starts are unaffected. In
-    [0, 1); 0 disables the test."""
+    min_predicted_decrease: float = 1e-2
+    """Stop (status ``LOCAL_MINIMUM``) when the Newton direction ``dq`` (saturated
+    columns zeroed) would, on the linearized constraints, reduce the squared error by
+    less than this fraction of it: ``||e||^2 - ||e - J dq||^2 < min_predicted_decrease
+    ||e||^2``. The residual is then nearly orthogonal to the range of the Jacobian: the
+    iterates are approaching a local minimum of the error that is not a solution (joints
+    held at their bounds, a singular configuration, constraints that cannot hold
+    together), to which Gauss-Newton steps converge only linearly, until Armijo
+    backtracking gives up or the iterations run out. Where the Jacobian has full row
+    rank and no saturated column the prediction is the whole error and the test never
+    fires. In [0, 1); 0 disables the test. On random starts of the grasp-ball transition
+    target (``benchmarks/bench_projection.py``, workload c) the default stops most
+    failing starts a few iterations earlier and changed the outcome of about one start
+    in a thousand."""
     stall_iterations: int = 0
     """Stop (status ``INFEASIBLE``) after this many consecutive iterations that each
     fail to divide the error by ``1 / stall_ratio``: a likely local minimum, abandoned
@@ -470,22 +478,23 @@ class Solver:
     def _pinv_solve(self, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
         """``(x, ||b - A x||^2)`` with ``x = A^+ b``, for a small ``A`` (rows x nv)."""
         if self.options.pseudo_inverse is PseudoInverse.DAMPED:
-            n = A.shape[0]
             H = A @ A.T
-            H += self._lambda_eye(n)
+            lam, L = self._lambda_eye(H.shape[0])
+            H += L
             _, y, info = _dposv(H, b, overwrite_a=1)
             if info != 0:
                 return self._svd_solve(A, b)
             # A x = A A^T y = (H - lambda I) y = b - lambda y
-            lam = self._lambda_eye(n)[0, 0] if n else 0.0
             return A.T @ y, lam * lam * float(y @ y)
         return self._svd_solve(A, b)
 
-    def _lambda_eye(self, n: int) -> np.ndarray:
+    def _lambda_eye(self, n: int) -> tuple[float, np.ndarray]:
+        """The damping used, ``lambda``, and ``lambda I`` (n x n)."""
         L = self._lam.get(n)
         if L is None:
             d = self.options.damping
-            L = self._lam[n] = np.eye(n) * (d if d > 0 else 1e-12)
+            d = d if d > 0 else 1e-12
+            L = self._lam[n] = (d, np.eye(n) * d)
         return L
 
     def _svd_solve(self, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
