@@ -361,7 +361,11 @@ class RelativeTransformation(DifferentiableFunction):
                     C[nt:, 3:] = pin.Jlog3(R)
             return
         r = R.tolist()
-        t = M.translation.tolist()
+        if mode == "twist":
+            xyzquat = pin.SE3ToXYZQUAT(M).tolist()  # x, y, z, qx, qy, qz, qw
+            t = xyzquat
+        else:
+            t = M.translation.tolist()
         vals = [t[x] for x in self._tsel_list]
         rows = None
         if C is not None:
@@ -412,7 +416,7 @@ class RelativeTransformation(DifferentiableFunction):
                     rows += [Jj, Ji]
         elif mode == "twist":
             i, j, k = self._i, self._j, self._k
-            v = pin.SE3ToXYZQUAT(M).tolist()  # x, y, z, qx, qy, qz, qw
+            v = xyzquat
             w, vi, vj, vk = v[6], v[3 + i], v[3 + j], v[3 + k]
             psi = 2.0 * atan2(vk, w)
             if psi > pi:

@@ -319,10 +319,14 @@ class Solver:
         # stacked Jacobian (over the union of their free joints) instead of one each
         self._stacked_tangent = bool(items) and all(f._tangent_blocks is not None for f, _ in items)
         blocks = {}
+        # columns of a constant explicit output (an object at a fixed pose) are zeroed by
+        # the substitution: no need to convert them
+        fixed = {e.q_slice.start for e in explicit if e._fid is None}
         if self._stacked_tangent:
             for f, _ in items:
                 for b in f._tangent_blocks:
-                    blocks.setdefault(b[1], b)
+                    if b[1] not in fixed:
+                        blocks.setdefault(b[1], b)
         self._tangent_blocks = [blocks[k] for k in sorted(blocks)]
         self._periodic_rows = [int(i) for i in np.nonzero(self._periodic)[0]]
         self._out_mask = np.zeros(space.nv, dtype=bool)
@@ -468,10 +472,12 @@ class Solver:
                 J[inactive] = 0.0
         if jacobian and self.explicit and self.m:
             for e, T in zip(reversed(self.explicit), reversed(rhs.explicit)):
-                Jo = J[:, e.v_slice].copy()
-                J[:, e.v_slice] = 0.0
                 Jg = e._jacobian(q, data, T)
-                if Jg is not None:
+                if Jg is None:
+                    J[:, e.v_slice] = 0.0
+                else:
+                    Jo = J[:, e.v_slice].copy()
+                    J[:, e.v_slice] = 0.0
                     J += Jo @ Jg
         return V
 
@@ -698,9 +704,10 @@ class Solver:
                         break
                     a *= 0.5
                     if a < opts.armijo_min_alpha:
-                        if explicit:
-                            self._apply_explicit(q, rhs)
-                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q, self.error(q, rhs), it - 1)
+                        # q has its explicit outputs applied: the residual is the rows'
+                        e = self._evaluate(q, rhs, False)
+                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q,
+                                                float(np.abs(e).max()) if has_rows else 0.0, it - 1)
                 q, sat, e, evaluated = qt, sat_t, et, full
             else:
                 q = integrate(q, dq * -alpha)
