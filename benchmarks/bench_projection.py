@@ -66,6 +66,9 @@ from foliation.paths.projectors import (  # noqa: E402
 )
 from foliation.solver import Solver, SolverOptions  # noqa: E402
 
+sys.path.insert(0, str(HERE))
+from common import machine  # noqa: E402
+
 UR = "package://example-robot-data/robots/ur_description/"
 BALL = "pokeball/root_joint"
 BALL_FRAME = "pokeball/base_link"
@@ -265,7 +268,7 @@ def bench_paths(robot, rng, n, repeat):
 
 def markdown(rows, meta):
     seeds = ", ".join(str(s) for s in meta["seeds"])
-    lines = [f"Projection benchmark ({meta['date']}, {meta['machine']}, seeds {seeds}, "
+    lines = [f"Projection benchmark ({meta['date']}, commit {meta['commit']}, {meta['machine']}, seeds {seeds}, "
              f"{'quick' if meta['quick'] else 'full'}; min of {meta['repeat']} runs per start, "
              "medians over the starts of all seeds, per-seed medians in brackets; load average "
              f"{meta['load_average'][0]:.1f} at the end)", "",
@@ -336,6 +339,7 @@ def main(argv=None) -> int:
         "date": time.strftime("%Y-%m-%d %H:%M"),
         "machine": f"{platform.machine()}, {os.cpu_count()} cpus, python {platform.python_version()}, "
                    f"pin {pin.__version__}",
+        "commit": machine()["commit"],
         "seeds": seeds, "quick": args.quick, "repeat": args.repeat,
         "load_average": list(os.getloadavg()),
         "solver_options": {k: (v.name if hasattr(v, "name") else v)
