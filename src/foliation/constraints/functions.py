@@ -445,32 +445,34 @@ class RelativeTransformation(DifferentiableFunction):
 
     def _value_jacobian_model(self, q, data, out, jac):
         """As ``_value_jacobian``, the Jacobian in pinocchio's model tangent."""
-        model = self.model
         M = self._M(data)
-        C = self._C
-        self._rows(M, out, C)
-        # body velocity of M = T1^-1 T2 (6 x nv), in the pinocchio model tangent
+        self._rows(M, out, self._C)
+        np.matmul(self._C, self._body_jacobian(data, M), out=jac)
+
+    def _body_jacobian(self, data, M: pin.SE3) -> np.ndarray:
+        """Body velocity of ``M = T1^-1 T2`` (6 x nv, pinocchio model tangent): ``V_2 -
+        Ad(M^-1) V_1``, ``V_k`` the body velocity of ``T_k``. A new array."""
+        model = self.model
+        J = None
         if self._f2 is not None:
             J = pin.getFrameJacobian(model, data, self._f2, _LOCAL)
             if self._A2 is not None:
-                C = C @ self._A2
-        else:
-            J = None
+                J = self._A2 @ J
         if self._f1 is not None:
             J1 = pin.getFrameJacobian(model, data, self._f1, _LOCAL)
             # Ad(M^-1) Ad(offset1^-1) = Ad((offset1 M)^-1)
             A = (M.inverse() if self._A1 is None else (self._o1 * M).inverse()).action
             if J is None:
-                np.matmul(-(self._C @ A), J1, out=jac)
-            elif C is self._C:
-                # body velocity of M: J2 - Ad(T2^-1 T1) J1
-                J -= A @ J1
-                np.matmul(C, J, out=jac)
+                J = A @ J1
+                np.negative(J, out=J)
             else:
-                np.matmul(C, J, out=jac)
-                jac -= (self._C @ A) @ J1
-        else:
-            np.matmul(C, J, out=jac)
+                J -= A @ J1
+        return J
+
+    def _pose_key(self) -> tuple:
+        """Functions with the same key have the same ``M`` (and body Jacobian): a solver
+        evaluates them together."""
+        return (self._f1, self._f2, tuple(pin.SE3ToXYZQUAT(self._o1)), tuple(pin.SE3ToXYZQUAT(self._o2)))
 
 
 class Transformation(RelativeTransformation):

@@ -44,7 +44,7 @@ from scipy.linalg import lapack
 
 from foliation.configuration.space import ConfigurationSpace
 from foliation.constraints.explicit import ExplicitPose
-from foliation.constraints.functions import ConstraintError, _to_space_tangent
+from foliation.constraints.functions import ConstraintError, RelativeTransformation, _to_space_tangent
 from foliation.constraints.implicit import ImplicitConstraint
 
 __all__ = ["LineSearch", "PseudoInverse", "SolverOptions", "ProjectionStatus", "ProjectionResult",
@@ -328,6 +328,7 @@ class Solver:
                     if b[1] not in fixed:
                         blocks.setdefault(b[1], b)
         self._tangent_blocks = [blocks[k] for k in sorted(blocks)]
+        self._units = self._evaluation_units(items) if self._stacked_tangent else None
         self._periodic_rows = [int(i) for i in np.nonzero(self._periodic)[0]]
         self._out_mask = np.zeros(space.nv, dtype=bool)
         for e in explicit:
@@ -357,6 +358,38 @@ class Solver:
             self._bq = bq
         self._nb = int(bq.size)
         self._lam = {}
+
+    def _evaluation_units(self, items) -> list:
+        """``(function, value rows, Jacobian rows, group)``: consecutive relative
+        transformations between the same frames with the same offsets (a placement and its
+        complement) form a group that computes their relative pose and its body Jacobian
+        once; ``group`` is ``(members, C)``, the members' ``(function, value rows,
+        coefficient rows)`` and their stacked ``(rows, 6)`` coefficients, or ``None``."""
+        R = RelativeTransformation
+
+        def plain(f):  # not a subclass that changes how the rows are computed
+            t = type(f)
+            return isinstance(f, R) and all(getattr(t, k) is getattr(R, k) for k in
+                                            ("_M", "_rows", "_value", "_value_jacobian_model",
+                                             "_body_jacobian"))
+        runs = []
+        for f, sl in items:
+            key = f._pose_key() if plain(f) else None
+            if key is not None and runs and runs[-1][0] == key:
+                runs[-1][1].append((f, sl))
+            else:
+                runs.append((key, [(f, sl)]))
+        units = []
+        for key, members in runs:
+            f, sl = members[0]
+            if len(members) == 1:
+                units.append((f, self._V[sl], self._J[sl], None))
+                continue
+            rows = slice(sl.start, members[-1][1].stop)
+            C = np.zeros((rows.stop - rows.start, 6))
+            parts = [(g, self._V[s], C[s.start - rows.start:s.stop - rows.start]) for g, s in members]
+            units.append((f, self._V[rows], self._J[rows], (parts, C)))
+        return units
 
     # -- right-hand sides -----------------------------------------------------------------
     @property
@@ -446,9 +479,15 @@ class Solver:
             if self._kin or self.explicit:
                 pin.computeJointJacobians(model, data, q)
                 pin.updateFramePlacements(model, data)
-            if self._stacked_tangent:
-                for f, v, jv in self._views:
-                    f._value_jacobian_model(q, data, v, jv)
+            if self._units is not None:
+                for f, v, jv, group in self._units:
+                    if group is None:
+                        f._value_jacobian_model(q, data, v, jv)
+                    else:
+                        M = f._M(data)
+                        for g, gv, gC in group[0]:
+                            g._rows(M, gv, gC)
+                        np.matmul(group[1], f._body_jacobian(data, M), out=jv)
                 if self._tangent_blocks:
                     _to_space_tangent(J, q, self._tangent_blocks)
             else:
@@ -457,8 +496,17 @@ class Solver:
         else:
             if self._kin:
                 pin.framesForwardKinematics(model, data, q)
-            for f, v, _ in self._views:
-                f._value(q, data, v)
+            if self._units is not None:
+                for f, v, _, group in self._units:
+                    if group is None:
+                        f._value(q, data, v)
+                    else:
+                        M = f._M(data)
+                        for g, gv, _ in group[0]:
+                            g._rows(M, gv, None)
+            else:
+                for f, v, _ in self._views:
+                    f._value(q, data, v)
         if not rhs.zero:
             V -= rhs.implicit
         for i in self._periodic_rows:
