@@ -16,12 +16,14 @@ c. the grasp-ball transition target: ball in the gripper (6 rows) and on the gro
    median); also with the ball pose substituted (explicit) and the grasp implicit. Each
    start is also projected with the local-minimum stop disabled
    (``SolverOptions(min_predicted_decrease=0)``, the schedule without it) in the same run:
-   the table gives that variant's success rate and median and the ratio of the medians;
+   the table gives that variant's success rate and median and the ratio of the medians
+   (run against a source tree without that option, the script skips the variant);
 d. transfer paths (implicit grasp) projected by each path projector: time per unit length.
 
 Times are per projection, CPU (``process_time``) and wall clock, excluding the solver's
-construction. Each projection is run ``--repeat`` times (default 3) and the smallest time
-kept, which filters out preemption on a shared machine. Every workload runs once per seed
+construction. Each projection is run ``--repeat`` times (default 3), in passes over all the
+starts of a workload, and its smallest time kept, which filters out preemption and bursts
+of load on a shared machine. Every workload runs once per seed
 (``--seeds``, default 0, 1, 2); medians and success rates are over all starts of all
 seeds, and the table also gives the range of the per-seed medians. Writes JSON to
 ``benchmarks/results/projection.json`` (``projection-quick.json`` with ``--quick``) and a
@@ -163,9 +165,26 @@ def merge(per_seed):
     return row
 
 
+def timed_passes(jobs, repeat):
+    """Run every job (a callable) ``repeat`` times, in passes over all the jobs, and keep
+    each job's smallest CPU and wall times: a burst of load from other processes then
+    spoils one run of a job, not all of them. Returns ``(results, cpu_us, wall_us)``."""
+    out = [None] * len(jobs)
+    cpu = [float("inf")] * len(jobs)
+    wall = [float("inf")] * len(jobs)
+    for _ in range(repeat):
+        for k, fn in enumerate(jobs):
+            c0, w0 = time.process_time_ns(), time.perf_counter_ns()
+            out[k] = fn()
+            c1, w1 = time.process_time_ns(), time.perf_counter_ns()
+            cpu[k] = min(cpu[k], (c1 - c0) * 1e-3)
+            wall[k] = min(wall[k], (w1 - w0) * 1e-3)
+    return out, cpu, wall
+
+
 def bench_tool_pose(space, rng, n, repeat):
     tool = Transformation(space, TOOL)
-    cpu, wall, ok, its = [], [], [], []
+    jobs, targets = [], []
     for _ in range(n):
         qt = space.random(rng)
         T = tool.placement(qt)
@@ -173,24 +192,22 @@ def bench_tool_pose(space, rng, n, repeat):
         q0[:6] += rng.uniform(-0.5, 0.5, 6)
         q0 = space.clamp(q0)
         solver = Solver(space, [ImplicitConstraint(Transformation(space, TOOL, offset1=T))])
-        res, c, w = timed(lambda: solver.solve(q0), repeat)
-        good = res.success and tool.placement(res.q).isApprox(T, 1e-3)
-        cpu.append(c), wall.append(w), ok.append(good), its.append(res.iterations)
-    return summary("a. UR5 tool0 onto a reachable pose (+-0.5 rad starts)", cpu, wall, ok, its,
-                   {"target_us": 200, "target_success": 0.95})
+        jobs.append(lambda solver=solver, q0=q0: solver.solve(q0))
+        targets.append(T)
+    res, cpu, wall = timed_passes(jobs, repeat)
+    ok = [r.success and tool.placement(r.q).isApprox(T, 1e-3) for r, T in zip(res, targets)]
+    return summary("a. UR5 tool0 onto a reachable pose (+-0.5 rad starts)", cpu, wall, ok,
+                   [r.iterations for r in res], {"target_us": 200, "target_success": 0.95})
 
 
 def bench_grasp_explicit(space, rng, n, repeat):
     grasp = ExplicitPose(space, BALL, WRIST, GRASP)
     solver = Solver(space, explicit=[grasp])
     check = grasp.implicit()
-    cpu, wall, ok, inb = [], [], [], []
-    for _ in range(n):
-        q0 = space.random(rng)
-        res, c, w = timed(lambda: solver.solve(q0), repeat)
-        cpu.append(c), wall.append(w)
-        ok.append(check.is_satisfied(res.q, 1e-9))
-        inb.append(res.success)
+    starts = [space.random(rng) for _ in range(n)]
+    res, cpu, wall = timed_passes([lambda q0=q0: solver.solve(q0) for q0 in starts], repeat)
+    ok = [check.is_satisfied(r.q, 1e-9) for r in res]
+    inb = [r.success for r in res]
     return summary("b. UR5 + ball grasp, explicit substitution", cpu, wall, ok, None,
                    {"target_us": 50, "ball_within_bounds_rate": float(np.mean(inb)), "_inb": inb})
 
@@ -206,30 +223,29 @@ def transition_constraints(space):
 
 def bench_transition(space, rng, n, repeat, explicit_ball):
     grasp, level, leaf = transition_constraints(space)
-    nostop = SolverOptions(min_predicted_decrease=0.0)
+    try:
+        options = [None, SolverOptions(min_predicted_decrease=0.0)]
+    except TypeError:  # a source tree from before the local-minimum stop (before/after runs)
+        options = [None]
     if explicit_ball:
         place = ExplicitPose(space, BALL, None, pin.XYZQUATToSE3(BALL_START))
-        solvers = [Solver(space, [grasp.implicit()], explicit=[place], options=o)
-                   for o in (None, nostop)]
+        solvers = [Solver(space, [grasp.implicit()], explicit=[place], options=o) for o in options]
         name = "c'. grasp-ball target, ball pose substituted, grasp implicit over the arm"
     else:
-        solvers = [Solver(space, [grasp.implicit(), level, leaf], options=o) for o in (None, nostop)]
+        solvers = [Solver(space, [grasp.implicit(), level, leaf], options=o) for o in options]
         name = "c. grasp-ball target (grasp + placement leaf), all implicit"
     checks = [grasp.implicit(), level, leaf]
     lo, hi = space.lower[:6], space.upper[:6]
-    cpu, wall, ok, its = [], [], [], []
-    cpu0, wall0, ok0 = [], [], []
-    for _ in range(n):
-        q0 = np.r_[rng.uniform(lo, hi), BALL_START]
-        for solver, C, W, K in ((solvers[0], cpu, wall, ok), (solvers[1], cpu0, wall0, ok0)):
-            res, c, w = timed(lambda: solver.solve(q0), repeat)
-            good = res.success and all(k.is_satisfied(res.q, 2e-4) for k in checks)
-            C.append(c), W.append(w), K.append(good)
-            if solver is solvers[0]:
-                its.append(res.iterations)
-    return summary(name, cpu, wall, ok, its, {"hpp_success": 0.13, "hpp_median_us": 1050,
-                                              "_cpu_nostop": cpu0, "_wall_nostop": wall0,
-                                              "_ok_nostop": ok0})
+    starts = [np.r_[rng.uniform(lo, hi), BALL_START] for _ in range(n)]
+    # both variants on each start, one after the other, in every pass
+    jobs = [lambda s=s, q0=q0: s.solve(q0) for q0 in starts for s in solvers]
+    res, cpu, wall = timed_passes(jobs, repeat)
+    ok = [r.success and all(k.is_satisfied(r.q, 2e-4) for k in checks) for r in res]
+    k = len(solvers)
+    extra = {"hpp_success": 0.13, "hpp_median_us": 1050}
+    if k == 2:
+        extra.update({"_cpu_nostop": cpu[1::2], "_wall_nostop": wall[1::2], "_ok_nostop": ok[1::2]})
+    return summary(name, cpu[0::k], wall[0::k], ok[0::k], [r.iterations for r in res[0::k]], extra)
 
 
 def bench_paths(robot, rng, n, repeat):
