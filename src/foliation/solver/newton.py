@@ -109,7 +109,7 @@ class SolverOptions:
     stop_on_error_increase: bool = True
     """Constant and increasing schedules: stop (status ``ERROR_INCREASED``) as soon as the
     squared error of the first unsatisfied priority level increases."""
-    min_predicted_decrease: float = 1e-2
+    min_predicted_decrease: float = 3e-3
     """Stop (status ``LOCAL_MINIMUM``) when the Newton direction ``dq`` (saturated
     columns zeroed) would, on the linearized constraints, reduce the squared error by
     less than this fraction of it: ``||e||^2 - ||e - J dq||^2 < min_predicted_decrease
@@ -119,10 +119,12 @@ class SolverOptions:
     together), to which Gauss-Newton steps converge only linearly, until Armijo
     backtracking gives up or the iterations run out. Where the Jacobian has full row
     rank and no saturated column the prediction is the whole error and the test never
-    fires. In [0, 1); 0 disables the test. On random starts of the grasp-ball transition
-    target (``benchmarks/bench_projection.py``, workload c) the default stops most
-    failing starts a few iterations earlier and changed the outcome of about one start
-    in a thousand."""
+    fires. In [0, 1); 0 disables the test. On 6000 uniformly random starts of the
+    grasp-ball transition target (``benchmarks/bench_projection.py``, workloads c and c')
+    the default stopped about two thirds of the failing starts early (saving their last
+    iterations and Armijo's final backtracking) and turned 3 of the 1069 successful
+    starts into failures: a start that passes close to a local minimum and then escapes
+    it is lost."""
     stall_iterations: int = 0
     """Stop (status ``INFEASIBLE``) after this many consecutive iterations that each
     fail to divide the error by ``1 / stall_ratio``: a likely local minimum, abandoned
