@@ -355,7 +355,8 @@ def main(argv=None) -> int:
         "date": time.strftime("%Y-%m-%d %H:%M"),
         "machine": f"{platform.machine()}, {os.cpu_count()} cpus, python {platform.python_version()}, "
                    f"pin {pin.__version__}",
-        "commit": machine()["commit"],
+        "commit": machine()["commit"],  # of the benchmark script's tree
+        "foliation_source": str(Path(sys.modules["foliation"].__file__).parent),
         "seeds": seeds, "quick": args.quick, "repeat": args.repeat,
         "load_average": list(os.getloadavg()),
         "solver_options": {k: (v.name if hasattr(v, "name") else v)

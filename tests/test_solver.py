@@ -362,3 +362,26 @@ def test_local_minimum_test_keeps_the_successes_of_random_starts(space):
             stopped += r_on.status is ProjectionStatus.LOCAL_MINIMUM
     assert successes >= 5 and stopped >= 20
     assert its_on < its_off
+
+
+def test_stacked_jacobian_matches_the_functions(space):
+    """The solver evaluates a placement and its complement together and converts the
+    stacked Jacobian to the space's tangent once: rows and Jacobian equal each function's
+    own, at random configurations."""
+    rng = np.random.default_rng(21)
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    level, leaf = placement_constraints(space, 0.1, -0.2, 0.7)
+    tool = ImplicitConstraint(Orientation(space, TOOL, mask=[1, 1, 0]))
+    constraints = [grasp.implicit(), level, leaf, tool]
+    solver = Solver(space, constraints)
+    for _ in range(20):
+        q = space.random(rng)
+        e = solver._evaluate(q, solver._rhs, True).copy()
+        J = solver._J.copy()
+        rows = 0
+        for c in constraints:
+            v, Jc = c.function.value_and_jacobian(q)
+            np.testing.assert_allclose(e[rows:rows + c.m], c.residual(q), atol=1e-12)
+            np.testing.assert_allclose(J[rows:rows + c.m], Jc, atol=1e-12)
+            rows += c.m
+        np.testing.assert_allclose(solver._evaluate(q, solver._rhs, False), e, atol=1e-12)

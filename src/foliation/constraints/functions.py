@@ -308,7 +308,9 @@ class RelativeTransformation(DifferentiableFunction):
         if self._rot_mode == "twist":
             self.periodic[-1] = True
         self._blocks = _free_joints_in_support(space, [f for f in (self._f1, self._f2) if f is not None])
-        self._tangent_blocks = self._blocks
+        if type(self)._value_jacobian is RelativeTransformation._value_jacobian:
+            # (a subclass with its own Jacobian keeps the per-function conversion)
+            self._tangent_blocks = self._blocks
         self._tsel_list = [int(x) for x in self._tsel]
         self._blockwise = self._nt in (0, 3) and self._rot_mode in (None, "log3")
         self._C = np.zeros((self.m, 6))
