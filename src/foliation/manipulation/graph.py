@@ -157,9 +157,11 @@ class TransitionStats:
     target_projection: int = 0
     path_projection: int = 0
     collision: int = 0
+    leaf_sampled: int = 0
+    """Chains: extensions whose new leaf was taken from another connected component."""
 
     def as_dict(self) -> dict:
-        return {"chosen": self.chosen, "success": self.success,
+        return {"chosen": self.chosen, "success": self.success, "leaf_sampled": self.leaf_sampled,
                 "failures": {"target_projection": self.target_projection,
                              "path_projection": self.path_projection,
                              "collision": self.collision}}
@@ -594,6 +596,55 @@ class ConstraintGraph:
             return None
         ws.append(np.array(q1, dtype=float))
         return ws
+
+    def chain_new_leaf(self, chain: Chain | str) -> bool:
+        """Whether travelling along the chain sets the right-hand side of constraints that
+        its first sub-transition leaves free (a new grasp's complement, a released
+        object's placement complement): the leaf reached is then chosen by the chain's
+        waypoints (see :meth:`chain_targets`)."""
+        self.finalize()
+        c = self.chain(chain) if isinstance(chain, str) else chain
+        return any(self._chain_solver(c, i)[1].any() for i in range(len(c.transitions) - 1))
+
+    def chain_targets(self, chain: Chain | str, q0: np.ndarray, q_guess: np.ndarray,
+                      q_leaf: np.ndarray) -> list[np.ndarray] | None:
+        """Targets of the sub-transitions of a chain from ``q0`` that end on the leaf of
+        ``q_leaf``, or None.
+
+        Waypoint ``i`` is generated like in :meth:`chain_waypoints`, with ``q_leaf`` in
+        place of the chain's end: the right-hand sides that the chain sets (the
+        parameterizable constraints of the sub-transitions after waypoint ``i`` that
+        earlier ones do not keep) are taken from ``q_leaf``, so that a grasp is made, or
+        an object released, as in ``q_leaf`` (a configuration of another connected
+        component). Newton starts from the previous waypoint, then from ``q_guess``. The
+        last target is generated like :meth:`generate_target` from the last waypoint and
+        ``q_guess`` (else from the last waypoint itself).
+
+        Returns:
+            one configuration per sub-transition: the configuration it goes to.
+        """
+        self.finalize()
+        c = self.chain(chain) if isinstance(chain, str) else chain
+        subs = c.transitions
+        ws = [np.array(q0, dtype=float)]
+        for i in range(len(subs) - 1):
+            solver, extra_rows = self._chain_solver(c, i)
+            rhs = solver.rhs_from_configuration(ws[-1])
+            if extra_rows.any():
+                rhs[extra_rows] = solver.rhs_from_configuration(q_leaf)[extra_rows]
+            res = solver.solve(ws[-1], rhs)
+            if not res.success:
+                res = solver.solve(q_guess, rhs)
+                if not res.success:
+                    return None
+            ws.append(res.q)
+        last = self.generate_target(subs[-1], ws[-1], q_guess)
+        if not last.success:
+            last = self.generate_target(subs[-1], ws[-1], ws[-1])
+            if not last.success:
+                return None
+        ws.append(last.q)
+        return ws[1:]
 
     def _chain_solver(self, chain: Chain, i: int):
         key = (chain.name, i)

@@ -139,12 +139,21 @@ class ManipulationRRT:
         options: budget (time, iterations) and ``connect_neighbours`` (nearest nodes of
             each other component tried when connecting; default 3 here if left at 1).
         progress: progress callback.
+        leaf_sampling: probability, in [0, 1], that an extension along a chain that
+            chooses a new leaf (a grasp with a free rotation, a release) takes that leaf
+            from a random node of another connected component in the chain's target
+            state (HPP's level-set transitions). Two components can only be joined
+            through a shared leaf: an object released at the same place, a grasp made
+            the same way; random leaves never coincide.
     """
 
     name = "manipulation-rrt"
 
     def __init__(self, problem: ManipulationProblem, options: PlannerOptions | None = None,
-                 progress: Callable[[Progress], None] | None = None):
+                 progress: Callable[[Progress], None] | None = None, leaf_sampling: float = 0.5):
+        if not 0.0 <= leaf_sampling <= 1.0:
+            raise PlanningError(f"leaf_sampling must be in [0, 1], got {leaf_sampling}")
+        self.leaf_sampling = float(leaf_sampling)
         self.problem = problem
         self.graph = problem.graph
         self.options = options or PlannerOptions()
@@ -245,13 +254,22 @@ class ManipulationRRT:
             return None
         choice.stats.chosen += 1
         steps = choice.transitions if isinstance(choice, Chain) else (choice,)
+        targets = None
+        if isinstance(choice, Chain) and self.leaf_sampling > 0 and rng.random() < self.leaf_sampling:
+            targets = self._leaf_targets(near, choice, q_rand, rng)
+            if targets is False:
+                return None
         node, last = near, None
         for k, t in enumerate(steps):
             if isinstance(choice, Chain):
                 t.stats.chosen += 1
-            # the first leg aims at the random configuration; the next ones start their
-            # Newton iterations from the waypoint just reached (a small move)
-            guess = q_rand if k == 0 else rm.configuration(node)
+            if targets is not None:
+                # on the leaf of another component: each leg goes to its own waypoint
+                guess = targets[k]
+            else:
+                # the first leg aims at the random configuration; the next ones start
+                # their Newton iterations from the waypoint just reached (a small move)
+                guess = q_rand if k == 0 else rm.configuration(node)
             new, complete = self._extend_one(node, t, guess)
             if new is None:
                 break
@@ -261,6 +279,27 @@ class ManipulationRRT:
             if k == len(steps) - 1 and isinstance(choice, Chain):
                 choice.stats.success += 1
         return last
+
+    def _leaf_targets(self, near: int, chain: Chain, q_rand: np.ndarray,
+                      rng: np.random.Generator) -> list[np.ndarray] | None:
+        """Targets of the legs of ``chain`` from node ``near`` that end on the leaf of a
+        random node of another connected component in the chain's target state (the
+        grasp made, or the object released, as there), or None if the chain chooses no
+        leaf or there is no such node (the extension then proceeds as usual), False if
+        the waypoints could not be generated (a failed extension)."""
+        g, rm = self.graph, self.roadmap
+        if not g.chain_new_leaf(chain):
+            return None
+        cands = rm.nodes_with_tag(chain.target.name, exclude=near)
+        if not cands:
+            return None
+        chain.stats.leaf_sampled += 1
+        q_leaf = rm.configuration(cands[int(rng.integers(len(cands)))])
+        targets = g.chain_targets(chain, rm.configuration(near), q_rand, q_leaf)
+        if targets is None:
+            chain.stats.target_projection += 1
+            return False
+        return targets
 
     def _extend_one(self, near: int, t: Transition, q_rand: np.ndarray) -> tuple[int | None, bool]:
         g, rm = self.graph, self.roadmap

@@ -133,6 +133,18 @@ class Roadmap:
         names = {c: t for t, c in self._codes.items()}
         return {names[int(c)] for c in codes}
 
+    def nodes_with_tag(self, tag: Hashable, exclude: int | None = None) -> list[int]:
+        """The nodes with this tag, in insertion order, leaving out the component of node
+        ``exclude`` if given."""
+        code = self._codes.get(tag)
+        if code is None:
+            return []
+        idx = np.flatnonzero(self._tag_code[:self._n] == code)
+        if exclude is None:
+            return [int(i) for i in idx]
+        cc = self._cc_of[exclude]
+        return [int(i) for i in idx if self._cc_of[i] != cc]
+
     def connected(self, a: int, b: int) -> bool:
         return self._cc_of[a] == self._cc_of[b]
 
