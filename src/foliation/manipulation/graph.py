@@ -184,6 +184,17 @@ class TransitionPathResult:
     projected: bool
 
 
+def _rhs(solver: Solver, q: np.ndarray) -> np.ndarray:
+    """``solver.rhs_from_configuration(q)`` with the quaternion of each explicit pose
+    normalized: node configurations carry the rounding of many integrations, and a pose
+    read from them is a rotation only up to that rounding."""
+    r = solver.rhs_from_configuration(q)
+    for i in range(len(solver.explicit)):
+        k = solver.m + 7 * i + 3
+        r[k:k + 4] /= np.linalg.norm(r[k:k + 4])
+    return r
+
+
 def _split(constraints: Sequence[Constraint]):
     imp = [c for c in constraints if isinstance(c, ImplicitConstraint)]
     exp = [c for c in constraints if isinstance(c, ExplicitPose)]
@@ -342,25 +353,34 @@ class ConstraintGraph:
         return [t for t in self.transitions if t.source is a and t.target is b]
 
     # -- solvers --------------------------------------------------------------------------
-    def _solver(self, constraints: Sequence[Constraint], merge: bool = False) -> Solver:
+    def _solver(self, constraints: Sequence[Constraint], merge: bool = False,
+                mergeable: Sequence[Constraint] | None = None) -> Solver:
+        """A solver of ``constraints``; with ``merge``, object poses fixed by several of
+        them are made explicit (:meth:`_merge_world_poses`), only from the constraints
+        in ``mergeable`` if given (those satisfied where the right-hand side is read)."""
         seen, uniq = set(), []
         for c in constraints:
             if id(c) not in seen:
                 seen.add(id(c))
                 uniq.append(c)
         if merge:
-            uniq = self._merge_world_poses(uniq)
+            uniq = self._merge_world_poses(
+                uniq, None if mergeable is None else {id(c) for c in mergeable})
         imp, exp = _split(uniq)
         return Solver(self.space, imp, explicit=exp, options=self.solver_options)
 
-    def _merge_world_poses(self, constraints: list[Constraint]) -> list[Constraint]:
+    def _merge_world_poses(self, constraints: list[Constraint], allowed: set[int] | None = None
+                           ) -> list[Constraint]:
         """Replace implicit constraints that together fix an object's whole pose relative
         to one frame (placement and its complement, rows z, rx, ry and x, y, rz; a grasp
         with a free rotation and its complement) by one explicit constraint whose pose is
         parameterizable. On a leaf that pose is constant, so the object's configuration is
-        computed instead of iterated. Only for path solvers (the leaf is set from the
-        path's start), equality rows, frames on an object's free-flyer root body, and when
-        no explicit constraint already sets that object."""
+        computed instead of iterated. Only for equality rows, frames on an object's
+        free-flyer root body, when no explicit constraint already sets that object, and
+        from constraints that hold at the configuration the right-hand side is read from
+        (``allowed``: their ids; None: all, as for path solvers, whose leaf is set from
+        the path's start; a target solver reads it from ``q_near``, which satisfies the
+        containing state's and the transition's constraints, not the target state's)."""
         model = self.space.model
         groups: dict[tuple[int, int | None], list[ImplicitConstraint]] = {}
         explicit_out = {c.joint.id for c in constraints if isinstance(c, ExplicitPose)}
@@ -368,6 +388,8 @@ class ConstraintGraph:
                  if j.type == "freeflyer" and int(model.parents[j.id]) == 0}
         for c in constraints:
             if not (isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation)):
+                continue
+            if allowed is not None and id(c) not in allowed:
                 continue
             f = c.function
             if f._f2 is None or c._has_inequality:
@@ -416,7 +438,8 @@ class ConstraintGraph:
             path_c = g + list(t.containing.constraints) + list(t.constraints)
             target_c = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
             path = self._solver(path_c, merge=True)
-            target = self._solver(target_c)
+            target = self._solver(target_c, merge=True,
+                                  mergeable=g + list(t.containing.constraints) + list(t.constraints))
             checker = CollisionChecker(self.robot, self._active_pairs(path_c))
             if self.validation == "certified":
                 validator = CertifiedValidator(self.robot, self.space, checker,
@@ -513,14 +536,14 @@ class ConstraintGraph:
 
     def leaf_rhs(self, transition: Transition | str, q: np.ndarray) -> np.ndarray:
         """Right-hand side of the transition's path constraints through ``q`` (its leaf)."""
-        return self.path_solver(transition).rhs_from_configuration(q)
+        return _rhs(self.path_solver(transition), q)
 
     def generate_target(self, transition: Transition | str, q_near: np.ndarray,
                         q_rand: np.ndarray) -> ProjectionResult:
         """A configuration of the transition's target state on ``q_near``'s leaf, near
         ``q_rand`` (Newton from ``q_rand``)."""
         tr = self._tr(transition) if self._finalized else (self.finalize() or self._tr(transition))
-        rhs = tr.target.rhs_from_configuration(q_near)
+        rhs = _rhs(tr.target, q_near)
         return tr.target.solve(q_rand, rhs)
 
     def same_leaf(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray,
@@ -529,7 +552,7 @@ class ConstraintGraph:
         its path constraints with the right-hand side through ``q0``."""
         s = self.path_solver(transition)
         tol = s.options.error_threshold if tol is None else tol
-        r0 = s.rhs_from_configuration(q0)
+        r0 = _rhs(s, q0)
         return s.error(q0, r0) <= tol and s.error(q1, r0) <= tol
 
     def transition_path(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray
@@ -542,7 +565,7 @@ class ConstraintGraph:
         self.finalize()
         tr = self._tr(transition)
         inner = StraightPath(self.space, q0, q1)
-        return tr.projector.project(inner, tr.path.rhs_from_configuration(q0))
+        return tr.projector.project(inner, _rhs(tr.path, q0))
 
     def validate_transition_path(self, transition: Transition | str, q0: np.ndarray,
                                  q1: np.ndarray) -> TransitionPathResult:
@@ -580,12 +603,17 @@ class ConstraintGraph:
         self.finalize()
         c = self.chain(chain) if isinstance(chain, str) else chain
         subs = c.transitions
+        tol = self.solver_options.error_threshold
+        for con in self._chain_invariants(c):
+            # kept by every sub-transition: no waypoint can change it (cheap rejection)
+            if con.error(q1, con.rhs_from_configuration(q0)) > tol:
+                return None
         ws = [np.array(q0, dtype=float)]
         for i, t in enumerate(subs[:-1]):
             solver, extra_rows = self._chain_solver(c, i)
-            rhs = solver.rhs_from_configuration(ws[-1])
+            rhs = _rhs(solver, ws[-1])
             if extra_rows.any():
-                rhs[extra_rows] = solver.rhs_from_configuration(q1)[extra_rows]
+                rhs[extra_rows] = _rhs(solver, q1)[extra_rows]
             res = solver.solve(ws[-1], rhs)
             if not res.success:
                 res = solver.solve(q1, rhs)
@@ -597,54 +625,96 @@ class ConstraintGraph:
         ws.append(np.array(q1, dtype=float))
         return ws
 
-    def chain_new_leaf(self, chain: Chain | str) -> bool:
-        """Whether travelling along the chain sets the right-hand side of constraints that
-        its first sub-transition leaves free (a new grasp's complement, a released
-        object's placement complement): the leaf reached is then chosen by the chain's
-        waypoints (see :meth:`chain_targets`)."""
+    def chain_new_leaf(self, chain: Chain | str) -> list[ImplicitConstraint]:
+        """The constraints whose right-hand side travelling along the chain sets, and
+        that its first sub-transition leaves free (a new grasp's complement, a released
+        object's placement complement): the leaf reached is chosen by the chain's
+        waypoints (see :meth:`chain_targets`). Empty if none."""
         self.finalize()
         c = self.chain(chain) if isinstance(chain, str) else chain
-        return any(self._chain_solver(c, i)[1].any() for i in range(len(c.transitions) - 1))
+        cache = self.__dict__.setdefault("_chain_new_leaf", {})
+        if c.name not in cache:
+            out: list[ImplicitConstraint] = []
+            for i in range(len(c.transitions) - 1):
+                solver, rows = self._chain_solver(c, i)
+                for k, con in enumerate(solver.constraints):
+                    if rows[solver._constraint_rows[k]].any() and all(con is not x for x in out):
+                        out.append(con)
+            cache[c.name] = out
+        return cache[c.name]
+
+    def leaf_key(self, constraints: Sequence[ImplicitConstraint], q: np.ndarray,
+                 decimals: int = 3) -> tuple:
+        """The right-hand sides of ``constraints`` through ``q``, rounded: configurations
+        with the same key lie on the same leaf of these constraints (up to rounding)."""
+        return tuple(np.round(np.concatenate([c.rhs_from_configuration(q) for c in constraints]),
+                              decimals).tolist()) if constraints else ()
 
     def chain_targets(self, chain: Chain | str, q0: np.ndarray, q_guess: np.ndarray,
-                      q_leaf: np.ndarray) -> list[np.ndarray] | None:
-        """Targets of the sub-transitions of a chain from ``q0`` that end on the leaf of
-        ``q_leaf``, or None.
+                      q_leaf: np.ndarray | None = None) -> list[np.ndarray] | None:
+        """Targets of the sub-transitions of a chain from ``q0``: one configuration per
+        sub-transition, the one it goes to (its waypoint, the last in the chain's target
+        state), or None if one cannot be generated.
 
-        Waypoint ``i`` is generated like in :meth:`chain_waypoints`, with ``q_leaf`` in
-        place of the chain's end: the right-hand sides that the chain sets (the
+        Without ``q_leaf``, target ``i`` is generated like :meth:`generate_target` of
+        sub-transition ``i`` from target ``i - 1`` (``q0`` for the first), Newton from
+        ``q_guess`` for the first and the last, from target ``i - 1`` for the others
+        (a small move: approach, grasp, lift). All are generated before any path is
+        built, so that a chain that cannot be completed costs projections only.
+
+        With ``q_leaf``, the chain ends on the leaf of ``q_leaf`` (a configuration of
+        another connected component): waypoint ``i`` is generated like in
+        :meth:`chain_waypoints`, the right-hand sides that the chain sets (the
         parameterizable constraints of the sub-transitions after waypoint ``i`` that
-        earlier ones do not keep) are taken from ``q_leaf``, so that a grasp is made, or
-        an object released, as in ``q_leaf`` (a configuration of another connected
-        component). Newton starts from the previous waypoint, then from ``q_guess``. The
-        last target is generated like :meth:`generate_target` from the last waypoint and
-        ``q_guess`` (else from the last waypoint itself).
-
-        Returns:
-            one configuration per sub-transition: the configuration it goes to.
+        earlier ones do not keep: a new grasp's complement, a released object's
+        placement complement) taken from ``q_leaf``; Newton starts from the previous
+        waypoint, then from ``q_guess``. Waypoints out of bounds or in collision (with
+        the semantics of the sub-transition that reaches them) are then rejected at
+        once: the leaf of ``q_leaf`` may be occupied here (the place of an object that
+        another component has elsewhere). The last target is generated like
+        :meth:`generate_target`, from ``q_guess``, else from the last waypoint.
         """
+        from foliation.validation.validators import validate_configuration
+
         self.finalize()
         c = self.chain(chain) if isinstance(chain, str) else chain
         subs = c.transitions
         ws = [np.array(q0, dtype=float)]
         for i in range(len(subs) - 1):
-            solver, extra_rows = self._chain_solver(c, i)
-            rhs = solver.rhs_from_configuration(ws[-1])
-            if extra_rows.any():
-                rhs[extra_rows] = solver.rhs_from_configuration(q_leaf)[extra_rows]
-            res = solver.solve(ws[-1], rhs)
-            if not res.success:
-                res = solver.solve(q_guess, rhs)
+            if q_leaf is None:
+                res = self.generate_target(subs[i], ws[-1], q_guess if i == 0 else ws[-1])
                 if not res.success:
+                    return None
+            else:
+                solver, extra_rows = self._chain_solver(c, i)
+                rhs = _rhs(solver, ws[-1])
+                if extra_rows.any():
+                    rhs[extra_rows] = _rhs(solver, q_leaf)[extra_rows]
+                res = solver.solve(ws[-1], rhs)
+                if not res.success:
+                    res = solver.solve(q_guess, rhs)
+                    if not res.success:
+                        return None
+                if validate_configuration(self.space, self._tr(subs[i]).checker, res.q) is not None:
                     return None
             ws.append(res.q)
         last = self.generate_target(subs[-1], ws[-1], q_guess)
-        if not last.success:
+        if not last.success and len(subs) > 1:
             last = self.generate_target(subs[-1], ws[-1], ws[-1])
-            if not last.success:
-                return None
+        if not last.success:
+            return None
         ws.append(last.q)
         return ws[1:]
+
+    def _chain_invariants(self, chain: Chain) -> list[ImplicitConstraint]:
+        """The parameterizable constraints that every sub-transition of the chain keeps."""
+        cache = self.__dict__.setdefault("_chain_inv", {})
+        if chain.name not in cache:
+            first = [c for c in chain.transitions[0].constraints
+                     if isinstance(c, ImplicitConstraint) and not c.constant_rhs]
+            cache[chain.name] = [c for c in first if all(any(c is x for x in t.constraints)
+                                                         for t in chain.transitions[1:])]
+        return cache[chain.name]
 
     def _chain_solver(self, chain: Chain, i: int):
         key = (chain.name, i)
@@ -658,7 +728,8 @@ class ConstraintGraph:
                 extra += [x for x in later.constraints
                           if isinstance(x, ImplicitConstraint) and not x.constant_rhs
                           and all(x is not y for y in base) and all(x is not y for y in extra)]
-            solver = self._solver(base + extra)
+            solver = self._solver(base + extra, merge=True,
+                                  mergeable=g + list(t.containing.constraints) + list(t.constraints))
             rows = np.zeros(solver.rhs_size, dtype=bool)
             for k, con in enumerate(solver.constraints):
                 if any(con is x for x in extra):

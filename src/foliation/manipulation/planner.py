@@ -160,6 +160,7 @@ class ManipulationRRT:
         self.k_connect = max(self.options.connect_neighbours, 3)
         self.progress = progress
         self.roadmap = Roadmap(problem.space)
+        self._leaf_keys: dict[tuple[str, int], tuple] = {}
 
     # -- main loop ------------------------------------------------------------------------
     def solve(self, rng: np.random.Generator) -> ManipulationResult:
@@ -255,21 +256,28 @@ class ManipulationRRT:
         choice.stats.chosen += 1
         steps = choice.transitions if isinstance(choice, Chain) else (choice,)
         targets = None
-        if isinstance(choice, Chain) and self.leaf_sampling > 0 and rng.random() < self.leaf_sampling:
-            targets = self._leaf_targets(near, choice, q_rand, rng)
-            if targets is False:
-                return None
+        if isinstance(choice, Chain):
+            # every waypoint first (cheap), then the legs (paths, collisions)
+            if self.leaf_sampling > 0 and rng.random() < self.leaf_sampling:
+                targets = self._leaf_targets(near, choice, q_rand, rng)
+                if targets is False:
+                    return None
+            if targets is None:
+                targets = g.chain_targets(choice, rm.configuration(near), q_rand)
+                if targets is None:
+                    choice.stats.target_projection += 1
+                    return None
         node, last = near, None
         for k, t in enumerate(steps):
             if isinstance(choice, Chain):
                 t.stats.chosen += 1
             if targets is not None:
-                # on the leaf of another component: each leg goes to its own waypoint
+                # each leg goes to its waypoint (re-projected on the leaf of the node
+                # reached, which is the waypoint up to the path projector's tolerance)
                 guess = targets[k]
             else:
-                # the first leg aims at the random configuration; the next ones start
-                # their Newton iterations from the waypoint just reached (a small move)
-                guess = q_rand if k == 0 else rm.configuration(node)
+                # a node of a waypoint state goes on along one sub-transition
+                guess = q_rand
             new, complete = self._extend_one(node, t, guess)
             if new is None:
                 break
@@ -288,13 +296,23 @@ class ManipulationRRT:
         leaf or there is no such node (the extension then proceeds as usual), False if
         the waypoints could not be generated (a failed extension)."""
         g, rm = self.graph, self.roadmap
-        if not g.chain_new_leaf(chain):
+        cons = g.chain_new_leaf(chain)
+        if not cons:
             return None
         cands = rm.nodes_with_tag(chain.target.name, exclude=near)
         if not cands:
             return None
+        # a leaf, uniformly among those of the candidates (many nodes share a leaf: a
+        # component grows along it), then one of its nodes (HPP's leaf histograms)
+        bins: dict[tuple, list[int]] = {}
+        for n in cands:
+            key = self._leaf_keys.get((chain.name, n))
+            if key is None:
+                key = self._leaf_keys[(chain.name, n)] = g.leaf_key(cons, rm.configuration(n))
+            bins.setdefault(key, []).append(n)
         chain.stats.leaf_sampled += 1
-        q_leaf = rm.configuration(cands[int(rng.integers(len(cands)))])
+        nodes = list(bins.values())[int(rng.integers(len(bins)))]
+        q_leaf = rm.configuration(nodes[int(rng.integers(len(nodes)))])
         targets = g.chain_targets(chain, rm.configuration(near), q_rand, q_leaf)
         if targets is None:
             chain.stats.target_projection += 1
