@@ -4,6 +4,8 @@ problem-file sections, and a solve of the bundled factory problem."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -408,3 +410,80 @@ def test_solve_grasp_ball_factory():
         if t.containing.name == "free":
             np.testing.assert_allclose(q0[6:9], q1[6:9], atol=1e-4)
     np.testing.assert_allclose(space.difference(r.path.end, pb.q_goals[0]), 0, atol=1e-6)
+
+
+def ur3_spheres_independent_check(problem, doc, max_move=1e-3, tol=1e-3):
+    """Checked against pinocchio directly: outside grasp segments every sphere rests
+    (its pose constant, on the ground at z = 0.02, level); inside a segment contained in
+    ``ur3/gripper grasps S/handle`` sphere S keeps its pose relative to the gripper
+    frame, the gripper's x axis on the handle's x axis at the same point (the rotation
+    about it free, constant), and the other sphere rests; no collision (all pairs but
+    the held sphere against the wrist's last link) with no body moving more than
+    ``max_move`` between two checks."""
+    from foliation.model.reach import geometry_reach
+
+    robot, space = problem.robot, problem.space
+    model, gmodel = robot.model, robot.collision_model
+    data, gdata = model.createData(), pin.GeometryData(gmodel)
+    tool0 = model.getFrameId("ur3/tool0")
+    # ur3_gripper.srdf: <position> 0 0 0.055 0.5 -0.5 -0.5 -0.5 (x y z qw qx qy qz) on tool0
+    T_tool0_gripper = pin.SE3(pin.Quaternion(0.5, -0.5, -0.5, -0.5).matrix(), np.array([0, 0, 0.055]))
+    wrist = model.getJointId("ur3/wrist_3_joint")
+    spheres = {s: model.getJointId(f"{s}/root_joint") for s in ("sphere0", "sphere1")}
+    T_sphere_handle = pin.XYZQUATToSE3(np.array([0, 0, 0, 0, 0.7071067811865476, 0, 0.7071067811865476]))
+    reach = geometry_reach(model, gmodel).max(axis=1)
+    W = np.array(doc["waypoints"])
+    held_seen = set()
+    for seg in doc["segments"]:
+        i0, i1 = seg["waypoints"]
+        held = next((s for s in spheres if seg["state"] == f"ur3/gripper grasps {s}/handle"), None)
+        assert held is not None or seg["state"] == "free", seg["state"]
+        held_seen.add(held)
+        for k, cp in enumerate(gmodel.collisionPairs):
+            js = {gmodel.geometryObjects[cp.first].parentJoint, gmodel.geometryObjects[cp.second].parentJoint}
+            on = not (held is not None and js == {wrist, spheres[held]})
+            (gdata.activateCollisionPair if on else gdata.deactivateCollisionPair)(k)
+
+        def poses(q):
+            pin.framesForwardKinematics(model, data, q)
+            return {s: data.oMi[j].copy() for s, j in spheres.items()}, data.oMf[tool0] * T_tool0_gripper
+
+        P0, G0 = poses(W[i0])
+        rel0 = G0.inverse() * P0[held] * T_sphere_handle if held else None
+        for a, b in zip(W[i0:i1], W[i0 + 1:i1 + 1]):
+            dq = space.difference(a, b)
+            move = sum(np.linalg.norm(dq[j.v_slice]) * (reach[j.id] + (1 if j.type == "freeflyer" else 0))
+                       for j in space.joints)
+            n = max(int(np.ceil(move / max_move)), 1)
+            for k in range(n + 1):
+                q = space.interpolate(a, b, k / n)
+                P, G = poses(q)
+                for s, M in P.items():
+                    if s == held:
+                        rel = G.inverse() * M * T_sphere_handle   # handle in the gripper frame
+                        assert np.abs(rel.translation).max() < tol, "handle off the gripper"
+                        assert abs(abs(rel.rotation[0, 0]) - 1) < tol, "approach axes differ"
+                        assert np.abs(pin.log6(rel0.inverse() * rel).vector).max() < tol, \
+                            f"{s} slipped in segment {seg['transition']}"
+                    else:
+                        assert np.abs(pin.log6(P0[s].inverse() * M).vector).max() < tol, \
+                            f"{s} moved at rest in segment {seg['transition']}"
+                        assert abs(M.translation[2] - 0.02) < tol and abs(M.rotation[2, 2] - 1) < tol, \
+                            f"{s} not lying on the ground"
+                assert not pin.computeCollisions(model, data, gmodel, gdata, q, True), \
+                    f"collision in segment {seg['transition']}"
+    return held_seen
+
+
+def test_solve_ur3_spheres_and_check_independently(tmp_path, ur3_spheres):
+    from foliation.cli.main import main
+
+    out = tmp_path / "path.json"
+    assert main(["solve", "ur3-spheres", "--seed", "4", "--time-limit", "60", "-o", str(out), "-q"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["solved"]
+    assert main(["check", "ur3-spheres", str(out)]) == 0
+    # both spheres are carried (a swap needs one of them put down elsewhere first)
+    assert ur3_spheres_independent_check(ur3_spheres, doc) == {None, "sphere0", "sphere1"}
+    W = np.array(doc["waypoints"])
+    np.testing.assert_allclose(ur3_spheres.space.difference(W[-1], ur3_spheres.q_goals[0]), 0, atol=1e-6)

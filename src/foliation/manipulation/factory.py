@@ -28,6 +28,11 @@ up). Every state has a loop ``"Loop | PART"`` whose leaves keep the complements 
 grasps and placements (transit and transfer). Every transition also keeps the grasps
 and placements that do not change.
 
+**Weights.** Chains have weight 1 and loops ``loop_weight`` (default 0, as HPP's
+factory): the planner extends along grasps and releases only, whose first leg already
+moves the robot in the source state's leaf (transit, transfer), and uses the loops to
+connect nodes. Change them on the graph or with ``weights`` in a problem file.
+
 Example:
     >>> factory = GraphFactory(robot, space, robot_semantics(robot))       # doctest: +SKIP
     >>> graph = factory.build()                                           # doctest: +SKIP
@@ -176,6 +181,8 @@ class GraphFactory:
             derived placement (e.g. given in a problem file).
         preplacement_distance: lift of derived preplacements (m); ``None``: none.
         pregrasp: whether chains go through pregrasp waypoints.
+        loop_weight: weight of the loop transitions (>= 0; 0: never chosen to extend,
+            used to connect).
         graph_constraints: constraints added to every state and transition.
         graph_options: keyword arguments of
             :class:`~foliation.manipulation.ConstraintGraph` (projector, validation...).
@@ -191,6 +198,7 @@ class GraphFactory:
                  possible_grasps: Mapping[str, Sequence[str]] | None = None,
                  placements: Mapping[str, PlacementConstraints] | None = None,
                  preplacement_distance: float | None = 0.05, pregrasp: bool = True,
+                 loop_weight: float = 0.0,
                  graph_constraints: Sequence[Constraint] = (), graph_options: Mapping | None = None):
         self.robot = robot
         self.space = space
@@ -222,6 +230,9 @@ class GraphFactory:
             self.possible_grasps[g] = [re.compile(h) for h in hs]
         self.preplacement_distance = preplacement_distance
         self.pregrasp = bool(pregrasp)
+        if not (isinstance(loop_weight, (int, float)) and loop_weight >= 0):
+            raise FactoryError(f"loop_weight must be a number >= 0, got {loop_weight!r}")
+        self.loop_weight = float(loop_weight)
         self.graph_constraints = list(graph_constraints)
         self.graph_options = dict(graph_options or {})
         # objects: the models carrying handles, in order of first handle
@@ -374,7 +385,7 @@ class GraphFactory:
             self.states.append(GeneratedState(names[t], t))
         for t in tuples:
             name = f"Loop | {_part(t)}"
-            graph.add_transition(name, names[t], names[t], names[t],
+            graph.add_transition(name, names[t], names[t], names[t], weight=self.loop_weight,
                                  constraints=self._loop_constraints(t))
             self.transitions.append(GeneratedTransition(name, names[t], names[t], "loop"))
         for t in tuples:

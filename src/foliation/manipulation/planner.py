@@ -10,7 +10,12 @@ Each iteration:
    (``q_rand`` projected onto the target state, on ``q_near``'s leaf), and extend along the
    transition: project the straight path ``q_near -> q_proj`` on the leaf and keep the
    largest prefix that projects continuously and is collision free; insert the new node
-   and the edge;
+   and the edge. A chain (a transition through waypoint states) generates all its
+   waypoints first, then extends leg after leg. When a chain chooses a new leaf (a grasp
+   with a free rotation, a release), it takes that leaf, with probability
+   ``leaf_sampling``, from a node of another connected component (HPP's level-set
+   transitions): components can only be joined on a shared leaf, and leaves drawn at
+   random never coincide;
 3. connect each new node to the other components: its few nearest nodes there, through any
    transition between their states whose leaf both share.
 
@@ -144,13 +149,14 @@ class ManipulationRRT:
             from a random node of another connected component in the chain's target
             state (HPP's level-set transitions). Two components can only be joined
             through a shared leaf: an object released at the same place, a grasp made
-            the same way; random leaves never coincide.
+            the same way; random leaves never coincide. The default is HPP's ratio
+            (level-set transitions weigh 10, the others 1).
     """
 
     name = "manipulation-rrt"
 
     def __init__(self, problem: ManipulationProblem, options: PlannerOptions | None = None,
-                 progress: Callable[[Progress], None] | None = None, leaf_sampling: float = 0.5):
+                 progress: Callable[[Progress], None] | None = None, leaf_sampling: float = 0.9):
         if not 0.0 <= leaf_sampling <= 1.0:
             raise PlanningError(f"leaf_sampling must be in [0, 1], got {leaf_sampling}")
         self.leaf_sampling = float(leaf_sampling)
