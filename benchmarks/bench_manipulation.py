@@ -1,8 +1,10 @@
-"""Manipulation RRT on the course practicals: grasp-ball and grasp-ball-in-box.
+"""Manipulation RRT on the course practicals (grasp-ball, grasp-ball-in-box), their
+factory-generated versions and HPP's ur3-spheres benchmark.
 
     python benchmarks/bench_manipulation.py            # 20 seeds, budgets 30 s / 60 s CPU
     python benchmarks/bench_manipulation.py --quick    # 5 seeds, budgets 10 s / 20 s
     python benchmarks/bench_manipulation.py --problems grasp-ball --validations certified
+    python benchmarks/bench_manipulation.py --problems ur3-spheres --validations certified
 
 Each run is a fresh process (``--one`` mode), so that runs do not share caches. Medians
 over all runs, failures counted at the budget. Per-transition statistics (chosen,
@@ -25,9 +27,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from common import RESULTS, fmt, machine, summarize, write  # noqa: E402
 
-BUDGETS = {"grasp-ball": 30.0, "grasp-ball-in-box": 60.0}
-QUICK_BUDGETS = {"grasp-ball": 10.0, "grasp-ball-in-box": 20.0}
-HPP_NAMES = {"grasp-ball": "grasp-ball", "grasp-ball-in-box": "grasp-ball-in-box"}
+BUDGETS = {"grasp-ball": 30.0, "grasp-ball-in-box": 60.0, "grasp-ball-factory": 30.0,
+           "grasp-ball-in-box-factory": 60.0, "ur3-spheres": 60.0}
+QUICK_BUDGETS = {"grasp-ball": 10.0, "grasp-ball-in-box": 20.0, "grasp-ball-factory": 10.0,
+                 "grasp-ball-in-box-factory": 20.0, "ur3-spheres": 20.0}
+HPP_NAMES = {p: p for p in BUDGETS}
 
 
 def run_one(problem: str, validation: str, step: float, seed: int, budget: float) -> dict:
@@ -64,7 +68,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seeds", type=int)
-    ap.add_argument("--problems", nargs="*", default=list(BUDGETS))
+    ap.add_argument("--problems", nargs="*", default=list(BUDGETS), choices=list(BUDGETS))
     ap.add_argument("--validations", nargs="*", default=["certified", "discretized"])
     ap.add_argument("--step", type=float, default=0.05, help="discretized validation step")
     ap.add_argument("--one", nargs=4, metavar=("PROBLEM", "VALIDATION", "SEED", "BUDGET"),

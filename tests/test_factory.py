@@ -487,3 +487,49 @@ def test_solve_ur3_spheres_and_check_independently(tmp_path, ur3_spheres):
     assert ur3_spheres_independent_check(ur3_spheres, doc) == {None, "sphere0", "sphere1"}
     W = np.array(doc["waypoints"])
     np.testing.assert_allclose(ur3_spheres.space.difference(W[-1], ur3_spheres.q_goals[0]), 0, atol=1e-6)
+
+
+def test_chain_targets_end_on_the_leaf_of_another_configuration(ur3_spheres):
+    """A release can put the sphere exactly where another configuration has it (the
+    leaf another connected component is on), or fail at once when that place is taken."""
+    pb = ur3_spheres
+    g, space = pb.graph, pb.space
+    rng = np.random.default_rng(0)
+    grasp = g.chain("ur3/gripper > sphere0/handle | f")
+    release = g.chain("ur3/gripper < sphere0/handle | 0-0")
+    assert [c.name for c in g.chain_new_leaf(grasp)] == ["ur3/gripper grasps sphere0/handle/complement"]
+    assert [c.name for c in g.chain_new_leaf(release)] == ["place_sphere0/complement"]
+    ts = next(t for t in (g.chain_targets(grasp, pb.q_init, space.random(rng)) for _ in range(50))
+              if t is not None)
+    assert len(ts) == len(grasp.transitions)
+    assert g.state_of(ts[-1]).name == "ur3/gripper grasps sphere0/handle"
+    np.testing.assert_allclose(ts[-1][13:20], pb.q_init[13:20], atol=1e-9)   # sphere1 stays
+    q_leaf = pb.q_init.copy()
+    q_leaf[6:9] = [-0.2, 0.25, 0.02]
+    q_leaf[9:13] = [0, 0, np.sin(0.15), np.cos(0.15)]
+    tr = next(t for t in (g.chain_targets(release, ts[-1], space.random(rng), q_leaf) for _ in range(50))
+              if t is not None)
+    assert g.state_of(tr[-1]).name == "free"
+    assert np.abs(space.difference(tr[-1], q_leaf)[6:12]).max() < 1e-3
+    np.testing.assert_allclose(tr[-1][13:20], pb.q_init[13:20], atol=1e-9)
+    # on sphere1's place: the waypoint above it is free, the grasp-while-placed is not
+    taken = pb.q_init.copy()
+    taken[6:9] = pb.q_init[13:16]
+    assert all(g.chain_targets(release, ts[-1], space.random(rng), taken) is None for _ in range(5))
+
+
+def test_factory_loops_weigh_zero_by_default(ur3_spheres):
+    g = ur3_spheres.graph
+    assert {t.weight for t in g.transitions if t.name.startswith("Loop")} == {0.0}
+    assert {c.weight for c in g.chains} == {1.0}
+    with pytest.raises(FactoryError, match="loop_weight"):
+        GraphFactory(ur3_spheres.robot, ur3_spheres.space, robot_semantics(ur3_spheres.robot),
+                     loop_weight=-1)
+
+
+def test_leaf_sampling_is_checked(ur3_spheres):
+    from foliation.errors import PlanningError
+    from foliation.manipulation import ManipulationRRT
+
+    with pytest.raises(PlanningError, match="leaf_sampling"):
+        ManipulationRRT(ur3_spheres, leaf_sampling=1.5)

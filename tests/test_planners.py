@@ -104,6 +104,19 @@ def test_roadmap_components_and_nearest(spec):
     assert p is not None and np.allclose(p.end, problem.q_init)
 
 
+def test_roadmap_nodes_with_tag(spec):
+    problem = spec.build()
+    rm = Roadmap(problem.space)
+    a = rm.add_node(problem.q_init, tag="x")
+    b = rm.add_node(problem.q_goals[0], tag="x")
+    c = rm.add_node(problem.q_init + 0.01, tag="y")
+    assert rm.nodes_with_tag("x") == [a, b] and rm.nodes_with_tag("y") == [c]
+    assert rm.nodes_with_tag("z") == []
+    rm.add_edge(a, c, problem.steer(problem.q_init, problem.q_init + 0.01))
+    assert rm.nodes_with_tag("x", exclude=c) == [b]
+    assert rm.nodes_with_tag("y", exclude=a) == []
+
+
 def test_batched_distance_matches_space(spec):
     from foliation.configuration import ConfigurationSpace
     from foliation.model import CompositeRobot, ModelSpec
