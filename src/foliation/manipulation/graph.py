@@ -431,6 +431,8 @@ class ConstraintGraph:
         if not self.states:
             raise GraphError("the constraint graph has no state")
         g = list(self.global_constraints)
+        for cache in ("_chain_solvers", "_chain_inv", "_chain_new_leaf"):
+            self.__dict__.pop(cache, None)
         self._state_solvers = {s.name: self._solver(g + list(s.constraints)) for s in self.states}
         self._tr_solvers = {}
         proj_cls = PROJECTORS[self.projector_name]
