@@ -10,7 +10,12 @@ Each iteration:
    (``q_rand`` projected onto the target state, on ``q_near``'s leaf), and extend along the
    transition: project the straight path ``q_near -> q_proj`` on the leaf and keep the
    largest prefix that projects continuously and is collision free; insert the new node
-   and the edge;
+   and the edge. A chain (a transition through waypoint states) generates all its
+   waypoints first, then extends leg after leg. When a chain chooses a new leaf (a grasp
+   with a free rotation, a release), it takes that leaf, with probability
+   ``leaf_sampling``, from a node of another connected component (HPP's level-set
+   transitions): components can only be joined on a shared leaf, and leaves drawn at
+   random never coincide;
 3. connect each new node to the other components: its few nearest nodes there, through any
    transition between their states whose leaf both share.
 
@@ -139,18 +144,29 @@ class ManipulationRRT:
         options: budget (time, iterations) and ``connect_neighbours`` (nearest nodes of
             each other component tried when connecting; default 3 here if left at 1).
         progress: progress callback.
+        leaf_sampling: probability, in [0, 1], that an extension along a chain that
+            chooses a new leaf (a grasp with a free rotation, a release) takes that leaf
+            from a random node of another connected component in the chain's target
+            state (HPP's level-set transitions). Two components can only be joined
+            through a shared leaf: an object released at the same place, a grasp made
+            the same way; random leaves never coincide. The default is HPP's ratio
+            (level-set transitions weigh 10, the others 1).
     """
 
     name = "manipulation-rrt"
 
     def __init__(self, problem: ManipulationProblem, options: PlannerOptions | None = None,
-                 progress: Callable[[Progress], None] | None = None):
+                 progress: Callable[[Progress], None] | None = None, leaf_sampling: float = 0.9):
+        if not 0.0 <= leaf_sampling <= 1.0:
+            raise PlanningError(f"leaf_sampling must be in [0, 1], got {leaf_sampling}")
+        self.leaf_sampling = float(leaf_sampling)
         self.problem = problem
         self.graph = problem.graph
         self.options = options or PlannerOptions()
         self.k_connect = max(self.options.connect_neighbours, 3)
         self.progress = progress
         self.roadmap = Roadmap(problem.space)
+        self._leaf_keys: dict[tuple[str, int], tuple] = {}
 
     # -- main loop ------------------------------------------------------------------------
     def solve(self, rng: np.random.Generator) -> ManipulationResult:
@@ -245,13 +261,29 @@ class ManipulationRRT:
             return None
         choice.stats.chosen += 1
         steps = choice.transitions if isinstance(choice, Chain) else (choice,)
+        targets = None
+        if isinstance(choice, Chain):
+            # every waypoint first (cheap), then the legs (paths, collisions)
+            if self.leaf_sampling > 0 and rng.random() < self.leaf_sampling:
+                targets = self._leaf_targets(near, choice, q_rand, rng)
+                if targets is False:
+                    return None
+            if targets is None:
+                targets = g.chain_targets(choice, rm.configuration(near), q_rand)
+                if targets is None:
+                    choice.stats.target_projection += 1
+                    return None
         node, last = near, None
         for k, t in enumerate(steps):
             if isinstance(choice, Chain):
                 t.stats.chosen += 1
-            # the first leg aims at the random configuration; the next ones start their
-            # Newton iterations from the waypoint just reached (a small move)
-            guess = q_rand if k == 0 else rm.configuration(node)
+            if targets is not None:
+                # each leg goes to its waypoint (re-projected on the leaf of the node
+                # reached, which is the waypoint up to the path projector's tolerance)
+                guess = targets[k]
+            else:
+                # a node of a waypoint state goes on along one sub-transition
+                guess = q_rand
             new, complete = self._extend_one(node, t, guess)
             if new is None:
                 break
@@ -261,6 +293,37 @@ class ManipulationRRT:
             if k == len(steps) - 1 and isinstance(choice, Chain):
                 choice.stats.success += 1
         return last
+
+    def _leaf_targets(self, near: int, chain: Chain, q_rand: np.ndarray,
+                      rng: np.random.Generator) -> list[np.ndarray] | None:
+        """Targets of the legs of ``chain`` from node ``near`` that end on the leaf of a
+        random node of another connected component in the chain's target state (the
+        grasp made, or the object released, as there), or None if the chain chooses no
+        leaf or there is no such node (the extension then proceeds as usual), False if
+        the waypoints could not be generated (a failed extension)."""
+        g, rm = self.graph, self.roadmap
+        cons = g.chain_new_leaf(chain)
+        if not cons:
+            return None
+        cands = rm.nodes_with_tag(chain.target.name, exclude=near)
+        if not cands:
+            return None
+        # a leaf, uniformly among those of the candidates (many nodes share a leaf: a
+        # component grows along it), then one of its nodes (HPP's leaf histograms)
+        bins: dict[tuple, list[int]] = {}
+        for n in cands:
+            key = self._leaf_keys.get((chain.name, n))
+            if key is None:
+                key = self._leaf_keys[(chain.name, n)] = g.leaf_key(cons, rm.configuration(n))
+            bins.setdefault(key, []).append(n)
+        chain.stats.leaf_sampled += 1
+        nodes = list(bins.values())[int(rng.integers(len(bins)))]
+        q_leaf = rm.configuration(nodes[int(rng.integers(len(nodes)))])
+        targets = g.chain_targets(chain, rm.configuration(near), q_rand, q_leaf)
+        if targets is None:
+            chain.stats.target_projection += 1
+            return False
+        return targets
 
     def _extend_one(self, near: int, t: Transition, q_rand: np.ndarray) -> tuple[int | None, bool]:
         g, rm = self.graph, self.roadmap
