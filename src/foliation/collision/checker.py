@@ -72,11 +72,13 @@ class CollisionChecker:
         self.pairs = robot.collision_pairs
         self._active = np.ones(len(self.pairs), dtype=bool)
         self._active_idx = np.arange(len(self.pairs))
+        self._active_idx.flags.writeable = False
         self._active_results = list(self._results)
         if active is not None:
             self.set_active(active)
         self.calls = 0
         self._hulls: dict[int, object] = {}
+        self._pair_hulls: dict[int, tuple] = {}  # pair -> (geometry a, b, hull a, hull b)
         self._dreq = coal.DistanceRequest()
         self._dres = coal.DistanceResult()
 
@@ -97,6 +99,7 @@ class CollisionChecker:
             else:
                 self._gdata.deactivateCollisionPair(k)
         self._active_idx = np.nonzero(a)[0]
+        self._active_idx.flags.writeable = False
         self._active_results = [self._results[k] for k in self._active_idx]
 
     def in_collision(self, q: np.ndarray) -> bool:
@@ -164,13 +167,15 @@ class CollisionChecker:
         are their own hull), minus coal's GJK tolerance, and cheap (~5-10 us): GJK on
         convex shapes instead of a traversal of two meshes. Hulls are built on first use.
         """
-        cp = self._gmodel.collisionPairs[int(pair)]
-        a, b = cp.first, cp.second
-        ha, hb = self._hull(a), self._hull(b)
-        Ma, Mb = self._gdata.oMg[a], self._gdata.oMg[b]
+        k = int(pair)
+        entry = self._pair_hulls.get(k)
+        if entry is None:
+            cp = self._gmodel.collisionPairs[k]
+            entry = self._pair_hulls[k] = (cp.first, cp.second, self._hull(cp.first), self._hull(cp.second))
+        a, b, ha, hb = entry
+        oMg = self._gdata.oMg
         self._dres.clear()
-        d = coal.distance(ha, coal.Transform3s(Ma.rotation, Ma.translation),
-                          hb, coal.Transform3s(Mb.rotation, Mb.translation), self._dreq, self._dres)
+        d = coal.distance(ha, coal.Transform3s(oMg[a]), hb, coal.Transform3s(oMg[b]), self._dreq, self._dres)
         return float(d) - 1e-6
 
     def _hull(self, g: int):
@@ -193,6 +198,10 @@ class CollisionChecker:
         """
         return float(pin.computeDistance(self._gmodel, self._gdata, int(pair)).min_distance)
 
-    def active_indices(self) -> np.ndarray:
-        """Indices (into ``collision_pairs``) of the active pairs, in order."""
-        return self._active_idx.copy()
+    def active_indices(self, copy: bool = True) -> np.ndarray:
+        """Indices (into ``collision_pairs``) of the active pairs, in order.
+
+        ``copy=False`` returns the checker's own read-only array, replaced (not modified)
+        when the active pairs change: hot loops may key caches on its identity.
+        """
+        return self._active_idx.copy() if copy else self._active_idx

@@ -210,6 +210,7 @@ class CertifiedValidator(PathValidator):
                     A_trans[k, j] = 1.0
         self._A_rot_all = A_rot
         self._A_trans_all = A_trans
+        self._rows_key = None
 
     def velocity_bounds(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         """Upper bounds of each active pair's relative speed per unit of ``u`` (m)."""
@@ -217,8 +218,16 @@ class CertifiedValidator(PathValidator):
         d2 = dq * dq
         w_rot = np.sqrt(self._rot_sel @ d2)
         w_trans = np.sqrt(self._trans_sel @ d2)
-        idx = self.checker.active_indices()
-        return self._A_rot_all[idx] @ w_rot + self._A_trans_all[idx] @ w_trans
+        A_rot, A_trans = self._active_rows()
+        return A_rot @ w_rot + A_trans @ w_trans
+
+    def _active_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The speed-bound rows of the active pairs (cached while the active set stays)."""
+        idx = self.checker.active_indices(copy=False)
+        if self._rows_key is not idx:
+            self._rows = (self._A_rot_all[idx], self._A_trans_all[idx])
+            self._rows_key = idx
+        return self._rows
 
     def _validate_piece(self, path: Path):
         if isinstance(path, StraightPath):
@@ -251,7 +260,7 @@ class CertifiedValidator(PathValidator):
         V = self.velocity_bounds(q0, q1)
         moving = V > 0
         Vm = V[moving]
-        pair_ids = self.checker.active_indices()[moving]
+        pair_ids = self.checker.active_indices(copy=False)[moving]
         ck = self.checker
         u = 0.0
         last_ok = 0.0
