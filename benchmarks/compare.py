@@ -68,15 +68,15 @@ FOOTNOTES = {
              "ball), which slows it down.",
     "factory": "HPP's graph is made by pyhpp's ConstraintGraphFactory from the same "
                "gripper, handle and contact surfaces (placement complement kept from "
-               "grasp-while-placed to preplacement, as ours). It differs from ours in: loop "
-               "transitions of weight 0 (ours 1: HPP never extends along a loop, its "
-               "transit and transfer motions come from partial grasp/release chains); its "
+               "grasp-while-placed to preplacement, as ours; loops of weight 0 on both sides). "
+               "It differs from ours in: its "
                "contact placement leaves the ball 0.07 mm above the ground; Dichotomy "
                "checks collisions only, not joint bounds, so some HPP paths take the held "
                "ball slightly (mm) past its x or y bound.",
     "ur3": "As HPP's benchmark: graph of pyhpp's ConstraintGraphFactory with the "
            "placements given as constraints, plus level-set transitions (weight 10) that "
-           "ours does not have, loops of weight 0 (ours 1); HPP's path projector is "
+           "ours does not have (ours takes a chain's new leaf from a node of another "
+           "component with probability 0.9 instead); HPP's path projector is "
            "Progressive 0.01, ours progressive 0.1 (ur3-spheres.yaml). HPP's own script "
            "assigns its validation and projector as attributes, which pyhpp ignores; "
            "here they are set.",
@@ -117,10 +117,16 @@ def summary(runs, budget):
     cpu = [r["cpu_time_s"] if r["solved"] else budget for r in runs]
     wall = [r.get("wall_time_s") or budget for r in runs]
     nodes = [r["nodes"] for r in runs if r.get("nodes") is not None]
+
+    def med(key):  # over the solved runs that have the figure
+        xs = [r[key] for r in runs if r["solved"] and isinstance(r.get(key), (int, float))]
+        return float(np.median(xs)) if xs else None
     return {"runs": len(runs), "solved": sum(bool(r["solved"]) for r in runs),
             "cpu_median_s": float(np.median(cpu)), "cpu_max_s": float(np.max(cpu)),
-            "wall_median_s": float(np.median(wall)),
+            "wall_median_s": float(np.median(wall)), "wall_max_s": float(np.max(wall)),
             "nodes_median": float(np.median(nodes)) if nodes else None,
+            "length_median": med("path_length"), "length_optimized_median": med("path_length_optimized"),
+            "optimization_cpu_median_s": med("optimization_cpu_s"),
             "errors": [r["error"] for r in runs if r.get("error")][:3]}
 
 
@@ -139,7 +145,7 @@ def main(argv=None):
         print(f"HPP venv not found at {VENV}: run benchmarks/hpp/setup_hpp.sh (our side only)",
               file=sys.stderr)
     payload = {"machine": machine(), "seeds": seeds, "rows": []}
-    rows = []
+    rows, details = [], []
     marks = {}  # footnote key -> number, in order of first use
     for problem, hplanner, hval, step, ours_val, budget, qbudget in SETTINGS:
         if args.problems and problem not in args.problems:
@@ -186,6 +192,15 @@ def main(argv=None):
                     f"{fmt(us['cpu_median_s'])} | {fmt(ratio)} | "
                     f"{fmt(hs['nodes_median']) if hs else '-'} / {fmt(us['nodes_median'])} |")
         print(rows[-1], flush=True)
+
+        def side(x):
+            if x is None:
+                return ["-"] * 6
+            return [fmt(x["cpu_max_s"]), fmt(x["wall_median_s"]), fmt(x["wall_max_s"]),
+                    fmt(x.get("length_median")), fmt(x.get("length_optimized_median")),
+                    fmt(x.get("optimization_cpu_median_s"))]
+        details.append(f"| {problem} | {hplanner} | {hv}{note} | {ov} | " + " | ".join(side(hs)) + " | "
+                       + " | ".join(side(us)) + " |")
     m = payload["machine"]
     table = "\n".join([
         f"# foliation vs HPP 9.0.2 ({m['date']}, commit {m['commit']}, {m['cpus']} CPUs, "
@@ -195,6 +210,13 @@ def main(argv=None):
         "| problem | planner | HPP validation | our validation | budget (s) | HPP solved | "
         "HPP CPU median (s) | ours solved | our CPU median (s) | ratio ours/HPP | nodes HPP / ours |",
         "|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
+        "Maximum CPU, wall-clock median and maximum (s), and path length (each side's own "
+        "configuration-space metric, medians over the solved runs) before and after each side's "
+        "path optimizer, with the optimizer's CPU median (s, not counted above):", "",
+        "| problem | planner | HPP validation | our validation | HPP CPU max | HPP wall median | "
+        "HPP wall max | HPP length | HPP optimized | HPP opt. CPU | our CPU max | our wall median | "
+        "our wall max | our length | our optimized | our opt. CPU |",
+        "|" + "---|" * 16, *details, "",
         *[f"({n}) {FOOTNOTES[k]}" for k, n in marks.items()], ""])
     out = write(args.out or ("compare-quick" if args.quick else "compare"), payload, table)
     print(table)

@@ -24,6 +24,12 @@ def test_compare_runner_one_seed(tmp_path):
     assert all(r["our_runs"][0]["solved"] for r in rows)
     table = (tmp_path / "t.md").read_text()
     assert "| ur5-obstacles | birrt | dichotomy | certified |" in table
+    for r in rows:  # the optimized path is never longer, and its figures reach the summary
+        run = r["our_runs"][0]
+        assert run["path_length_optimized"] <= run["path_length"] + 1e-9
+        assert run["optimization_cpu_s"] >= 0 and "shortcut" in run["optimizer"]
+        assert r["ours"]["length_optimized_median"] == run["path_length_optimized"]
+    assert "our optimized" in table
 
 
 def _load(name, path):
