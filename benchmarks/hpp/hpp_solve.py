@@ -14,9 +14,11 @@ Timing covers the planning only (``startSolve`` to ``finishSolve``), not the loa
 models. The planner is driven step by step (``oneStep``) and stopped as soon as the CPU time
 of this process (``time.process_time``) reaches the budget: HPP's own ``timeOut`` is wall
 clock. A run stopped by the budget reports ``solved: false`` and ``cpu_time_s`` equal to the
-budget (the CPU time really used is in ``cpu_time_used_s``). No path optimizer is run: the
-path reported is the planner's raw path. Everything HPP prints goes to stderr; stdout only
-carries the JSON line.
+budget (the CPU time really used is in ``cpu_time_used_s``). ``path_length`` is the
+planner's raw path; after a solve, HPP's random shortcut (``--optimizer``, default
+parameters) is run on it, timed apart (``optimization_cpu_s``, not in ``cpu_time_s``), and
+gives ``path_length_optimized`` (``--no-optimize`` skips it). Everything HPP prints goes to
+stderr; stdout only carries the JSON line.
 """
 
 from __future__ import annotations
@@ -598,6 +600,66 @@ def check_path(problem, path, samples: int) -> dict:
             "projection": projection, "first_invalid": first}
 
 
+OPTIMIZERS = ("auto", "core", "manipulation", "graph")
+
+
+def make_optimizer(args, problem):
+    """HPP's random shortcut, with its default parameters; returns (optimizer, name).
+
+    core: pyhpp.core.RandomShortcut. manipulation: pyhpp.manipulation.RandomShortcut
+    (hpp-manipulation's variant, the one its ProblemSolver calls "RandomShortcut").
+    graph: pyhpp.manipulation.GraphRandomShortcut (hpp-manipulation's GraphOptimizer around
+    core RandomShortcut: each part of the path on one transition of the constraint graph
+    is shortcut under that transition's constraints). auto: core on ur5-obstacles,
+    manipulation on the manipulation problems (graph's paths on grasp-ball put a finger of
+    the gripper inside the ball, even with the continuous Dichotomy validation)."""
+    kind = args.optimizer
+    if kind == "auto":
+        kind = "core" if args.problem == "ur5-obstacles" else "manipulation"
+    if kind == "core":
+        import pyhpp.core as core
+
+        return core.RandomShortcut(problem), "core.RandomShortcut"
+    if args.problem == "ur5-obstacles":
+        raise ValueError(f"optimizer {kind!r} needs a manipulation problem")
+    import pyhpp.manipulation as manipulation
+
+    if kind == "manipulation":
+        return manipulation.RandomShortcut(problem), "manipulation.RandomShortcut"
+    # A factory function: the object's Python type is the base class PathOptimizer.
+    return manipulation.GraphRandomShortcut(problem), "manipulation.GraphRandomShortcut"
+
+
+def optimize_path(args, problem, path, record: dict) -> None:
+    """Run the path optimizer on the solved path; its CPU time is kept apart from
+    cpu_time_s. A failure is recorded (optimization_error), never raised."""
+    record["optimizer"] = None
+    record["path_length_optimized"] = None
+    record["optimization_cpu_s"] = None
+    record["optimization_error"] = None
+    c0 = time.process_time()
+    try:
+        optimizer, name = make_optimizer(args, problem)
+        record["optimizer"] = name
+        c0 = time.process_time()
+        optimized = optimizer.optimize(path)
+        record["optimization_cpu_s"] = round(time.process_time() - c0, 6)
+        record["path_length_optimized"] = round(float(optimized.length()), 6)
+        record["path_subpaths_optimized"] = (
+            optimized.numberPaths() if hasattr(optimized, "numberPaths") else None)
+    except Exception as e:  # noqa: BLE001 - the optimization never fails the run
+        if record["optimization_cpu_s"] is None:
+            record["optimization_cpu_s"] = round(time.process_time() - c0, 6)
+        record["optimization_error"] = f"{type(e).__name__}: {str(e).strip()}"
+        traceback.print_exc(file=sys.stderr)
+        return
+    if args.check_samples > 0:
+        try:
+            record["path_check_optimized"] = check_path(problem, optimized, args.check_samples)
+        except Exception as e:  # noqa: BLE001
+            record["path_check_optimized"] = {"error": f"{type(e).__name__}: {e}"}
+
+
 # --------------------------------------------------------------------------------------
 def solve(args, record: dict) -> None:
     import importlib.metadata as md
@@ -695,6 +757,8 @@ def solve(args, record: dict) -> None:
     record["path_subpaths"] = path.numberPaths() if hasattr(path, "numberPaths") else None
     if args.check_samples > 0:
         record["path_check"] = check_path(problem, path, args.check_samples)
+    if args.optimize:
+        optimize_path(args, problem, path, record)
 
 
 def parse_args(argv=None):
@@ -724,11 +788,21 @@ def parse_args(argv=None):
                          "the order in which HPP's graph factory adds constraints")
     ap.add_argument("--check-samples", type=int, default=2001,
                     help="re-check this many configurations of the found path (0: no check)")
+    ap.add_argument("--no-optimize", dest="optimize", action="store_false",
+                    help="do not run HPP's random shortcut on the solved path (by default it "
+                         "runs after the solve, timed apart in optimization_cpu_s)")
+    ap.add_argument("--optimizer", default="auto", choices=OPTIMIZERS,
+                    help="random shortcut run on the solved path: core (pyhpp.core."
+                         "RandomShortcut), manipulation (pyhpp.manipulation.RandomShortcut), "
+                         "graph (pyhpp.manipulation.GraphRandomShortcut); auto (default): "
+                         "core on ur5-obstacles, manipulation on the others")
     args = ap.parse_args(argv)
     if args.planner is None:
         args.planner = "birrt" if args.problem == "ur5-obstacles" else "manipulation"
     if args.hash_seed is None:
         args.hash_seed = args.seed
+    if args.problem == "ur5-obstacles" and args.optimizer in ("manipulation", "graph"):
+        ap.error(f"--optimizer {args.optimizer} needs a manipulation problem")
     if not 0 <= args.hash_seed <= 4294967295:
         ap.error("--hash-seed must be in [0, 4294967295] (PYTHONHASHSEED)")
     if args.projector_step is None:
@@ -751,6 +825,9 @@ def main(argv=None) -> int:
         "wall_time_s": None,
         "nodes": None,
         "path_length": None,
+        "path_length_optimized": None,
+        "optimization_cpu_s": None,
+        "optimizer": None,
         "error": None,
         "cpu_budget_s": args.cpu_budget,
         "solve_mode": args.solve_mode,
