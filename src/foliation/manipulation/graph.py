@@ -612,16 +612,10 @@ class ConstraintGraph:
                 return None
         ws = [np.array(q0, dtype=float)]
         for i, t in enumerate(subs[:-1]):
-            solver, extra_rows = self._chain_solver(c, i)
-            rhs = _rhs(solver, ws[-1])
-            if extra_rows.any():
-                rhs[extra_rows] = _rhs(solver, q1)[extra_rows]
-            res = solver.solve(ws[-1], rhs)
-            if not res.success:
-                res = solver.solve(q1, rhs)
-                if not res.success:
-                    return None
-            ws.append(res.q)
+            q = self._chain_waypoint(c, i, ws[-1], q1, q1)
+            if q is None:
+                return None
+            ws.append(q)
         if not self.same_leaf(subs[-1], ws[-1], q1):
             return None
         ws.append(np.array(q1, dtype=float))
@@ -687,19 +681,12 @@ class ConstraintGraph:
                 res = self.generate_target(subs[i], ws[-1], q_guess if i == 0 else ws[-1])
                 if not res.success:
                     return None
+                q = res.q
             else:
-                solver, extra_rows = self._chain_solver(c, i)
-                rhs = _rhs(solver, ws[-1])
-                if extra_rows.any():
-                    rhs[extra_rows] = _rhs(solver, q_leaf)[extra_rows]
-                res = solver.solve(ws[-1], rhs)
-                if not res.success:
-                    res = solver.solve(q_guess, rhs)
-                    if not res.success:
-                        return None
-                if validate_configuration(self.space, self._tr(subs[i]).checker, res.q) is not None:
+                q = self._chain_waypoint(c, i, ws[-1], q_leaf, q_guess)
+                if q is None or validate_configuration(self.space, self._tr(subs[i]).checker, q) is not None:
                     return None
-            ws.append(res.q)
+            ws.append(q)
         last = self.generate_target(subs[-1], ws[-1], q_guess)
         if not last.success and len(subs) > 1:
             last = self.generate_target(subs[-1], ws[-1], ws[-1])
@@ -707,6 +694,20 @@ class ConstraintGraph:
             return None
         ws.append(last.q)
         return ws[1:]
+
+    def _chain_waypoint(self, c: Chain, i: int, q_from: np.ndarray, q_leaf: np.ndarray,
+                        q_retry: np.ndarray) -> np.ndarray | None:
+        """Waypoint ``i`` of chain ``c`` after ``q_from``: the leg's constraints with the
+        right-hand side of ``q_from``, except the rows that take ``q_leaf``'s (the leaf the
+        chain moves to); Newton from ``q_from``, then from ``q_retry``; None on failure."""
+        solver, extra_rows = self._chain_solver(c, i)
+        rhs = _rhs(solver, q_from)
+        if extra_rows.any():
+            rhs[extra_rows] = _rhs(solver, q_leaf)[extra_rows]
+        res = solver.solve(q_from, rhs)
+        if not res.success:
+            res = solver.solve(q_retry, rhs)
+        return res.q if res.success else None
 
     def _chain_invariants(self, chain: Chain) -> list[ImplicitConstraint]:
         """The parameterizable constraints that every sub-transition of the chain keeps."""
