@@ -35,8 +35,6 @@ HPP_NAMES = {p: p for p in BUDGETS}
 
 
 def run_one(problem: str, validation: str, step: float, seed: int, budget: float) -> dict:
-    import time
-
     from foliation.manipulation.planner import ManipulationRRT
     from foliation.planners import PlannerOptions
     from foliation.problems import ValidationSettings, load_problem, resolve_problem

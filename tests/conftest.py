@@ -125,3 +125,26 @@ def pokeball_plate(plate_urdf) -> CompositeRobot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)
+
+
+def plane_space() -> ConfigurationSpace:
+    """C = R^2 from two prismatic joints ``x`` and ``y``, bounds [-5, 5]."""
+    import pinocchio as pin
+
+    m = pin.Model()
+    j = m.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
+    m.addJoint(j, pin.JointModelPY(), pin.SE3.Identity(), "y")
+    m.lowerPositionLimit[:] = -5
+    m.upperPositionLimit[:] = 5
+    return ConfigurationSpace(m)
+
+
+def fine_samples(space, reach, a, b, max_move):
+    """Configurations along the straight piece ``a -> b`` close enough that no body moves
+    more than ``max_move`` (m) between two of them: each joint's motion times the reach of
+    what it carries (plus 1 m per unit of a free-flyer's motion)."""
+    dq = space.difference(a, b)
+    move = sum(np.linalg.norm(dq[j.v_slice]) * (reach[j.id] + (1 if j.type == "freeflyer" else 0))
+               for j in space.joints)
+    n = max(int(np.ceil(move / max_move)), 1)
+    return [space.interpolate(a, b, k / n) for k in range(n + 1)]

@@ -112,7 +112,6 @@ def test_unsolved_exits_1(tmp_path):
 
 def test_step_by_step_example_runs():
     import runpy
-    import sys
     from pathlib import Path
 
     ex = Path(__file__).parent.parent / "examples" / "01_step_by_step_birrt.py"

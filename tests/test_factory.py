@@ -26,7 +26,7 @@ from foliation.model.resources import bundled_scenes_dir
 from foliation.model.semantics import Gripper, Semantics, robot_semantics
 from foliation.problems import load_problem, resolve_problem
 
-from conftest import make_space
+from conftest import fine_samples, make_space
 
 UR = "package://example-robot-data/robots/ur_description/"
 CS = bundled_scenes_dir() / "construction_set"
@@ -451,12 +451,7 @@ def ur3_spheres_independent_check(problem, doc, max_move=1e-3, tol=1e-3):
         P0, G0 = poses(W[i0])
         rel0 = G0.inverse() * P0[held] * T_sphere_handle if held else None
         for a, b in zip(W[i0:i1], W[i0 + 1:i1 + 1]):
-            dq = space.difference(a, b)
-            move = sum(np.linalg.norm(dq[j.v_slice]) * (reach[j.id] + (1 if j.type == "freeflyer" else 0))
-                       for j in space.joints)
-            n = max(int(np.ceil(move / max_move)), 1)
-            for k in range(n + 1):
-                q = space.interpolate(a, b, k / n)
+            for q in fine_samples(space, reach, a, b, max_move):
                 P, G = poses(q)
                 for s, M in P.items():
                     if s == held:

@@ -14,6 +14,8 @@ from foliation.errors import FoliationError, PlanningError
 from foliation.manipulation.graph import StateMembershipError
 from foliation.problems import load_problem, resolve_problem
 
+from conftest import fine_samples
+
 T_GRASP = pin.XYZQUATToSE3(np.array([0, 0.137, 0, 0.5, 0.5, -0.5, 0.5]))
 
 
@@ -52,12 +54,7 @@ def independent_check(problem, doc, max_move=1e-3, tol=1e-3):
             (gdata.activateCollisionPair if on else gdata.deactivateCollisionPair)(k)
         M0 = ball_pose(model, data, W[i0])
         for a, b in zip(W[i0:i1], W[i0 + 1:i1 + 1]):
-            dq = space.difference(a, b)
-            move = sum(np.linalg.norm(dq[j.v_slice]) * (reach[j.id] + (1 if j.type == "freeflyer" else 0))
-                       for j in space.joints)
-            n = max(int(np.ceil(move / max_move)), 1)
-            for k in range(n + 1):
-                q = space.interpolate(a, b, k / n)
+            for q in fine_samples(space, reach, a, b, max_move):
                 M = ball_pose(model, data, q)
                 if held:
                     rel = data.oMi[wrist].inverse() * M

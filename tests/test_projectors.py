@@ -20,6 +20,8 @@ from foliation.paths.projectors import (
 from foliation.solver import Solver
 from foliation.validation.validators import CertifiedValidator
 
+from conftest import plane_space
+
 PROJECTORS = [ProgressiveProjector, DichotomyProjector, GlobalProjector]
 BALL = "pokeball/root_joint"
 WRIST = "ur5/wrist_3_joint"
@@ -29,12 +31,7 @@ GRASP = pin.XYZQUATToSE3(np.array([0, 0.137, 0, 0.5, 0.5, -0.5, 0.5]))
 @pytest.fixture(scope="module")
 def plane() -> ConfigurationSpace:
     """C = R^2 from two prismatic joints."""
-    m = pin.Model()
-    j = m.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
-    m.addJoint(j, pin.JointModelPY(), pin.SE3.Identity(), "y")
-    m.lowerPositionLimit[:] = -5
-    m.upperPositionLimit[:] = 5
-    return ConfigurationSpace(m)
+    return plane_space()
 
 
 def solver_of(space, value, jacobian, name):

@@ -21,6 +21,8 @@ from foliation.constraints import (
 from foliation.errors import ConfigurationError
 from foliation.solver import LineSearch, ProjectionStatus, PseudoInverse, Solver, SolverOptions
 
+from conftest import plane_space
+
 BALL = "pokeball/root_joint"
 BALL_FRAME = "pokeball/base_link"
 TOOL = "ur5/tool0"
@@ -278,12 +280,7 @@ def test_orientation_constraint(space):
 
 
 def plane_model() -> ConfigurationSpace:
-    m = pin.Model()
-    j = m.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
-    m.addJoint(j, pin.JointModelPY(), pin.SE3.Identity(), "y")
-    m.lowerPositionLimit[:] = -5
-    m.upperPositionLimit[:] = 5
-    return ConfigurationSpace(m)
+    return plane_space()
 
 
 def circle_and_lines(space, y_line, x_line):
