@@ -342,3 +342,17 @@ def test_solve_takes_acceleration_limits_and_velocity_scale(tmp_path, capsys):
         assert main(["solve", "ur5-obstacles", "-o", str(out), "--trajectory", str(tf), "-q", *bad]) == 2
         assert msg in capsys.readouterr().err
         assert not tf.exists()
+
+
+def test_view_and_retime_example_runs(tmp_path):
+    import subprocess
+    from pathlib import Path
+
+    ex = Path(__file__).parent.parent / "examples" / "03_view_and_retime.py"
+    out = subprocess.run([sys.executable, str(ex), "--out", str(tmp_path)], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    traj = read_trajectory(tmp_path / "traj.json")
+    _assert_within_limits(traj)
+    assert read_trajectory(tmp_path / "traj.csv").q.shape == traj.q.shape
+    assert (tmp_path / "traj.png").stat().st_size > 10_000
