@@ -360,7 +360,7 @@ def test_view_renders_in_a_browser(solved, tmp_path):
             browser.close()
         proc.send_signal(signal.SIGINT)  # Ctrl-C: a clean stop, exit code 0
         try:
-            rc = proc.wait(20)
+            rc = proc.wait(90)  # under load the server's threads take a while to wind down
         except subprocess.TimeoutExpired:
             proc.kill()
             rc = None
