@@ -16,7 +16,6 @@ the matching validation (certified <-> Dichotomy, discretized <-> Discretized) a
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import subprocess
 import sys
@@ -25,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import RESULTS, fmt, machine, summarize, write  # noqa: E402
+from common import fmt, hpp_summary_rows, machine, summarize, write  # noqa: E402
 
 BUDGETS = {"grasp-ball": 30.0, "grasp-ball-in-box": 60.0, "grasp-ball-factory": 30.0,
            "grasp-ball-in-box-factory": 60.0, "ur3-spheres": 60.0}
@@ -51,15 +50,7 @@ def run_one(problem: str, validation: str, step: float, seed: int, budget: float
 
 
 def hpp_rows() -> dict:
-    out = {}
-    for f in sorted(glob.glob(str(RESULTS / "hpp-*.json"))):
-        try:
-            data = json.loads(Path(f).read_text())
-        except (OSError, json.JSONDecodeError):
-            continue
-        for row in data.get("summary", []):
-            out[(row["problem"], row["validation"], row.get("step"))] = row
-    return out
+    return {(row["problem"], row["validation"], row.get("step")): row for row in hpp_summary_rows()}
 
 
 def main(argv=None):

@@ -12,8 +12,6 @@ matching planner and validation kind.
 from __future__ import annotations
 
 import argparse
-import glob
-import json
 import sys
 import time
 from pathlib import Path
@@ -21,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import RESULTS, fmt, machine, summarize, write  # noqa: E402
+from common import fmt, hpp_summary_rows, machine, summarize, write  # noqa: E402
 
 from foliation.optimization.shortcut import random_shortcut  # noqa: E402
 from foliation.planners import PlannerOptions, make_planner  # noqa: E402
@@ -50,17 +48,8 @@ def run_one(spec, planner, method, seed, budget):
 
 def hpp_medians() -> dict:
     """HPP's median CPU per (planner, validation) on ur5-obstacles, newest file first."""
-    out = {}
-    for f in sorted(glob.glob(str(RESULTS / "hpp-*.json"))):
-        try:
-            data = json.loads(Path(f).read_text())
-        except (OSError, json.JSONDecodeError):
-            continue
-        for row in data.get("summary", []):
-            if row.get("problem") == "ur5-obstacles":
-                out[(row["planner"], row["validation"])] = (row["median_cpu_s"], row["runs"],
-                                                            row["solved"])
-    return out
+    return {(row["planner"], row["validation"]): (row["median_cpu_s"], row["runs"], row["solved"])
+            for row in hpp_summary_rows() if row.get("problem") == "ur5-obstacles"}
 
 
 def main(argv=None):

@@ -43,6 +43,19 @@ def summarize(runs: list[dict], budget: float) -> dict:
             "length_median": med("length"), "length_optimized_median": med("length_optimized")}
 
 
+def hpp_summary_rows():
+    """The ``summary`` rows of every HPP results file (``hpp/run_hpp.py``), oldest file
+    first, so that a dict built from them keeps the newest figures."""
+    import glob
+
+    for f in sorted(glob.glob(str(RESULTS / "hpp-*.json"))):
+        try:
+            data = json.loads(Path(f).read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        yield from data.get("summary", [])
+
+
 def write(name: str, payload: dict, table: str) -> Path:
     RESULTS.mkdir(parents=True, exist_ok=True)
     out = RESULTS / f"{name}.json"

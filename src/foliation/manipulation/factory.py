@@ -330,25 +330,26 @@ class GraphFactory:
         return {self.handles[h].model for h in grasps if h is not None}
 
     def _state_constraints(self, grasps, skip_object: str | None = None) -> list[Constraint]:
+        """The active grasps and the placements of the objects not held."""
+        return self._per_grasp_and_placement(grasps, skip_object, loop=False)
+
+    def _loop_constraints(self, grasps, skip_object: str | None = None) -> list[Constraint]:
+        """Their complements: what a loop keeps (the leaf)."""
+        return self._per_grasp_and_placement(grasps, skip_object, loop=True)
+
+    def _per_grasp_and_placement(self, grasps, skip_object, loop: bool) -> list[Constraint]:
         out: list[Constraint] = []
         for gi, h in enumerate(grasps):
             if h is not None:
-                out.append(self.grasp(gi, h).grasp)
+                g = self.grasp(gi, h)
+                c = g.complement if loop else g.grasp
+                if c is not None:
+                    out.append(c)
         held = self._held_objects(grasps)
         for o in self.objects:
             if o not in held and o != skip_object:
-                out.extend(self.placement(o).placement)
-        return out
-
-    def _loop_constraints(self, grasps, skip_object: str | None = None) -> list[Constraint]:
-        out: list[Constraint] = []
-        for gi, h in enumerate(grasps):
-            if h is not None and self.grasp(gi, h).complement is not None:
-                out.append(self.grasp(gi, h).complement)
-        held = self._held_objects(grasps)
-        for o in self.objects:
-            if o not in held and o != skip_object:
-                out.extend(self.placement(o).complement)
+                pl = self.placement(o)
+                out.extend(pl.complement if loop else pl.placement)
         return out
 
     def enumerate_states(self) -> list[tuple[int | None, ...]]:

@@ -37,15 +37,24 @@ MODEL_KINDS = ("robot", "object", "environment")
 """``environment`` models are obstacles: always anchored."""
 
 
-def _as_se3(placement) -> pin.SE3:
-    if isinstance(placement, pin.SE3):
-        return pin.SE3(placement)
-    p = np.asarray(placement, dtype=float).reshape(-1)
+def as_se3(value, what: str = "placement") -> pin.SE3:
+    """A copy of a ``pinocchio.SE3``, or the pose ``[x, y, z, qx, qy, qz, qw]`` (unit
+    quaternion, to 1e-6; normalized exactly) as one.
+
+    Raises:
+        ModelError: not 7 finite numbers, or a quaternion that is not unit; the message
+            calls the value ``what``.
+    """
+    if isinstance(value, pin.SE3):
+        return pin.SE3(value)
+    p = np.asarray(value, dtype=float).reshape(-1)
     if p.shape != (7,) or not np.all(np.isfinite(p)):
-        raise ModelError(f"a placement is [x, y, z, qx, qy, qz, qw] (7 finite numbers), got {list(p)}")
+        raise ModelError(f"a {what} is a pinocchio.SE3 or [x, y, z, qx, qy, qz, qw] (7 finite numbers), "
+                         f"got {list(p)}")
     n = np.linalg.norm(p[3:])
     if abs(n - 1.0) > 1e-6:
-        raise ModelError(f"the quaternion of placement {list(p)} is not normalized (norm {n:.6g})")
+        raise ModelError(f"the quaternion of {what} {list(p)} is not normalized (norm {n:.6g})")
+    p[3:] /= n
     return pin.XYZQUATToSE3(p)
 
 
@@ -86,7 +95,7 @@ class ModelSpec:
                 f"model {self.name!r}: kind must be one of {', '.join(MODEL_KINDS)}, got {self.kind!r}")
         if self.kind == "environment" and self.root_joint != "anchor":
             raise ModelError(f"model {self.name!r}: an environment model is fixed (root_joint anchor)")
-        M = _as_se3(self.placement)
+        M = as_se3(self.placement)
         object.__setattr__(self, "placement", tuple(float(x) for x in pin.SE3ToXYZQUAT(M)))
 
     @property

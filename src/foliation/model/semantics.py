@@ -51,6 +51,7 @@ import numpy as np
 import pinocchio as pin
 
 from foliation.errors import ModelError, UnknownNameError
+from foliation.model.composite import as_se3
 from foliation.model.srdf import parse_srdf
 
 __all__ = ["Gripper", "Handle", "ContactSurface", "Semantics", "read_semantics",
@@ -61,16 +62,19 @@ FULL_MASK = (True,) * 6
 
 
 def _pose(p) -> pin.SE3:
-    if isinstance(p, pin.SE3):
-        return pin.SE3(p)
-    a = np.asarray(p, dtype=float).reshape(-1)
-    if a.shape != (7,) or not np.all(np.isfinite(a)):
-        raise ModelError(f"a pose is a pinocchio.SE3 or [x, y, z, qx, qy, qz, qw], got {list(a)}")
-    n = np.linalg.norm(a[3:])
-    if abs(n - 1.0) > 1e-6:
-        raise ModelError(f"the quaternion of pose {list(a)} is not normalized (norm {n:.6g})")
-    a[3:] /= n
-    return pin.XYZQUATToSE3(a)
+    return as_se3(p, "pose")
+
+
+def _check_frame_fields(obj, kind: str) -> None:
+    """Check and normalize the fields grippers and handles share (in ``__post_init__``)."""
+    _check_name(obj.name, kind)
+    _check_name(obj.link, "link")
+    object.__setattr__(obj, "position", _pose(obj.position))
+    if not (np.isfinite(obj.clearance) and obj.clearance >= 0):
+        raise ModelError(f"{kind} {obj.name!r}: clearance must be >= 0, got {obj.clearance}")
+    object.__setattr__(obj, "clearance", float(obj.clearance))
+    if not obj.model:
+        object.__setattr__(obj, "model", obj.name.split("/")[0] if "/" in obj.name else "")
 
 
 def _mask(m, what: str) -> tuple[bool, ...]:
@@ -106,14 +110,7 @@ class Gripper:
     model: str = ""
 
     def __post_init__(self):
-        _check_name(self.name, "gripper")
-        _check_name(self.link, "link")
-        object.__setattr__(self, "position", _pose(self.position))
-        if not (np.isfinite(self.clearance) and self.clearance >= 0):
-            raise ModelError(f"gripper {self.name!r}: clearance must be >= 0, got {self.clearance}")
-        object.__setattr__(self, "clearance", float(self.clearance))
-        if not self.model:
-            object.__setattr__(self, "model", self.name.split("/")[0] if "/" in self.name else "")
+        _check_frame_fields(self, "gripper")
 
 
 @dataclass(frozen=True)
@@ -143,12 +140,7 @@ class Handle:
     model: str = ""
 
     def __post_init__(self):
-        _check_name(self.name, "handle")
-        _check_name(self.link, "link")
-        object.__setattr__(self, "position", _pose(self.position))
-        if not (np.isfinite(self.clearance) and self.clearance >= 0):
-            raise ModelError(f"handle {self.name!r}: clearance must be >= 0, got {self.clearance}")
-        object.__setattr__(self, "clearance", float(self.clearance))
+        _check_frame_fields(self, "handle")
         m = _mask(self.mask, f"mask of handle {self.name!r}")
         if not any(m):
             raise ModelError(f"handle {self.name!r}: the mask selects no row")
@@ -161,8 +153,6 @@ class Handle:
             raise ModelError(f"handle {self.name!r}: approaching_direction is a non-zero 3-vector, "
                              f"got {list(d)}")
         object.__setattr__(self, "approaching_direction", tuple(float(x) for x in d / np.linalg.norm(d)))
-        if not self.model:
-            object.__setattr__(self, "model", self.name.split("/")[0] if "/" in self.name else "")
 
     @property
     def full_mask(self) -> bool:

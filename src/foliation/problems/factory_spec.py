@@ -141,8 +141,8 @@ def _semantics(base, doc: Mapping, where: Where):
     def model_of(name):
         return name.split("/")[0] if "/" in name else ""
 
-    for i, d in enumerate(doc.get("grippers") or []):
-        w = where / "grippers" / i
+    def frame_fields(d, w) -> dict:
+        """``link``, ``position``, ``clearance`` of a gripper or handle entry."""
         kw = {}
         if "link" in d:
             kw["link"] = expect(d["link"], str, w / "link", "a link name")
@@ -150,27 +150,29 @@ def _semantics(base, doc: Mapping, where: Where):
             kw["position"] = _pose(d["position"], w / "position")
         if "clearance" in d:
             kw["clearance"] = float(expect(d["clearance"], (int, float), w / "clearance", "a distance"))
-        old = grippers.get(d["name"])
+        return kw
+
+    def override_or_add(table, cls, what, d, w, kw) -> None:
+        """Change the fields of an SRDF entry of that name, or declare a new one."""
+        old = table.get(d["name"])
         try:
             if old is not None:
-                grippers[d["name"]] = replace(old, **kw)
+                table[d["name"]] = replace(old, **kw)
             else:
                 if "link" not in kw:
-                    raise w.error(f"gripper {d['name']!r} is not in an SRDF: it needs `link`")
-                grippers[d["name"]] = Gripper(d["name"], model=model_of(d["name"]), **kw)
+                    raise w.error(f"{what} {d['name']!r} is not in an SRDF: it needs `link`")
+                table[d["name"]] = cls(d["name"], model=model_of(d["name"]), **kw)
         except FoliationError as exc:
             if str(exc).startswith(w.file):
                 raise
             raise w.error(str(exc)) from None
+
+    for i, d in enumerate(doc.get("grippers") or []):
+        w = where / "grippers" / i
+        override_or_add(grippers, Gripper, "gripper", d, w, frame_fields(d, w))
     for i, d in enumerate(doc.get("handles") or []):
         w = where / "handles" / i
-        kw = {}
-        if "link" in d:
-            kw["link"] = expect(d["link"], str, w / "link", "a link name")
-        if "position" in d:
-            kw["position"] = _pose(d["position"], w / "position")
-        if "clearance" in d:
-            kw["clearance"] = float(expect(d["clearance"], (int, float), w / "clearance", "a distance"))
+        kw = frame_fields(d, w)
         if "mask" in d:
             kw["mask"] = _mask(d["mask"], w / "mask")
             kw.setdefault("mask_complement", None)
@@ -181,18 +183,7 @@ def _semantics(base, doc: Mapping, where: Where):
             if not isinstance(v, list) or len(v) != 3:
                 raise (w / "approaching_direction").error(f"expected 3 numbers, got {v!r}")
             kw["approaching_direction"] = tuple(float(x) for x in v)
-        old = handles.get(d["name"])
-        try:
-            if old is not None:
-                handles[d["name"]] = replace(old, **kw)
-            else:
-                if "link" not in kw:
-                    raise w.error(f"handle {d['name']!r} is not in an SRDF: it needs `link`")
-                handles[d["name"]] = Handle(d["name"], model=model_of(d["name"]), **kw)
-        except FoliationError as exc:
-            if str(exc).startswith(w.file):
-                raise
-            raise w.error(str(exc)) from None
+        override_or_add(handles, Handle, "handle", d, w, kw)
     for i, d in enumerate(doc.get("contacts") or []):
         w = where / "contacts" / i
         check_keys(d, w, _CONTACT_KEYS, required=("name", "link", "points", "polygons"))
