@@ -129,3 +129,28 @@ def test_unwritable_output_exits_2(tmp_path, capsys):
     assert main(["graph", "grasp-ball", "-o", str(blocker / "g.svg")]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "error" in err
+
+
+def test_written_files_are_complete_and_get_the_usual_mode(tmp_path, monkeypatch):
+    import os
+    import stat
+
+    from foliation.fileio import write_text_atomic
+
+    old = os.umask(0o022)
+    try:
+        target = tmp_path / "sub" / "f.json"
+        write_text_atomic(target, "{}\n")
+        assert target.read_text() == "{}\n"
+        assert stat.S_IMODE(target.stat().st_mode) == 0o644
+        assert [p.name for p in target.parent.iterdir()] == ["f.json"]  # no temporary left
+
+        def fail(*_):
+            raise OSError("disk full")
+        monkeypatch.setattr(os, "fsync", fail)
+        with pytest.raises(OSError, match="disk full"):
+            write_text_atomic(target, "new")
+        assert target.read_text() == "{}\n"  # the old file stays whole
+        assert [p.name for p in target.parent.iterdir()] == ["f.json"]
+    finally:
+        os.umask(old)

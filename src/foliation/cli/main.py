@@ -259,7 +259,10 @@ def _cmd_solve(args) -> int:
                                for _ in (sp.paths if isinstance(sp, _PV) else [sp])]
             traj = retime(path, problem.space, retiming, transitions,
                           problem=spec.name)
-            write_trajectory(traj, args.trajectory)
+            try:
+                write_trajectory(traj, args.trajectory)
+            except OSError as exc:
+                raise FoliationError(f"cannot write the trajectory file {args.trajectory!r}: {exc}") from None
             log.info("trajectory: %.3f s (%s, %d samples, %.3f s CPU) written to %s", traj.duration,
                      traj.method, len(traj.t), traj.stats["cpu_time_s"], args.trajectory)
     # -- end timed trajectory --
