@@ -309,6 +309,19 @@ def scene_statistics(png: bytes, box=(320, 150, 930, 790)) -> dict:
     return {"colours": colours, "red": red}
 
 
+def _stop(proc) -> tuple[int | None, str]:
+    """Ctrl-C the viewer and wait for it, reading its output meanwhile (a full pipe would
+    block it); ``(exit code or None, stderr)``."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+        return proc.returncode, err
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate()
+        return None, err
+
+
 def _start_view(pathfile: Path, port: int, problem: str = "ur5-obstacles"):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "foliation", "view", problem,
@@ -358,13 +371,8 @@ def test_view_renders_in_a_browser(solved, tmp_path):
     finally:
         if browser is not None:
             browser.close()
-        proc.send_signal(signal.SIGINT)  # Ctrl-C: a clean stop, exit code 0
-        try:
-            rc = proc.wait(90)  # under load the server's threads take a while to wind down
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            rc = None
-    assert rc == 0
+        rc, err = _stop(proc)
+    assert rc == 0, f"the viewer did not stop cleanly on Ctrl-C (exit {rc}): {err[-2000:]}"
 
 
 @pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
@@ -389,8 +397,4 @@ def test_view_shows_the_constraint_graph_in_a_browser(grasp_ball):
     finally:
         if browser is not None:
             browser.close()
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop(proc)
