@@ -398,3 +398,17 @@ def test_view_shows_the_constraint_graph_in_a_browser(grasp_ball):
         if browser is not None:
             browser.close()
         _stop(proc)
+
+
+def test_view_stops_on_sigint_even_when_started_ignoring_it():
+    """A background job of a non-interactive shell starts with SIGINT ignored; the viewer
+    still stops cleanly on it."""
+    pytest.importorskip("viser", reason="the viewer needs the viewer extra (viser)")
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "foliation", "view", "ur5-obstacles", "--port",
+                             str(_free_port())], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert "viewer of ur5-obstacles at http://127.0.0.1:" in proc.stdout.readline()
+    rc, err = _stop(proc)
+    assert rc == 0, err[-2000:]

@@ -73,6 +73,9 @@ def run(args) -> int:
         raise KeyboardInterrupt
     try:
         signal.signal(signal.SIGTERM, stop)  # `kill` stops the viewer as Ctrl-C does
+        # Ctrl-C / SIGINT too, even when started from a shell that made background jobs
+        # ignore it (Python then installs no handler of its own)
+        signal.signal(signal.SIGINT, stop)
     except ValueError:  # not in the main thread (main() called from a thread)
         pass
     spec = load_problem(resolve_problem(args.problem))
