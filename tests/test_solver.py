@@ -295,9 +295,9 @@ class CountingSolver(Solver):
 
     evaluations = 0
 
-    def _evaluate(self, q, rhs, jacobian):
+    def _evaluate(self, q, rhs, jacobian, frozen=None):
         self.evaluations += 1
-        return super()._evaluate(q, rhs, jacobian)
+        return super()._evaluate(q, rhs, jacobian, frozen)
 
 
 @pytest.mark.parametrize("pseudo_inverse", list(PseudoInverse))

@@ -28,6 +28,7 @@ from foliation.constraints.functions import (
     _se3,
     _to_space_tangent,
     frame_id,
+    support_mask,
 )
 from foliation.constraints.implicit import DEFAULT_TOLERANCE, ImplicitConstraint
 
@@ -94,6 +95,9 @@ class ExplicitPose:
             self._blocks = _free_joints_in_support(space, [self._fid])
         self.input_mask = inputs
         """Tangent coordinates the output depends on, bool ``(nv,)``."""
+        self.variables = support_mask(space, [self._fid]) if self._fid is not None else np.zeros(space.nq, dtype=bool)
+        self.variables[ji.q_slice] = True
+        """Configuration coordinates of the output and of the inputs, bool ``(nq,)``."""
         self._data: pin.Data | None = None
 
     # -- right-hand side ------------------------------------------------------------------

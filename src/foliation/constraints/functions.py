@@ -105,6 +105,22 @@ def _free_joints_in_support(space: ConfigurationSpace, frame_ids: Sequence[int])
     return out
 
 
+def support_mask(space: ConfigurationSpace, frame_ids: Sequence[int]) -> np.ndarray:
+    """Configuration coordinates of the joints carrying one of the frames, bool ``(nq,)``."""
+    model = space.model
+    joints = set()
+    for f in frame_ids:
+        j = int(model.frames[f].parentJoint)
+        while j > 0:
+            joints.add(j)
+            j = int(model.parents[j])
+    out = np.zeros(space.nq, dtype=bool)
+    for ji in space.joints:
+        if ji.id in joints:
+            out[ji.q_slice] = True
+    return out
+
+
 def _to_space_tangent(jac: np.ndarray, q: np.ndarray, blocks) -> None:
     """In place: pinocchio model-tangent columns -> this space's tangent (see module doc)."""
     for s, o, kind in blocks:
@@ -154,6 +170,10 @@ class DifferentiableFunction(abc.ABC):
         self.m = int(m)
         self.name = str(name)
         self.periodic = np.zeros(self.m, dtype=bool)
+        self.variables = np.ones(space.nq, dtype=bool)
+        """Configuration coordinates the value may depend on, bool ``(nq,)`` (all of them
+        unless the subclass knows better): a path along which these stay fixed keeps the
+        value of its start."""
         self._data: pin.Data | None = None
 
     # -- public API ---------------------------------------------------------------------
@@ -307,7 +327,9 @@ class RelativeTransformation(DifferentiableFunction):
         super().__init__(space, int(mask.sum()), name)
         if self._rot_mode == "twist":
             self.periodic[-1] = True
-        self._blocks = _free_joints_in_support(space, [f for f in (self._f1, self._f2) if f is not None])
+        frames = [f for f in (self._f1, self._f2) if f is not None]
+        self._blocks = _free_joints_in_support(space, frames)
+        self.variables = support_mask(space, frames)
         if type(self)._value_jacobian is RelativeTransformation._value_jacobian:
             # (a subclass with its own Jacobian keeps the per-function conversion)
             self._tangent_blocks = self._blocks
@@ -560,6 +582,8 @@ class LockedJoint(DifferentiableFunction):
         self.joint = ji
         self._group = _joint_group(ji.type)
         super().__init__(space, ji.nv, name or f"locked {ji.name}")
+        self.variables = np.zeros(space.nq, dtype=bool)
+        self.variables[ji.q_slice] = True
         self._qs = ji.q_slice
         self._vs = ji.v_slice
         self._exact = ji.type in ("freeflyer", "spherical", "planar")

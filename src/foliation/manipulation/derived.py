@@ -234,6 +234,7 @@ class PolygonInclusion(DifferentiableFunction):
         self.offsets = np.einsum("ij,ij->i", N, P) - float(margin)
         self.polygon = P.copy()
         super().__init__(space, len(P), name or f"{self._xy.name} in polygon")
+        self.variables = self._xy.variables.copy()
         self._p = np.empty(2)
         self._J = np.zeros((2, space.nv))
 

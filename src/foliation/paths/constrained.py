@@ -35,6 +35,8 @@ class ConstrainedPath(Path):
             ``t`` increasing from 0 to ``inner.length``; default: computed on demand every
             ``knot_step`` (projected, not checked for continuity).
         knot_step: parameter step of knots computed on demand.
+        exact: the inner path satisfies the constraints everywhere (it leaves the
+            coordinates they depend on unchanged): evaluating returns ``inner(t)``.
 
     Evaluating projects ``inner(t)``; if that projection fails (it should not on a path
     built by a projector), the configuration is interpolated between knots and a debug
@@ -42,8 +44,10 @@ class ConstrainedPath(Path):
     """
 
     def __init__(self, inner: Path, solver: Solver, rhs=None,
-                 knots: tuple[np.ndarray, np.ndarray] | None = None, knot_step: float = 0.05):
+                 knots: tuple[np.ndarray, np.ndarray] | None = None, knot_step: float = 0.05,
+                 exact: bool = False):
         self.space = inner.space
+        self.exact = bool(exact)
         self.inner = inner
         self.solver = solver
         if rhs is None:
@@ -75,6 +79,8 @@ class ConstrainedPath(Path):
         return self.solver._solve(np.array(q, dtype=float), self._rhs)
 
     def _eval(self, t: float) -> np.ndarray:
+        if self.exact:
+            return self.inner(t)
         if self._knots is not None:
             tk, qk = self._knots
             if t == tk[0]:
@@ -121,8 +127,9 @@ class ConstrainedPath(Path):
             else:
                 ts = ts - lo
             knots = (ts, qs)
-        return ConstrainedPath(inner, self.solver, self._rhs, knots, self.knot_step)
+        return ConstrainedPath(inner, self.solver, self._rhs, knots, self.knot_step, self.exact)
 
     def __repr__(self) -> str:
         n = "lazy" if self._knots is None else len(self._knots[0])
-        return f"ConstrainedPath(length={self.length:.4g}, knots={n}, inner={self.inner!r})"
+        exact = ", exact" if self.exact else ""
+        return f"ConstrainedPath(length={self.length:.4g}, knots={n}{exact}, inner={self.inner!r})"

@@ -21,7 +21,10 @@ points.
 
 All projectors take the right-hand side of the leaf through the path's start (or an
 explicit one), refuse a start that does not satisfy the constraints, and project a
-:class:`~foliation.paths.PathVector` piece by piece.
+:class:`~foliation.paths.PathVector` piece by piece. A straight piece that leaves every
+coordinate the constraints depend on unchanged (:attr:`Solver.variables
+<foliation.solver.Solver.variables>`: the arm moves, the resting ball does not) satisfies
+them everywhere; it is kept as it is, without projections.
 """
 
 from __future__ import annotations
@@ -35,6 +38,10 @@ import numpy as np
 from foliation.paths.constrained import ConstrainedPath
 from foliation.paths.path import Path, PathVector, StraightPath
 from foliation.solver.newton import Solver, _Rhs
+
+UNMOVED_TOLERANCE = 1e-9
+"""Largest change of a constrained coordinate along a straight piece that path projectors
+treat as none (the piece is then kept as it is, see :meth:`PathProjector.project`)."""
 
 __all__ = ["PathProjectionStatus", "PathProjectionResult", "PathProjector", "ProgressiveProjector",
            "DichotomyProjector", "GlobalProjector"]
@@ -120,6 +127,12 @@ class PathProjector(abc.ABC):
         status = PathProjectionStatus.COMPLETE
         start = q0
         for piece in pieces:
+            proj = self._unmoved(piece, start, r)
+            if proj is not None:  # the constrained coordinates stay where they satisfy the constraints
+                out.append(proj)
+                done += piece.length
+                start = proj.end
+                continue
             st, proj, frac, n = self._project_piece(piece, start, r)
             count += n
             out.append(proj)
@@ -142,6 +155,27 @@ class PathProjector(abc.ABC):
 
     def _solve(self, q: np.ndarray, rhs: _Rhs):
         return self.solver._solve(np.array(q, dtype=float), rhs)
+
+    def _unmoved(self, piece: Path, q0: np.ndarray, rhs: _Rhs) -> ConstrainedPath | None:
+        """The piece itself, as an exact constrained path, if it is straight from ``q0`` and
+        leaves every coordinate the constraints depend on where ``q0`` has it (within
+        ``UNMOVED_TOLERANCE``, snapped to ``q0``'s values): then every point satisfies the
+        constraints as ``q0`` does (a resting object's pose while the robot moves).
+        None otherwise."""
+        if type(piece) is not StraightPath:
+            return None
+        v = self.solver.variables
+        q1 = piece.q1
+        if not np.array_equal(piece.q0, q0):
+            return None
+        if v.any():
+            if np.abs(q1[v] - q0[v]).max() > UNMOVED_TOLERANCE:
+                return None
+            q1 = q1.copy()
+            q1[v] = q0[v]
+        inner = StraightPath(self.space, q0, q1)
+        return ConstrainedPath(inner, self.solver, rhs, (np.array([0.0, inner.length]), np.array([q0, q1])),
+                               self.step, exact=True)
 
     def _path(self, inner: Path, rhs: _Rhs, t: list[float], q: list[np.ndarray]) -> ConstrainedPath:
         return ConstrainedPath(inner, self.solver, rhs, (np.array(t), np.array(q)), self.step)

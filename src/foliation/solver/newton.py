@@ -319,19 +319,50 @@ class Solver:
         self._views = [(f, self._V[sl], self._J[sl]) for f, sl in items]
         # functions with a model-tangent Jacobian hook: one tangent conversion of the
         # stacked Jacobian (over the union of their free joints) instead of one each
-        self._stacked_tangent = bool(items) and all(f._tangent_blocks is not None for f, _ in items)
+        # constraints on objects whose pose a constant explicit constraint sets (an
+        # inequality keeping a placed object inside its support polygon): the iterations
+        # cannot change them, their residual is computed once per right-hand side and
+        # their Jacobian rows are zero
+        world_out = np.zeros(space.nq, dtype=bool)
+        for e in explicit:
+            if e._fid is None:
+                world_out[e.q_slice] = True
+        frozen = [(f, sl) for f, sl in items if not (f.variables & ~world_out).any()] if world_out.any() else []
+        live = [(f, sl) for f, sl in items if all(f is not g for g, _ in frozen)]
+        self._frozen = [(f, self._V[sl]) for f, sl in frozen]
+        self._frozen_rows = (np.concatenate([np.arange(sl.start, sl.stop) for _, sl in frozen])
+                             if frozen else np.zeros(0, dtype=int))
+        self._frozen_kin = any(f.needs_kinematics for f, _ in frozen)
+        self._frozen_cache: tuple | None = None
+        live_rows = np.ones(self.m, dtype=bool)
+        live_rows[self._frozen_rows] = False
+        self._live_ineq = bool((self._sup | self._inf)[live_rows].any())
+        # the frozen functions depend on fixed explicit outputs only: the tangent blocks
+        # of the live ones are those of all
+        self._stacked_tangent = bool(live) and all(f._tangent_blocks is not None for f, _ in live)
+        stacked_all = bool(items) and all(f._tangent_blocks is not None for f, _ in items)
         blocks = {}
         # columns of a constant explicit output (an object at a fixed pose) are zeroed by
         # the substitution: no need to convert them
         fixed = {e.q_slice.start for e in explicit if e._fid is None}
         if self._stacked_tangent:
-            for f, _ in items:
+            for f, _ in live:
                 for b in f._tangent_blocks:
                     if b[1] not in fixed:
                         blocks.setdefault(b[1], b)
         self._tangent_blocks = [blocks[k] for k in sorted(blocks)]
-        self._units = self._evaluation_units(items) if self._stacked_tangent else None
+        self._units = self._evaluation_units(items) if stacked_all and self._stacked_tangent else None
+        self._live_units = (self._units if not frozen else
+                            self._evaluation_units(live) if self._stacked_tangent else None)
+        self._live_views = [(f, self._V[sl], self._J[sl]) for f, sl in live]
         self._periodic_rows = [int(i) for i in np.nonzero(self._periodic)[0]]
+        self.variables = np.zeros(space.nq, dtype=bool)
+        """Configuration coordinates the constraints may depend on, bool ``(nq,)``: a path
+        along which they stay fixed satisfies the constraints wherever its start does."""
+        for f, _ in items:
+            self.variables |= f.variables
+        for e in explicit:
+            self.variables |= e.variables
         self._out_mask = np.zeros(space.nv, dtype=bool)
         for e in explicit:
             self._out_mask[e.v_slice] = True
@@ -472,17 +503,50 @@ class Solver:
                 pin.updateFramePlacement(model, data, e._fid)
             q[e.q_slice] = e._output(data, T)
 
-    def _evaluate(self, q: np.ndarray, rhs: _Rhs, jacobian: bool) -> np.ndarray:
+    def _frozen_values(self, q: np.ndarray, rhs: _Rhs) -> np.ndarray:
+        """Residual of the frozen rows (see ``__init__``) with the explicit outputs of
+        ``rhs``, computed once per right-hand side."""
+        c = self._frozen_cache
+        if c is not None and c[0] is rhs:
+            return c[1]
+        q = q.copy()
+        self._apply_explicit(q, rhs)
+        if self._frozen_kin:
+            pin.framesForwardKinematics(self.model, self._data, q)
+        for f, v in self._frozen:
+            f._value(q, self._data, v)
+        rows = self._frozen_rows
+        vals = self._V[rows] - rhs.implicit[rows]
+        for k, i in enumerate(rows.tolist()):
+            x = float(vals[k])
+            if self._periodic[i] and not -pi <= x < pi:
+                x = (x + pi) % (2 * pi) - pi
+            if (self._sup[i] and x > 0) or (self._inf[i] and x < 0):
+                x = 0.0
+            vals[k] = x
+        self._frozen_cache = (rhs, vals)
+        return vals
+
+    def _evaluate(self, q: np.ndarray, rhs: _Rhs, jacobian: bool, frozen: np.ndarray | None = None
+                  ) -> np.ndarray:
         """Residual vector at ``q`` (outputs of explicit constraints already applied);
-        with ``jacobian``, ``self._J`` holds the reduced Jacobian. Returns ``self._V``."""
+        with ``jacobian``, ``self._J`` holds the reduced Jacobian. Returns ``self._V``.
+        ``frozen``: the residual of the frozen rows for ``rhs`` (:meth:`_frozen_values`),
+        which are then not recomputed."""
         model, data = self.model, self._data
         V, J = self._V, self._J
+        if frozen is not None:
+            units, views = self._live_units, self._live_views
+            if jacobian:
+                J[self._frozen_rows] = 0.0
+        else:
+            units, views = self._units, self._views
         if jacobian:
             if self._kin or self.explicit:
                 pin.computeJointJacobians(model, data, q)
                 pin.updateFramePlacements(model, data)
-            if self._units is not None:
-                for f, v, jv, group in self._units:
+            if units is not None:
+                for f, v, jv, group in units:
                     if group is None:
                         f._value_jacobian_model(q, data, v, jv)
                     else:
@@ -493,13 +557,13 @@ class Solver:
                 if self._tangent_blocks:
                     _to_space_tangent(J, q, self._tangent_blocks)
             else:
-                for f, v, jv in self._views:
+                for f, v, jv in views:
                     f._value_jacobian(q, data, v, jv)
         else:
             if self._kin:
                 pin.framesForwardKinematics(model, data, q)
-            if self._units is not None:
-                for f, v, _, group in self._units:
+            if units is not None:
+                for f, v, _, group in units:
                     if group is None:
                         f._value(q, data, v)
                     else:
@@ -507,7 +571,7 @@ class Solver:
                         for g, gv, _ in group[0]:
                             g._rows(M, gv, None)
             else:
-                for f, v, _ in self._views:
+                for f, v, _ in views:
                     f._value(q, data, v)
         if not rhs.zero:
             V -= rhs.implicit
@@ -515,11 +579,13 @@ class Solver:
             x = float(V[i])
             if not -pi <= x < pi:
                 V[i] = (x + pi) % (2 * pi) - pi
-        if self._any_ineq:
+        if self._live_ineq if frozen is not None else self._any_ineq:
             inactive = (self._sup & (V > 0)) | (self._inf & (V < 0))
             V[inactive] = 0.0
             if jacobian:
                 J[inactive] = 0.0
+        if frozen is not None:
+            V[self._frozen_rows] = frozen
         if jacobian and self.explicit and self.m:
             for e, T in zip(reversed(self.explicit), reversed(rhs.explicit)):
                 Jg = e._jacobian(q, data, T)
@@ -685,11 +751,12 @@ class Solver:
         slow = 0
         evaluated = False  # the Armijo trial point was evaluated with its Jacobian
         it = 0
+        fz = self._frozen_values(q, rhs) if self._frozen else None
         while True:
             if not evaluated:
                 if explicit:
                     self._apply_explicit(q, rhs)
-                e = self._evaluate(q, rhs, True)
+                e = self._evaluate(q, rhs, True, fz)
             evaluated = False
             # ||e||_2 bounds ||e||_inf: one dot product decides most of the time
             sq = float(e @ e) if has_rows else 0.0
@@ -749,13 +816,13 @@ class Solver:
                     # iteration when accepted, the common case near a solution);
                     # backtracked steps with values only
                     full = a == 1.0
-                    et = self._evaluate(qt, rhs, full)
+                    et = self._evaluate(qt, rhs, full, fz)
                     if float(et @ et) <= (1.0 - 2.0 * opts.armijo_c * a) * sq:
                         break
                     a *= 0.5
                     if a < opts.armijo_min_alpha:
                         # q has its explicit outputs applied: the residual is the rows'
-                        e = self._evaluate(q, rhs, False)
+                        e = self._evaluate(q, rhs, False, fz)
                         return ProjectionResult(ProjectionStatus.INFEASIBLE, q,
                                                 float(np.abs(e).max()) if has_rows else 0.0, it - 1)
                 q, sat, e, evaluated = qt, sat_t, et, full

@@ -83,7 +83,8 @@ class PathValidator(abc.ABC):
         pieces = path.paths if isinstance(path, PathVector) else [path]
         offset = 0.0
         for piece in pieces:
-            ok_until, failure = self._validate_piece(piece)
+            # an exact constrained path is its inner path
+            ok_until, failure = self._validate_piece(piece.inner if getattr(piece, "exact", False) else piece)
             if failure is not None:
                 t = offset + ok_until
                 failure = ValidationFailure(failure.reason, offset + failure.t, failure.q,
