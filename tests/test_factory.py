@@ -21,10 +21,12 @@ from foliation.manipulation.derived import (
     locked_placement,
 )
 from foliation.manipulation.factory import FactoryError, GraphFactory, Rule
+from foliation.manipulation.graph import _rhs
 from foliation.model import CompositeRobot, ModelSpec
 from foliation.model.resources import bundled_scenes_dir
 from foliation.model.semantics import Gripper, Semantics, robot_semantics
 from foliation.problems import load_problem, resolve_problem
+from foliation.solver import Solver
 
 from conftest import fine_samples, make_space
 
@@ -522,9 +524,80 @@ def test_factory_loops_weigh_zero_by_default(ur3_spheres):
                      loop_weight=-1)
 
 
-def test_leaf_sampling_is_checked(ur3_spheres):
+def test_planner_probabilities_are_checked(ur3_spheres):
     from foliation.errors import PlanningError
     from foliation.manipulation import ManipulationRRT
 
     with pytest.raises(PlanningError, match="leaf_sampling"):
         ManipulationRRT(ur3_spheres, leaf_sampling=1.5)
+    with pytest.raises(PlanningError, match="local_targets must be in"):
+        ManipulationRRT(ur3_spheres, local_targets=-0.1)
+
+
+@pytest.mark.parametrize("local", [0.0, 1.0])
+def test_local_targets_start_newton_from_the_near_node(ur3_spheres, local, monkeypatch):
+    """With ``local_targets`` 1 every chain (they all change state here) generates its
+    targets by Newton from the near node; with 0, from the random configuration."""
+    from foliation.manipulation import ManipulationRRT
+    from foliation.planners import PlannerOptions
+
+    g = ur3_spheres.graph
+    calls = []
+    original = type(g).chain_targets
+
+    def spy(self, chain, q0, q_guess, q_leaf=None):
+        calls.append(np.array_equal(q0, q_guess))
+        return original(self, chain, q0, q_guess, q_leaf)
+
+    monkeypatch.setattr(type(g), "chain_targets", spy)
+    ManipulationRRT(ur3_spheres, PlannerOptions(max_iterations=15, time_limit=60),
+                    local_targets=local).solve(np.random.default_rng(3))
+    assert len(calls) >= 10
+    assert all(calls) if local == 1.0 else not any(calls)
+
+
+def test_support_polygon_rows_are_frozen_in_target_solvers(pokeball, rng):
+    """On a leaf the resting ball's pose is set by an explicit constraint, so the rows
+    keeping it inside the ground polygon cannot change during the iterations: the
+    target solver evaluates them once per right-hand side, with the results of a full
+    evaluation at every iteration, and a leaf outside the polygon gives no target."""
+    robot, _, sem = pokeball
+    space = make_space(robot)
+    space.set_bounds("pokeball/root_joint", [-1, 1, -1, 1, -0.1, 1])  # beyond the ground's edges
+    g = GraphFactory(robot, space, sem).build()
+    name = "ur5/gripper > pokeball/handle | f_01"
+    solver = g.target_solver(name)
+    assert [f.name for f, _ in solver._frozen] == ["pokeball/bottom on ground/surface/inside"]
+    full = Solver(space, solver.constraints, explicit=solver.explicit, options=solver.options)
+    full._frozen = []  # the same solver evaluating every row at every iteration
+    full._live_units, full._live_views, full._live_ineq = full._units, full._views, full._any_ineq
+    q0 = space.neutral()
+    q0[:6] = [0, -1.57, 1.57, 0, 0, 0]
+    guesses = [space.random(rng) for _ in range(40)]
+
+    def targets(x):
+        q = q0.copy()
+        q[6:9] = [x, 0.0, 0.025]
+        return [g.generate_target(name, q, r) for r in guesses], q
+
+    inside, q_in = targets(0.45)
+    assert sum(r.success for r in inside) >= 3
+    rhs = _rhs(solver, q_in)
+    for r, guess in zip(inside, guesses):
+        ref = full.solve(guess, rhs)
+        assert ref.status is r.status and ref.iterations == r.iterations
+        np.testing.assert_allclose(ref.q, r.q, atol=1e-12)
+    # the same with a 1 m x 1 m support polygon: a ball 5 cm beyond its edge has no target
+    square = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
+    small = ImplicitConstraint(PolygonInclusion(space, None, "pokeball/base_link", None, None, square),
+                               ComparisonType.INFERIOR)
+    cons = [c for c in solver.constraints if not isinstance(c.function, PolygonInclusion)] + [small]
+    s2 = Solver(space, cons, explicit=solver.explicit, options=solver.options)
+    assert [f for f, _ in s2._frozen] == [small.function]
+    for x, ok in ((0.45, True), (0.55, False)):
+        q = q0.copy()
+        q[6:9] = [x, 0.0, 0.025]
+        res = [s2.solve(r, _rhs(s2, q)) for r in guesses]
+        assert any(r.success for r in res) is ok
+        if not ok:
+            assert min(r.residual for r in res) >= 0.05 - 1e-9

@@ -8,7 +8,13 @@ import pytest
 
 from foliation.collision.checker import CollisionChecker
 from foliation.configuration import ConfigurationSpace
-from foliation.constraints import ExplicitPose, FunctionFromCallables, ImplicitConstraint
+from foliation.constraints import (
+    ComparisonType,
+    ExplicitPose,
+    FunctionFromCallables,
+    ImplicitConstraint,
+    Transformation,
+)
 from foliation.paths.constrained import ConstrainedPath
 from foliation.paths.path import PathVector, StraightPath
 from foliation.paths.projectors import (
@@ -143,3 +149,57 @@ def test_transfer_path_with_implicit_grasp_is_certified(ur5_pokeball):
             assert grasp.is_satisfied(res.path(s), 2e-4)
         v = validator.validate(res.path)  # certified piecewise through the knots
         assert 0 <= v.valid_until <= res.path.length + 1e-9
+
+
+def test_straight_piece_that_keeps_the_constrained_coordinates_is_exact(ur5_pokeball):
+    """A resting ball's placement depends on the ball's coordinates only: a straight path
+    that moves the arm alone satisfies it everywhere and is kept without projections
+    (its end snapped onto the start's ball coordinates when they differ by rounding);
+    a path that moves the ball is projected."""
+    space = ConfigurationSpace(ur5_pokeball.model)
+    rest = Transformation(space, "pokeball/base_link", mask=(False, False, True, True, True, False))
+    solver = Solver(space, [ImplicitConstraint(rest, ComparisonType.EQUALITY, constant_rhs=False)])
+    assert set(np.nonzero(solver.variables)[0]) == set(range(6, 13))
+    q0 = np.r_[0.2, -1.2, 1.0, 0.3, 0.1, 0.0, 0.3, 0.0, 0.025, 0, 0, 0, 1]
+    q1 = q0.copy()
+    q1[:6] += [0.5, -0.3, 0.2, 0.4, -0.6, 1.0]
+    q1[6] += 1e-12  # below UNMOVED_TOLERANCE
+    for projector in PROJECTORS:
+        res = projector(solver, step=0.05).project(StraightPath(space, q0, q1))
+        assert res.complete and res.projections == 0, projector
+        p = res.path
+        assert isinstance(p, ConstrainedPath) and p.exact
+        np.testing.assert_array_equal(p.end[6:], q0[6:])
+        np.testing.assert_array_equal(p.end[:6], q1[:6])
+        for t in np.linspace(0, p.length, 7):
+            np.testing.assert_array_equal(p(t)[6:], q0[6:])
+            np.testing.assert_allclose(p(t), p.inner(t))
+        sub = p.extract(0.1, 0.4)
+        assert sub.exact and sub.length == pytest.approx(0.3)
+        moved = q1.copy()
+        moved[6] += 0.1  # the ball moves: projected as usual
+        res2 = projector(solver, step=0.05).project(StraightPath(space, q0, moved))
+        assert res2.projections > 0 and not getattr(res2.path, "exact", False)
+    # unknown dependencies (a function of callables): never taken as unmoved
+    f = FunctionFromCallables(space, lambda q: np.array([q[6] - 0.3]),
+                              lambda q: np.eye(1, space.nv, 6), 1, "x")
+    s2 = Solver(space, [ImplicitConstraint(f)])
+    assert s2.variables.all()
+    assert ProgressiveProjector(s2, 0.05).project(StraightPath(space, q0, q1)).projections > 0
+
+
+def test_constrained_path_ends_are_its_knots_up_to_rounding(plane):
+    """A start on the constraints only within the solver's tolerance stays the path's
+    start for parameters within rounding of 0 (a path vector's local parameters are
+    differences of sums), and so does the end: extracting up to the end ends there."""
+    solver = circle(plane)
+    q0 = np.array([1.0 + 5e-7, 0.0])
+    q1 = np.array([0.0, 1.0])
+    inner = StraightPath(plane, q0, q1)
+    L = inner.length
+    p = ConstrainedPath(inner, solver, knots=(np.array([0.0, L]), np.array([q0, q1])))
+    np.testing.assert_array_equal(p(L * 1e-14), q0)
+    np.testing.assert_array_equal(p(L * (1 - 1e-14)), q1)
+    assert solver.is_satisfied(p(0.1)) and not solver.is_satisfied(inner(0.1))  # inside: projected
+    v = PathVector(plane, [StraightPath(plane, np.array([1.0 + 5e-7, -0.3]), q0), p])
+    np.testing.assert_array_equal(v.extract(0.1, v.length).end, q1)

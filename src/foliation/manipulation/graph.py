@@ -451,6 +451,11 @@ class ConstraintGraph:
             self._tr_solvers[t.name] = _Solvers(path, target, proj_cls(path, self.projector_step),
                                                 checker, validator)
         self._finalized = True
+        for c in self.chains:  # their solvers too, so that planning does not build them
+            for i in range(len(c.transitions) - 1):
+                self._chain_solver(c, i)
+            self.chain_new_leaf(c)
+            self._chain_invariants(c)
 
     def _active_pairs(self, constraints: Sequence[Constraint]) -> np.ndarray:
         """Pairs to check along paths with these constraints: all but rigidly linked ones."""

@@ -151,15 +151,26 @@ class ManipulationRRT:
             through a shared leaf: an object released at the same place, a grasp made
             the same way; random leaves never coincide. The default is HPP's ratio
             (level-set transitions weigh 10, the others 1).
+        local_targets: probability, in [0, 1], that an extension along a transition or
+            chain that changes state generates its targets by Newton from the near node
+            instead of from the random configuration: the configuration of the target
+            state nearest the node on its leaf (the gripper lowered onto the ball from
+            just above it, not from an arbitrary posture), reached by a short path that
+            is cheap to validate and seldom collides. Targets from the random
+            configuration explore; local ones join states where the tree already is.
+            Loops are not concerned (their target is on the node's own leaf).
     """
 
     name = "manipulation-rrt"
 
     def __init__(self, problem: ManipulationProblem, options: PlannerOptions | None = None,
-                 progress: Callable[[Progress], None] | None = None, leaf_sampling: float = 0.9):
-        if not 0.0 <= leaf_sampling <= 1.0:
-            raise PlanningError(f"leaf_sampling must be in [0, 1], got {leaf_sampling}")
+                 progress: Callable[[Progress], None] | None = None, leaf_sampling: float = 0.9,
+                 local_targets: float = 0.5):
+        for name, p in (("leaf_sampling", leaf_sampling), ("local_targets", local_targets)):
+            if not 0.0 <= p <= 1.0:
+                raise PlanningError(f"{name} must be in [0, 1], got {p}")
         self.leaf_sampling = float(leaf_sampling)
+        self.local_targets = float(local_targets)
         self.problem = problem
         self.graph = problem.graph
         self.options = options or PlannerOptions()
@@ -261,6 +272,9 @@ class ManipulationRRT:
             return None
         choice.stats.chosen += 1
         steps = choice.transitions if isinstance(choice, Chain) else (choice,)
+        if (self.local_targets > 0 and choice.source is not choice.target
+                and rng.random() < self.local_targets):
+            q_rand = rm.configuration(near)
         targets = None
         if isinstance(choice, Chain):
             # every waypoint first (cheap), then the legs (paths, collisions)

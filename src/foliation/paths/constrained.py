@@ -82,10 +82,14 @@ class ConstrainedPath(Path):
         if self.exact:
             return self.inner(t)
         if self._knots is not None:
+            # the ends are the checked knots, also for parameters within rounding of them
+            # (a path vector's local parameters are differences of sums): projecting there
+            # could land up to the solver's tolerance away
             tk, qk = self._knots
-            if t == tk[0]:
+            eps = 1e-12 * max(1.0, float(tk[-1]))
+            if t <= tk[0] + eps:
                 return qk[0].copy()
-            if t == tk[-1]:
+            if t >= tk[-1] - eps:
                 return qk[-1].copy()
         res = self._project(self.inner(t))
         if res.success:

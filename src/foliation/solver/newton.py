@@ -751,6 +751,11 @@ class Solver:
         slow = 0
         evaluated = False  # the Armijo trial point was evaluated with its Jacobian
         it = 0
+        if not has_rows:
+            # explicit constraints only: substitution is the projection
+            if explicit:
+                self._apply_explicit(q, rhs)
+            return self._final(q, 0.0, 0)
         fz = self._frozen_values(q, rhs) if self._frozen else None
         while True:
             if not evaluated:
