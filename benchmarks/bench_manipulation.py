@@ -40,7 +40,8 @@ def run_one(problem: str, validation: str, step: float, seed: int, budget: float
 
     spec = load_problem(resolve_problem(problem))
     pb = spec.build(ValidationSettings(method=validation, step=step))
-    r = ManipulationRRT(pb, PlannerOptions(time_limit=budget, clock="cpu")).solve(
+    r = ManipulationRRT(pb, PlannerOptions(time_limit=budget, clock="cpu"),
+                        **spec.planner.manipulation_kwargs).solve(
         np.random.default_rng(seed))
     return {"seed": seed, "solved": r.solved, "cpu_time_s": r.stats.cpu_time_s,
             "wall_time_s": r.stats.wall_time_s, "nodes": r.stats.nodes,

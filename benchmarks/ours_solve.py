@@ -42,7 +42,7 @@ def main(argv=None):
     if spec.is_manipulation:
         from foliation.manipulation.planner import ManipulationRRT
 
-        res = ManipulationRRT(problem, opts).solve(rng)
+        res = ManipulationRRT(problem, opts, **spec.planner.manipulation_kwargs).solve(rng)
         out["planner"] = "manipulation"
         out["transitions"] = res.transition_stats
     else:

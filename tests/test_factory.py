@@ -601,3 +601,39 @@ def test_support_polygon_rows_are_frozen_in_target_solvers(pokeball, rng):
         assert any(r.success for r in res) is ok
         if not ok:
             assert min(r.residual for r in res) >= 0.05 - 1e-9
+
+
+def test_planner_probabilities_from_the_problem_file(tmp_path):
+    from foliation.problems import dump_problem
+
+    doc = yaml.safe_load(resolve_problem("grasp-ball-factory").read_text())
+    doc["planner"] = {**(doc.get("planner") or {}), "local_targets": 0.25, "leaf_sampling": 1}
+    p = tmp_path / "p.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    spec = load_problem(p)
+    assert spec.planner.manipulation_kwargs == {"leaf_sampling": 1.0, "local_targets": 0.25}
+    dump_problem(spec, tmp_path / "again.yaml")
+    assert load_problem(tmp_path / "again.yaml").planner == spec.planner
+    doc["planner"]["local_targets"] = 2
+    p.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ProblemFileError, match=r"planner.*local_targets.*probability in \[0, 1\], got 2"):
+        load_problem(p)
+    motion = yaml.safe_load(resolve_problem("ur5-obstacles").read_text())
+    motion["planner"] = {**(motion.get("planner") or {}), "local_targets": 0.5}
+    p.write_text(yaml.safe_dump(motion))
+    with pytest.raises(ProblemFileError, match="local_targets.*Manipulation RRT"):
+        load_problem(p)
+
+
+def test_leaf_right_hand_sides_match_rhs_from_configuration(ur3_spheres, rng):
+    """The planner's parsed leaf right-hand side (one forward kinematics for all the
+    constraints of a solver) is the flat ``rhs_from_configuration``, quaternions of the
+    explicit poses normalized, for every solver of the graph."""
+    g = ur3_spheres.graph
+    g.finalize()
+    solvers = ([g.path_solver(t) for t in g.transitions] + [g.target_solver(t) for t in g.transitions]
+               + [g._chain_solver(c, i)[0] for c in g.chains for i in range(len(c.transitions) - 1)])
+    for s in solvers:
+        for _ in range(2):
+            q = ur3_spheres.space.random(rng)
+            np.testing.assert_allclose(s._flatten(s._leaf_rhs(q)), _rhs(s, q), atol=1e-14)

@@ -179,7 +179,7 @@ def _cmd_solve(args) -> int:
         if args.planner not in (None, "manipulation-rrt"):
             raise FoliationError(f"problem {spec.name!r} has a constraint graph: its planner is "
                                  f"manipulation-rrt, not {args.planner!r}")
-        result = ManipulationRRT(problem, opts, progress).solve(rng)
+        result = ManipulationRRT(problem, opts, progress, **spec.planner.manipulation_kwargs).solve(rng)
         path = None
         seg_paths = None
         if result.solved:

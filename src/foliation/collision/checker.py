@@ -183,12 +183,21 @@ class CollisionChecker:
         if h is None:
             geom = self._gmodel.geometryObjects[g].geometry
             if isinstance(geom, coal.BVHModelBase):
-                geom.buildConvexHull(False, "Qt")
+                if geom.convex is None:  # kept by the mesh: shared by every checker of the robot
+                    geom.buildConvexHull(False, "Qt")
                 h = geom.convex
             else:
                 h = geom
             self._hulls[g] = h
         return h
+
+    def prepare_hulls(self) -> None:
+        """Build the convex hulls :meth:`hull_distance` uses for every active pair now
+        (qhull, ~0.5 ms per mesh) rather than on first use."""
+        for k in self._active_idx:
+            cp = self._gmodel.collisionPairs[int(k)]
+            self._hull(cp.first)
+            self._hull(cp.second)
 
     def exact_distance(self, pair: int) -> float:
         """Exact distance (m) of pair ``pair`` in the configuration of the last check.

@@ -179,6 +179,10 @@ class ExplicitPose:
         q = self.space.check(q)
         return _FF_GROUP.difference(self.output(q, T_frame_object), q[self.q_slice])
 
+    def _residual(self, q: np.ndarray, data: pin.Data, T: pin.SE3) -> np.ndarray:
+        """:meth:`residual` with the frame placements of ``q`` already in ``data``."""
+        return _FF_GROUP.difference(self._output(data, T), q[self.q_slice])
+
     def error(self, q: np.ndarray, T_frame_object: pin.SE3 | None = None) -> float:
         return float(np.max(np.abs(self.residual(q, T_frame_object))))
 

@@ -49,7 +49,7 @@ from foliation.paths.projectors import (
     PathProjectionResult,
     ProgressiveProjector,
 )
-from foliation.solver.newton import ProjectionResult, Solver, SolverOptions
+from foliation.solver.newton import ProjectionResult, Solver, SolverOptions, _Rhs
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
 from foliation.validation.validators import CertifiedValidator, DiscretizedValidator
 
@@ -193,6 +193,11 @@ def _rhs(solver: Solver, q: np.ndarray) -> np.ndarray:
         k = solver.m + 7 * i + 3
         r[k:k + 4] /= np.linalg.norm(r[k:k + 4])
     return r
+
+
+def _leaf(solver: Solver, q: np.ndarray):
+    """The parsed right-hand side of ``_rhs(solver, q)`` (internal: for solver calls)."""
+    return solver._leaf_rhs(solver.space.check(q))
 
 
 def _split(constraints: Sequence[Constraint]):
@@ -550,8 +555,7 @@ class ConstraintGraph:
         """A configuration of the transition's target state on ``q_near``'s leaf, near
         ``q_rand`` (Newton from ``q_rand``)."""
         tr = self._tr(transition) if self._finalized else (self.finalize() or self._tr(transition))
-        rhs = _rhs(tr.target, q_near)
-        return tr.target.solve(q_rand, rhs)
+        return tr.target.solve(q_rand, _leaf(tr.target, q_near))
 
     def same_leaf(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray,
                   tol: float | None = None) -> bool:
@@ -559,7 +563,7 @@ class ConstraintGraph:
         its path constraints with the right-hand side through ``q0``."""
         s = self.path_solver(transition)
         tol = s.options.error_threshold if tol is None else tol
-        r0 = _rhs(s, q0)
+        r0 = _leaf(s, q0)
         return s.error(q0, r0) <= tol and s.error(q1, r0) <= tol
 
     def transition_path(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray
@@ -572,7 +576,7 @@ class ConstraintGraph:
         self.finalize()
         tr = self._tr(transition)
         inner = StraightPath(self.space, q0, q1)
-        return tr.projector.project(inner, _rhs(tr.path, q0))
+        return tr.projector.project(inner, _leaf(tr.path, q0))
 
     def validate_transition_path(self, transition: Transition | str, q0: np.ndarray,
                                  q1: np.ndarray) -> TransitionPathResult:
@@ -706,9 +710,12 @@ class ConstraintGraph:
         right-hand side of ``q_from``, except the rows that take ``q_leaf``'s (the leaf the
         chain moves to); Newton from ``q_from``, then from ``q_retry``; None on failure."""
         solver, extra_rows = self._chain_solver(c, i)
-        rhs = _rhs(solver, q_from)
+        rhs = _leaf(solver, q_from)
         if extra_rows.any():
-            rhs[extra_rows] = _rhs(solver, q_leaf)[extra_rows]
+            rows = extra_rows[:solver.m]  # implicit constraints only
+            imp = rhs.implicit.copy()
+            imp[rows] = _leaf(solver, q_leaf).implicit[rows]
+            rhs = _Rhs(imp, rhs.explicit)
         res = solver.solve(q_from, rhs)
         if not res.success:
             res = solver.solve(q_retry, rhs)

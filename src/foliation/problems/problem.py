@@ -59,7 +59,7 @@ _TOP_KEYS = ("schema", "name", "description", "models", "bounds", "weights", "in
 _SOLVER_KEYS = ("error_threshold", "max_iterations", "line_search")
 _MODEL_KEYS = ("name", "urdf", "srdf", "root_joint", "placement", "kind")
 _PLANNER_KEYS = ("name", "time_limit", "clock", "max_iterations", "max_extension",
-                 "connect_neighbours")
+                 "connect_neighbours", "leaf_sampling", "local_targets")
 _VALIDATION_KEYS = ("method", "step", "min_clearance")
 _OPTIMIZATION_KEYS = ("shortcut_iterations", "partial_shortcut_iterations")
 VALIDATION_METHODS = ("certified", "discretized")
@@ -92,10 +92,19 @@ class ValidationSettings:
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """Planner of a problem: its name and :class:`PlannerOptions`."""
+    """Planner of a problem: its name and :class:`PlannerOptions`; for the Manipulation
+    RRT, its ``leaf_sampling`` and ``local_targets`` probabilities (see
+    :class:`~foliation.manipulation.ManipulationRRT`)."""
 
     name: str = "birrt"
     options: PlannerOptions = field(default_factory=PlannerOptions)
+    leaf_sampling: float = 0.9
+    local_targets: float = 0.5
+
+    @property
+    def manipulation_kwargs(self) -> dict:
+        """Keyword arguments of :class:`~foliation.manipulation.ManipulationRRT`."""
+        return {"leaf_sampling": self.leaf_sampling, "local_targets": self.local_targets}
 
 
 @dataclass(frozen=True)
@@ -394,8 +403,15 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
     if "connect_neighbours" in pd:
         kw["connect_neighbours"] = int(expect(pd["connect_neighbours"], int, w / "connect_neighbours",
                                               "an integer"))
+    probabilities = {}
+    for key in ("leaf_sampling", "local_targets"):
+        if key in pd:
+            x = _number(pd[key], w / key, "a probability in [0, 1]")
+            if not 0.0 <= x <= 1.0:
+                raise (w / key).error(f"expected a probability in [0, 1], got {x:g}")
+            probabilities[key] = x
     try:
-        planner = PlannerSettings(pname, PlannerOptions(**kw))
+        planner = PlannerSettings(pname, PlannerOptions(**kw), **probabilities)
     except ValueError as exc:
         raise w.error(str(exc)) from None
     # validation
@@ -449,6 +465,10 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
             expect(doc[key], str, where / key, "a state name")
     solver = doc.get("solver", {}) or {}
     check_keys(solver, where / "solver", _SOLVER_KEYS)
+    if probabilities and graph is None and factory is None:
+        key = next(iter(probabilities))
+        raise (w / key).error("is a setting of the Manipulation RRT: the problem needs a "
+                              "graph or a factory section")
     return ProblemSpec(
         constraints=constraints, path_constraints=tuple(pc), graph=graph,
         project_initial=doc.get("project_initial"), project_goals=doc.get("project_goals"),
@@ -531,6 +551,8 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
                       "clock": o.clock, "max_iterations": o.max_iterations,
                       "max_extension": _num_out(o.max_extension),
                       "connect_neighbours": o.connect_neighbours}
+    if spec.is_manipulation:
+        doc["planner"].update(spec.planner.manipulation_kwargs)
     v = spec.validation
     doc["validation"] = {"method": v.method, "step": v.step, "min_clearance": v.min_clearance}
     doc["optimization"] = {"shortcut_iterations": spec.shortcut_iterations,

@@ -311,14 +311,20 @@ class Solver:
                 self._param_rows[self._constraint_rows[k]] = eq
         self._rhs = _Rhs(cat(rhs, float) if rhs else np.zeros(0),
                          [e.T_frame_object for e in explicit])
+        # (function, rows, equality rows, buffer) of the parameterizable constraints, and
+        # the parameterizable explicit ones: what a leaf's right-hand side reads from q
+        self._param_functions = []
+        for k, c in enumerate(constraints):
+            sl = self._constraint_rows[k]
+            if not c.constant_rhs and self._param_rows[sl].any():
+                self._param_functions.append((c.function, sl, self._param_rows[sl].copy(), np.zeros(c.m)))
+        self._param_explicit = [i for i, e in enumerate(explicit) if not e.constant_rhs]
         self._kin = any(f.needs_kinematics for f, _ in items)
         self._data = self.model.createData()
         self._V = np.zeros(self.m)
         self._J = np.zeros((self.m, space.nv))
         # (function, value rows view, Jacobian rows view)
         self._views = [(f, self._V[sl], self._J[sl]) for f, sl in items]
-        # functions with a model-tangent Jacobian hook: one tangent conversion of the
-        # stacked Jacobian (over the union of their free joints) instead of one each
         # constraints on objects whose pose a constant explicit constraint sets (an
         # inequality keeping a placed object inside its support polygon): the iterations
         # cannot change them, their residual is computed once per right-hand side and
@@ -337,8 +343,10 @@ class Solver:
         live_rows = np.ones(self.m, dtype=bool)
         live_rows[self._frozen_rows] = False
         self._live_ineq = bool((self._sup | self._inf)[live_rows].any())
-        # the frozen functions depend on fixed explicit outputs only: the tangent blocks
-        # of the live ones are those of all
+        # functions with a model-tangent Jacobian hook: one tangent conversion of the
+        # stacked Jacobian (over the union of their free joints) instead of one each; the
+        # frozen functions depend on fixed explicit outputs only, so the blocks of the
+        # live ones are those of all
         self._stacked_tangent = bool(live) and all(f._tangent_blocks is not None for f, _ in live)
         stacked_all = bool(items) and all(f._tangent_blocks is not None for f, _ in items)
         blocks = {}
@@ -489,6 +497,36 @@ class Solver:
         Ts = [e.rhs_from_configuration(q) if not e.constant_rhs else pin.SE3(T)
               for e, T in zip(self.explicit, self._rhs.explicit)]
         return self._flatten(_Rhs(imp, Ts))
+
+    def _leaf_rhs(self, q: np.ndarray) -> _Rhs:
+        """:meth:`rhs_from_configuration` as a parsed right-hand side, with one forward
+        kinematics for every constraint and the rotations of explicit poses
+        re-normalized (a configuration carrying the rounding of many integrations reads
+        as a pose only up to it). ``q`` is not checked."""
+        base = self._rhs
+        params = self._param_functions
+        Ts = base.explicit
+        if not params and not self._param_explicit:
+            return base
+        data = self._data
+        pin.framesForwardKinematics(self.model, data, q)
+        imp = base.implicit
+        if params:
+            imp = imp.copy()
+            for f, sl, eq, buf in params:
+                f._value(q, data, buf)
+                imp[sl][eq] = buf[eq]
+        if self._param_explicit:
+            Ts = list(Ts)
+            for i in self._param_explicit:
+                e = self.explicit[i]
+                T = data.oMi[e.joint.id]
+                if e._fid is not None:
+                    T = data.oMf[e._fid].actInv(T)
+                x = pin.SE3ToXYZQUAT(T)
+                x[3:] /= np.linalg.norm(x[3:])
+                Ts[i] = pin.XYZQUATToSE3(x)
+        return _Rhs(imp, Ts)
 
     def set_rhs_from_configuration(self, q: np.ndarray) -> None:
         """Set the parameterizable right-hand sides from ``q`` (the leaf through ``q``)."""
@@ -877,10 +915,15 @@ class Solver:
         """Worst residual at ``q`` over implicit rows and explicit constraints (inf norm)."""
         q = self.space.check(q)
         r = self._rhs if rhs is None else self._parse_rhs(rhs)
-        v = self._evaluate(np.array(q, dtype=float), r, False)
+        q = np.array(q, dtype=float)
+        v = self._evaluate(q, r, False)
         err = float(np.max(np.abs(v), initial=0.0))
-        for e, T in zip(self.explicit, r.explicit):
-            err = max(err, e.error(q, T))
+        if self.explicit:
+            data = self._data
+            if not self._kin:  # else _evaluate placed the frames
+                pin.framesForwardKinematics(self.model, data, q)
+            for e, T in zip(self.explicit, r.explicit):
+                err = max(err, float(np.abs(e._residual(q, data, T)).max()))
         return err
 
     def is_satisfied(self, q: np.ndarray, tol: float | None = None, rhs=None) -> bool:

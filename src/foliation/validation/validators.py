@@ -212,6 +212,8 @@ class CertifiedValidator(PathValidator):
         self._A_rot_all = A_rot
         self._A_trans_all = A_trans
         self._rows_key = None
+        if self.refine_below > 0 and self.max_refine > 0:
+            checker.prepare_hulls()
 
     def velocity_bounds(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         """Upper bounds of each active pair's relative speed per unit of ``u`` (m)."""
