@@ -69,3 +69,26 @@ def test_hpp_driver_knows_the_problems_of_the_hpp_solver():
     args = solver.parse_args(["--problem", "ur3-spheres", "--seed", "7"])
     assert (args.planner, args.projector_step, args.hash_seed) == ("manipulation", 0.01, 7)
     assert solver.parse_args(["--problem", "grasp-ball-factory"]).projector_step == 0.1
+
+
+def test_manipulation_benchmark_runs_the_planner_option_against_its_baseline(tmp_path):
+    env = dict(os.environ, FOLIATION_BENCH_RESULTS=str(tmp_path))
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_manipulation.py"), "--quick",
+                          "--seeds", "1", "--problems", "grasp-ball-factory", "--validations", "discretized",
+                          "--local-targets", "0", "1"],
+                         capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    res = json.loads((tmp_path / "manipulation-quick.json").read_text())["results"]
+    assert [r["local_targets"] for r in res] == [0.0, 1.0]
+    assert all(r["summary"]["solved"] == 1 for r in res)
+    assert "| grasp-ball-factory | discretized 0.05 | 0 |" in (tmp_path / "manipulation-quick.md").read_text()
+
+
+def test_solutions_are_checked_with_the_command_line(tmp_path):
+    env = dict(os.environ, FOLIATION_BENCH_RESULTS=str(tmp_path))
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "check_solutions.py"), "--seeds", "1",
+                          "--problems", "grasp-ball-factory", "--out", "c"],
+                         capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    (row,) = json.loads((tmp_path / "c.json").read_text())["rows"]
+    assert row["solved"] == 1 and row["accepted"] == 1

@@ -259,6 +259,15 @@ class ConfigurationSpace:
         self._weights = self._check_weights(weights)
 
     # -- checks ---------------------------------------------------------------------------
+    def scratch_data(self) -> pin.Data:
+        """A pinocchio ``Data`` of the model shared by the public evaluations of the
+        constraints on this space (each computes its kinematics into it, then reads
+        them): one per space rather than one per constraint. Not thread-safe."""
+        d = self.__dict__.get("_scratch")
+        if d is None:
+            d = self.__dict__["_scratch"] = self.model.createData()
+        return d
+
     def check(self, q, what: str = "configuration") -> np.ndarray:
         """Return ``q`` as a float64 array after checking it; raise otherwise.
 

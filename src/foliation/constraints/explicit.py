@@ -205,7 +205,7 @@ class ExplicitPose:
 
     def _own_data(self) -> pin.Data:
         if self._data is None:
-            self._data = self.model.createData()
+            self._data = self.space.scratch_data()
         return self._data
 
     def __repr__(self) -> str:

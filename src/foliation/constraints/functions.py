@@ -211,7 +211,7 @@ class DifferentiableFunction(abc.ABC):
 
     def _own_data(self) -> pin.Data:
         if self._data is None:
-            self._data = self.model.createData()
+            self._data = self.space.scratch_data()
         return self._data
 
     # -- hooks ----------------------------------------------------------------------------

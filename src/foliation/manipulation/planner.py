@@ -15,7 +15,8 @@ Each iteration:
    with a free rotation, a release), it takes that leaf, with probability
    ``leaf_sampling``, from a node of another connected component (HPP's level-set
    transitions): components can only be joined on a shared leaf, and leaves drawn at
-   random never coincide;
+   random never coincide. With probability ``local_targets``, a transition or chain that
+   changes state generates its targets from ``q_near`` instead of ``q_rand``;
 3. connect each new node to the other components: its few nearest nodes there, through any
    transition between their states whose leaf both share.
 
