@@ -637,3 +637,52 @@ def test_leaf_right_hand_sides_match_rhs_from_configuration(ur3_spheres, rng):
         for _ in range(2):
             q = ur3_spheres.space.random(rng)
             np.testing.assert_allclose(s._flatten(s._leaf_rhs(q)), _rhs(s, q), atol=1e-14)
+
+
+def test_an_object_with_two_ways_to_rest_gets_a_state_for_each(pokeball):
+    """A ground surface of two polygons (its halves x > 0 and x < 0): the ball rests on
+    either, a discrete choice. Each way is a state (its leaves the ball's pose on that
+    half), reached and left by its own grasp and release chains; a configuration belongs
+    to the state of the half the ball lies on; and the planner moves the ball from one
+    half to the other through the grasp."""
+    from foliation.manipulation import ManipulationProblem, ManipulationRRT
+    from foliation.model.semantics import ContactSurface
+    from foliation.planners import PlannerOptions
+
+    robot, space, sem = pokeball
+    halves = ContactSurface("ground/surface", "ground/ground_base",
+                            np.array([[1, 1, 0], [0, 1, 0], [0, -1, 0], [1, -1, 0], [-1, 1, 0], [-1, -1, 0.0]]),
+                            [(0, 1, 2, 3), (1, 4, 5, 2)])
+    factory = GraphFactory(robot, space, sem + Semantics(contacts=(halves,)))
+    assert [p.placement[0].name for p in factory.placements_of("pokeball")] == [
+        "pokeball/bottom on ground/surface#0", "pokeball/bottom on ground/surface#1"]
+    g = factory.build()
+    right, left = "free | pokeball/bottom on ground/surface#0", "free | pokeball/bottom on ground/surface#1"
+    assert [s.name for s in g.states if not s.waypoint] == ["ur5/gripper grasps pokeball/handle", right, left]
+    assert sorted(c.name for c in g.chains) == [
+        "ur5/gripper < pokeball/handle | 0-0 > pokeball/bottom on ground/surface#0",
+        "ur5/gripper < pokeball/handle | 0-0 > pokeball/bottom on ground/surface#1",
+        "ur5/gripper > pokeball/handle | f/0", "ur5/gripper > pokeball/handle | f/1"]
+    assert sorted(t.name for t in g.transitions if t.name.startswith("Loop")) == [
+        "Loop | 0-0", "Loop | f/0", "Loop | f/1"]
+    assert g.chain("ur5/gripper > pokeball/handle | f/1").source.name == left
+    assert g.chain("ur5/gripper < pokeball/handle | 0-0 > pokeball/bottom on ground/surface#0").target.name == right
+    q0 = space.neutral()
+    q0[:6] = [0, -1.57, 1.57, 0, 0, 0]
+    q0[6:9] = [0.3, 0.0, 0.025]
+    q1 = q0.copy()
+    q1[6:9] = [-0.25, 0.2, 0.025]
+    assert g.state_of(q0).name == right and g.state_of(q1).name == left
+    res = ManipulationRRT(ManipulationProblem(g, q0, [q1]), PlannerOptions(time_limit=60)).solve(
+        np.random.default_rng(2))
+    assert res.solved
+    states = [g.transition(e.label).containing.name for e in res.edges]
+    assert "ur5/gripper grasps pokeball/handle" in states
+    for e in res.edges:  # resting where it rests, on the half of its state
+        t = g.transition(e.label)
+        for s in np.linspace(0, e.path.length, 5):
+            q = e.path(s)
+            assert all(c.error(q) < 1e-3 for c in t.containing.constraints), t.name
+            if t.containing.name in (right, left):
+                assert (q[6] > 0) == (t.containing.name == right)
+    np.testing.assert_allclose(space.difference(res.path.end, q1), 0, atol=1e-6)

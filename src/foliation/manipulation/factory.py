@@ -8,10 +8,20 @@ H2"`` (grippers in declared order). Its constraints: its grasps, and the placeme
 every object none of whose handles is held. Membership is tested with the states with
 more grasps first.
 
+**Ways to rest.** An object whose contact polygons meet several support polygons (a cube
+with several faces, a table and the ground) can rest in several ways, one per pair:
+which pair is a discrete choice, so each way of each object not held makes its own state
+(named with `` | WAY``, the placement's name, e.g. ``"free | pokeball/bottom on
+ground/surface#1"``; ``#k`` numbers the polygons of a surface that has several); on a
+state's leaves the pose on that pair is fixed. An object with one way changes nothing in
+the names.
+
 **Transitions.** For each state and each grasp that can be added, a transition in each
 direction, named ``"G > H | PART"`` (grasp) and ``"G < H | PART"`` (release), ``PART``
 naming the source state by indices (``f`` for free, ``"gi-hi:gj-hj"`` otherwise, gripper
-and handle indices in declared order). Each is a chain of sub-transitions through
+and handle indices in declared order; followed by ``/k,...``, the ways of the objects that
+rest in several, when there are such objects), and a release that can put its object
+down in several ways ends with ``" > WAY"``. Each is a chain of sub-transitions through
 waypoint states (omitted when they do not apply):
 
 * ``NAME_pregrasp``: the gripper at the pregrasp of the handle, the object at rest;
@@ -127,6 +137,9 @@ class GeneratedState:
     grasps: tuple[int | None, ...]
     waypoint: bool = False
     kind: str = "state"
+    ways: tuple[int | None, ...] = ()
+    """Per object (declared order), the way it rests (:meth:`GraphFactory.placements_of`),
+    ``None`` if held."""
 
 
 @dataclass(frozen=True)
@@ -188,8 +201,8 @@ class GraphFactory:
             :class:`~foliation.manipulation.ConstraintGraph` (projector, validation...).
 
     Raises:
-        FactoryError: unknown names, an object with no root free-flyer, an ambiguous
-            placement.
+        FactoryError: unknown names, an object with no root free-flyer, contact surfaces
+            but no support.
     """
 
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace, semantics: Semantics,
@@ -261,33 +274,41 @@ class GraphFactory:
             self._grasp_cache[key] = grasp_constraints(self.space, self.grippers[gi], self.handles[hi])
         return self._grasp_cache[key]
 
-    def placement(self, obj: str) -> PlacementConstraints:
-        """How object ``obj`` rests (user-given, derived from its contact surfaces, or its
-        root joint locked if it has none)."""
+    def placements_of(self, obj: str) -> list[PlacementConstraints]:
+        """The ways object ``obj`` can rest: user-given, one per pair of one of its contact
+        polygons and a support polygon, or its root joint locked if it has no contact
+        surface. Several ways make several states (which pair is discrete, the pose on
+        it is the leaf); each is named by its placement constraint."""
         if obj in self._placements:
             return self._placements[obj]
         if obj in self._user_placements:
-            p = self._user_placements[obj]
+            ps = [self._user_placements[obj]]
         else:
             own = [c for c in self.semantics.contacts if c.model == obj]
             pairs = [(c, i, s, j) for c in own for i in range(len(c.polygons))
                      for s in self.supports if s.model != obj for j in range(len(s.polygons))]
             if not own:
-                p = locked_placement(self.space, obj, root_freeflyer(
-                    self.space, next(h.link for h in self.handles if h.model == obj)).name)
+                ps = [locked_placement(self.space, obj, root_freeflyer(
+                    self.space, next(h.link for h in self.handles if h.model == obj)).name)]
             elif not pairs:
                 raise FactoryError(f"object {obj!r} has contact surfaces but there is no support "
                                    "surface (environment_contacts)")
-            elif len(pairs) > 1:
-                raise FactoryError(
-                    f"object {obj!r}: {len(pairs)} possible contact pairs "
-                    f"({', '.join(sorted({f'{c.name} on {s.name}' for c, _, s, _ in pairs}))}); "
-                    "only one is supported: restrict environment_contacts or give the placement")
             else:
-                c, i, s, j = pairs[0]
-                p = contact_placement(self.space, c, s, i, j, self.preplacement_distance)
-        self._placements[obj] = p
-        return p
+                def label(surface, k):
+                    return surface.name if len(surface.polygons) == 1 else f"{surface.name}#{k}"
+                ps = [contact_placement(self.space, c, s, i, j, self.preplacement_distance,
+                                        name=f"{label(c, i)} on {label(s, j)}")
+                      for c, i, s, j in pairs]
+        self._placements[obj] = ps
+        return ps
+
+    def placement(self, obj: str, k: int = 0) -> PlacementConstraints:
+        """Way ``k`` object ``obj`` rests (see :meth:`placements_of`)."""
+        return self.placements_of(obj)[k]
+
+    def _placement_label(self, obj: str, k: int) -> str:
+        pl = self.placement(obj, k)
+        return pl.placement[0].name if pl.placement else f"{obj} #{k}"
 
     # -- structure ------------------------------------------------------------------------
     def _allowed_pair(self, gi: int, hi: int) -> bool:
@@ -329,15 +350,16 @@ class GraphFactory:
     def _held_objects(self, grasps) -> set[str]:
         return {self.handles[h].model for h in grasps if h is not None}
 
-    def _state_constraints(self, grasps, skip_object: str | None = None) -> list[Constraint]:
+    def _state_constraints(self, key, skip_object: str | None = None) -> list[Constraint]:
         """The active grasps and the placements of the objects not held."""
-        return self._per_grasp_and_placement(grasps, skip_object, loop=False)
+        return self._per_grasp_and_placement(key, skip_object, loop=False)
 
-    def _loop_constraints(self, grasps, skip_object: str | None = None) -> list[Constraint]:
+    def _loop_constraints(self, key, skip_object: str | None = None) -> list[Constraint]:
         """Their complements: what a loop keeps (the leaf)."""
-        return self._per_grasp_and_placement(grasps, skip_object, loop=True)
+        return self._per_grasp_and_placement(key, skip_object, loop=True)
 
-    def _per_grasp_and_placement(self, grasps, skip_object, loop: bool) -> list[Constraint]:
+    def _per_grasp_and_placement(self, key, skip_object, loop: bool) -> list[Constraint]:
+        grasps, ways = key
         out: list[Constraint] = []
         for gi, h in enumerate(grasps):
             if h is not None:
@@ -345,10 +367,9 @@ class GraphFactory:
                 c = g.complement if loop else g.grasp
                 if c is not None:
                     out.append(c)
-        held = self._held_objects(grasps)
-        for o in self.objects:
-            if o not in held and o != skip_object:
-                pl = self.placement(o)
+        for o, k in zip(self.objects, ways):
+            if k is not None and o != skip_object:
+                pl = self.placement(o, k)
                 out.extend(pl.complement if loop else pl.placement)
         return out
 
@@ -358,6 +379,30 @@ class GraphFactory:
         out = [t for t in itertools.product([None, *range(m)], repeat=n) if self._valid(t)]
         out.sort(key=lambda t: -sum(h is not None for h in t))
         return out
+
+    def _state_keys(self) -> list[tuple]:
+        """``(grasps, ways)`` of every state: a grasp tuple of :meth:`enumerate_states` and,
+        per object (declared order), the index of the way it rests (``None`` if held)."""
+        out = []
+        for t in self.enumerate_states():
+            held = self._held_objects(t)
+            choices = [[None] if o in held else range(len(self.placements_of(o))) for o in self.objects]
+            out += [(t, w) for w in itertools.product(*choices)]
+        return out
+
+    def _name(self, key) -> str:
+        """The state's name: :func:`state_name`, then how each object that can rest in
+        several ways rests (`` | WAY``)."""
+        t, ways = key
+        name = state_name([g.name for g in self.grippers], [h.name for h in self.handles], t)
+        return name + "".join(f" | {self._placement_label(o, k)}" for o, k in zip(self.objects, ways)
+                              if k is not None and len(self.placements_of(o)) > 1)
+
+    def _key_part(self, key) -> str:
+        """``PART`` of transition names (see the module docstring)."""
+        t, ways = key
+        extra = [str(k) for o, k in zip(self.objects, ways) if k is not None and len(self.placements_of(o)) > 1]
+        return _part(t) + (f"/{','.join(extra)}" if extra else "")
 
     def build(self, graph=None):
         """Make the states, loops and chains and return the graph.
@@ -374,44 +419,49 @@ class GraphFactory:
             graph = ConstraintGraph(self.robot, self.space, **self.graph_options)
         for c in self.graph_constraints:
             graph.add_global_constraint(c)
-        gnames = [g.name for g in self.grippers]
-        hnames = [h.name for h in self.handles]
-        tuples = self.enumerate_states()
-        valid = set(tuples)
+        keys = self._state_keys()
+        valid = set(keys)
         self.states, self.transitions = [], []
         names = {}
-        for t in tuples:
-            names[t] = state_name(gnames, hnames, t)
-            graph.add_state(names[t], self._state_constraints(t))
-            self.states.append(GeneratedState(names[t], t))
-        for t in tuples:
-            name = f"Loop | {_part(t)}"
-            graph.add_transition(name, names[t], names[t], names[t], weight=self.loop_weight,
-                                 constraints=self._loop_constraints(t))
-            self.transitions.append(GeneratedTransition(name, names[t], names[t], "loop"))
-        for t in tuples:
-            for gi, hi in itertools.product(range(len(gnames)), range(len(hnames))):
+        for key in keys:
+            names[key] = self._name(key)
+            graph.add_state(names[key], self._state_constraints(key))
+            self.states.append(GeneratedState(names[key], key[0], ways=key[1]))
+        for key in keys:
+            name = f"Loop | {self._key_part(key)}"
+            graph.add_transition(name, names[key], names[key], names[key], weight=self.loop_weight,
+                                 constraints=self._loop_constraints(key))
+            self.transitions.append(GeneratedTransition(name, names[key], names[key], "loop"))
+        for key in keys:
+            t, ways = key
+            for gi, hi in itertools.product(range(len(self.grippers)), range(len(self.handles))):
                 if t[gi] is not None or hi in t:
                     continue
                 t2 = tuple(hi if k == gi else x for k, x in enumerate(t))
-                if t2 not in valid:
+                held = self._held_objects(t2)
+                key2 = (t2, tuple(None if o in held else k for o, k in zip(self.objects, ways)))
+                if key2 not in valid:
                     continue
-                self._add_chains(graph, t, t2, gi, hi, names)
+                self._add_chains(graph, key, key2, gi, hi, names)
         return graph
 
-    def _add_chains(self, graph, t, t2, gi, hi, names) -> None:
+    def _add_chains(self, graph, key, key2, gi, hi, names) -> None:
         g, h = self.grippers[gi], self.handles[hi]
         obj = h.model
-        placed = obj not in self._held_objects(t)
-        pl = self.placement(obj)
+        t, t2 = key[0], key2[0]
+        way = key[1][self.objects.index(obj)]
+        placed = way is not None
+        pl = self.placement(obj, way if placed else 0)
         gc = self.grasp(gi, hi)
-        fname = f"{g.name} > {h.name} | {_part(t)}"
-        bname = f"{g.name} < {h.name} | {_part(t2)}"
-        base = self._state_constraints(t, skip_object=obj)      # grasps of t, other placements
-        before = self._loop_constraints(t)      # keeps the object's placement complement
-        after = self._loop_constraints(t2)      # keeps the new grasp's complement
+        fname = f"{g.name} > {h.name} | {self._key_part(key)}"
+        bname = f"{g.name} < {h.name} | {self._key_part(key2)}"
+        if placed and len(self.placements_of(obj)) > 1:  # which way the release puts it down
+            bname += f" > {self._placement_label(obj, way)}"
+        base = self._state_constraints(key, skip_object=obj)      # grasps of t, other placements
+        before = self._loop_constraints(key)      # keeps the object's placement complement
+        after = self._loop_constraints(key2)      # keeps the new grasp's complement
         # chain: list of (state name, kind, constraints)
-        chain = [(names[t], "state", None)]
+        chain = [(names[key], "state", None)]
         if self.pregrasp:
             chain.append((f"{fname}_pregrasp", "pregrasp",
                           base + [gc.pregrasp] + (list(pl.placement) if placed else [])))
@@ -419,22 +469,23 @@ class GraphFactory:
             chain.append((f"{fname}_intersec", "intersec", base + [gc.grasp] + list(pl.placement)))
             if pl.preplacement:
                 chain.append((f"{fname}_preplace", "preplace", base + [gc.grasp] + list(pl.preplacement)))
-        chain.append((names[t2], "state", None))
+        chain.append((names[key2], "state", None))
         for name, kind, cs in chain[1:-1]:
             graph.add_state(name, cs, waypoint=True)
-            self.states.append(GeneratedState(name, t2 if kind != "pregrasp" else t, True, kind))
+            self.states.append(GeneratedState(name, t2 if kind != "pregrasp" else t, True, kind,
+                                              key2[1] if kind != "pregrasp" else key[1]))
         kinds = [k for _, k, _ in chain]
         fw, bw = [], []
         for a in range(len(chain) - 1):
             b = a + 1
             if kinds[a] in ("state", "pregrasp"):
                 # the grasp is not made yet at the start: the object stays as in t
-                containing, own = names[t], before
+                containing, own = names[key], before
             elif kinds[a] == "intersec":
                 # the object leaves its placement straight (placement complement kept)
-                containing, own = names[t2], after + list(pl.complement)
+                containing, own = names[key2], after + list(pl.complement)
             else:
-                containing, own = names[t2], after
+                containing, own = names[key2], after
             sa, sb = chain[a][0], chain[b][0]
             fn, bn = f"{fname}_{a}{b}", f"{bname}_{b}{a}"
             graph.add_transition(fn, sa, sb, containing, constraints=own, selectable=False)
@@ -444,8 +495,8 @@ class GraphFactory:
         graph.add_chain(fname, fw)
         graph.add_chain(bname, bw)
         wps = tuple(n for n, _, _ in chain[1:-1])
-        self.transitions.append(GeneratedTransition(fname, names[t], names[t2], "grasp", tuple(fw), wps))
-        self.transitions.append(GeneratedTransition(bname, names[t2], names[t], "release", tuple(bw),
+        self.transitions.append(GeneratedTransition(fname, names[key], names[key2], "grasp", tuple(fw), wps))
+        self.transitions.append(GeneratedTransition(bname, names[key2], names[key], "release", tuple(bw),
                                                     wps[::-1]))
 
     # -- inspection -----------------------------------------------------------------------
