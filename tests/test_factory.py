@@ -21,7 +21,6 @@ from foliation.manipulation.derived import (
     locked_placement,
 )
 from foliation.manipulation.factory import FactoryError, GraphFactory, Rule
-from foliation.manipulation.graph import _rhs
 from foliation.model import CompositeRobot, ModelSpec
 from foliation.model.resources import bundled_scenes_dir
 from foliation.model.semantics import Gripper, Semantics, robot_semantics
@@ -582,7 +581,7 @@ def test_support_polygon_rows_are_frozen_in_target_solvers(pokeball, rng):
 
     inside, q_in = targets(0.45)
     assert sum(r.success for r in inside) >= 3
-    rhs = _rhs(solver, q_in)
+    rhs = solver.rhs_from_configuration(q_in)
     for r, guess in zip(inside, guesses):
         ref = full.solve(guess, rhs)
         assert ref.status is r.status and ref.iterations == r.iterations
@@ -597,7 +596,7 @@ def test_support_polygon_rows_are_frozen_in_target_solvers(pokeball, rng):
     for x, ok in ((0.45, True), (0.55, False)):
         q = q0.copy()
         q[6:9] = [x, 0.0, 0.025]
-        res = [s2.solve(r, _rhs(s2, q)) for r in guesses]
+        res = [s2.solve(r, s2.rhs_from_configuration(q)) for r in guesses]
         assert any(r.success for r in res) is ok
         if not ok:
             assert min(r.residual for r in res) >= 0.05 - 1e-9
@@ -625,18 +624,24 @@ def test_planner_probabilities_from_the_problem_file(tmp_path):
         load_problem(p)
 
 
-def test_leaf_right_hand_sides_match_rhs_from_configuration(ur3_spheres, rng):
-    """The planner's parsed leaf right-hand side (one forward kinematics for all the
-    constraints of a solver) is the flat ``rhs_from_configuration``, quaternions of the
-    explicit poses normalized, for every solver of the graph."""
+def test_leaf_right_hand_sides_are_those_of_the_constraints(ur3_spheres, rng):
+    """A solver's leaf right-hand side (one forward kinematics for all its constraints)
+    is what each constraint reads from the configuration: ``f(q)`` on the equality rows
+    of the parameterizable ones, the pose of the object in its frame for explicit ones
+    (rotation normalized), the constant values elsewhere; for every solver of the graph."""
     g = ur3_spheres.graph
     g.finalize()
     solvers = ([g.path_solver(t) for t in g.transitions] + [g.target_solver(t) for t in g.transitions]
                + [g._chain_solver(c, i)[0] for c in g.chains for i in range(len(c.transitions) - 1)])
     for s in solvers:
-        for _ in range(2):
-            q = ur3_spheres.space.random(rng)
-            np.testing.assert_allclose(s._flatten(s._leaf_rhs(q)), _rhs(s, q), atol=1e-14)
+        q = ur3_spheres.space.random(rng)
+        r = s.rhs_from_configuration(q)
+        for k, c in enumerate(s.constraints):
+            np.testing.assert_allclose(r[s._constraint_rows[k]], c.rhs_from_configuration(q), atol=1e-12)
+        for i, e in enumerate(s.explicit):
+            T = pin.XYZQUATToSE3(r[s.m + 7 * i:s.m + 7 * i + 7])
+            assert abs(np.linalg.norm(r[s.m + 7 * i + 3:s.m + 7 * i + 7]) - 1) < 1e-15
+            assert T.isApprox(e.rhs_from_configuration(q), 1e-9), e.name
 
 
 def test_an_object_with_two_ways_to_rest_gets_a_state_for_each(pokeball):

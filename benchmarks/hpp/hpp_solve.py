@@ -219,7 +219,7 @@ def _manipulation_problem(args, robot, states, transitions, constraints_of):
     """Problem + constraint graph. states: [(name, [constraints])], most restrictive first;
     transitions: [(name, from, to, containing state, [own constraints])], weight 1."""
     import pyhpp.core as core
-    from pyhpp.manipulation import Graph, ProgressiveProjector
+    from pyhpp.manipulation import Graph
 
     problem = constraints_of["problem"]
     graph = Graph("graph", robot, problem)
@@ -235,15 +235,22 @@ def _manipulation_problem(args, robot, states, transitions, constraints_of):
             graph.addNumericalConstraintsToTransition(t, [constraints_of[c] for c in cons])
     graph.maxIterations(40)
     graph.errorThreshold(1e-4)
-    # Path validation and projector before graph.initialize(): the transitions build their
-    # own validations from the problem's.
+    _initialize_graph(problem, graph, core, robot, args)
+    return graph, made
+
+
+def _initialize_graph(problem, graph, core, robot, args) -> None:
+    """Path validation and projector, then ``graph.initialize()`` (the transitions build
+    their own validations from the problem's, so these come first), and the graph set on
+    the problem."""
+    from pyhpp.manipulation import ProgressiveProjector
+
     problem.pathValidation(make_path_validation(core, robot, args))
     problem.pathProjector(
         ProgressiveProjector(problem.distance(), problem.steeringMethod(), args.projector_step)
     )
     graph.initialize()
     problem.constraintGraph(graph)
-    return graph, made
 
 
 def _new_manipulation_problem(robot):
@@ -378,7 +385,7 @@ def _factory_graph(args, robot, problem, grippers, objects, handles, contacts, e
     complement on the sub-transition grasp-while-placed -> preplacement; after(graph):
     edits made once the graph is generated (before initialize)."""
     import pyhpp.core as core
-    from pyhpp.manipulation import Graph, ProgressiveProjector
+    from pyhpp.manipulation import Graph
     from pyhpp.manipulation.constraint_graph_factory import ConstraintGraphFactory
 
     graph = Graph("graph", robot, problem)
@@ -395,13 +402,7 @@ def _factory_graph(args, robot, problem, grippers, objects, handles, contacts, e
     factory.generate()
     if after is not None:
         after(graph)
-    # Path validation and projector before graph.initialize(), as in _manipulation_problem.
-    problem.pathValidation(make_path_validation(core, robot, args))
-    problem.pathProjector(
-        ProgressiveProjector(problem.distance(), problem.steeringMethod(), args.projector_step)
-    )
-    graph.initialize()
-    problem.constraintGraph(graph)
+    _initialize_graph(problem, graph, core, robot, args)
     return graph, factory
 
 

@@ -115,6 +115,7 @@ class ConfigurationSpace:
 
     def __init__(self, model: pin.Model, weights: np.ndarray | None = None):
         self.model = model
+        self._scratch: pin.Data | None = None
         self.nq = int(model.nq)
         self.nv = int(model.nv)
         joints = []
@@ -263,10 +264,9 @@ class ConfigurationSpace:
         """A pinocchio ``Data`` of the model shared by the public evaluations of the
         constraints on this space (each computes its kinematics into it, then reads
         them): one per space rather than one per constraint. Not thread-safe."""
-        d = self.__dict__.get("_scratch")
-        if d is None:
-            d = self.__dict__["_scratch"] = self.model.createData()
-        return d
+        if self._scratch is None:
+            self._scratch = self.model.createData()
+        return self._scratch
 
     def check(self, q, what: str = "configuration") -> np.ndarray:
         """Return ``q`` as a float64 array after checking it; raise otherwise.

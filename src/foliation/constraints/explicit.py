@@ -27,6 +27,7 @@ from foliation.constraints.functions import (
     _free_joints_in_support,
     _se3,
     _to_space_tangent,
+    carrying_joints,
     frame_id,
     support_mask,
 )
@@ -79,23 +80,13 @@ class ExplicitPose:
         self._P_inv = model.jointPlacements[ji.id].inverse()
         self.q_slice = ji.q_slice
         self.v_slice = ji.v_slice
-        inputs = np.zeros(space.nv, dtype=bool)
-        self._blocks = []
-        if self._fid is not None:
-            j = int(model.frames[self._fid].parentJoint)
-            anc = []
-            while j > 0:
-                anc.append(j)
-                j = int(model.parents[j])
-            if ji.id in anc:
-                raise ConstraintError(f"frame {frame!r} is carried by the output joint {joint!r}")
-            for k in space.joints:
-                if k.id in anc:
-                    inputs[k.v_slice] = True
-            self._blocks = _free_joints_in_support(space, [self._fid])
-        self.input_mask = inputs
+        frames = [self._fid] if self._fid is not None else []
+        if ji.id in carrying_joints(model, frames):
+            raise ConstraintError(f"frame {frame!r} is carried by the output joint {joint!r}")
+        self._blocks = _free_joints_in_support(space, frames)
+        self.input_mask = support_mask(space, frames, tangent=True)
         """Tangent coordinates the output depends on, bool ``(nv,)``."""
-        self.variables = support_mask(space, [self._fid]) if self._fid is not None else np.zeros(space.nq, dtype=bool)
+        self.variables = support_mask(space, frames)
         self.variables[ji.q_slice] = True
         """Configuration coordinates of the output and of the inputs, bool ``(nq,)``."""
         self._data: pin.Data | None = None

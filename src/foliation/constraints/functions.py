@@ -87,15 +87,21 @@ def _is_identity(M: pin.SE3) -> bool:
     return bool(np.allclose(M.rotation, np.eye(3), atol=1e-15) and np.allclose(M.translation, 0, atol=1e-15))
 
 
-def _free_joints_in_support(space: ConfigurationSpace, frame_ids: Sequence[int]) -> list[tuple[slice, int, str]]:
-    """Free-flyer and planar joints carrying one of the frames: ``(v_slice, q_offset, type)``."""
-    model = space.model
+def carrying_joints(model: pin.Model, frame_ids: Sequence[int]) -> set[int]:
+    """Ids of the joints carrying one of the frames (each frame's parent joint and its
+    ancestors, the universe excluded)."""
     joints = set()
     for f in frame_ids:
         j = int(model.frames[f].parentJoint)
         while j > 0:
             joints.add(j)
             j = int(model.parents[j])
+    return joints
+
+
+def _free_joints_in_support(space: ConfigurationSpace, frame_ids: Sequence[int]) -> list[tuple[slice, int, str]]:
+    """Free-flyer and planar joints carrying one of the frames: ``(v_slice, q_offset, type)``."""
+    joints = carrying_joints(space.model, frame_ids)
     out = []
     for ji in space.joints:
         if ji.id in joints and ji.type == "freeflyer":
@@ -105,19 +111,14 @@ def _free_joints_in_support(space: ConfigurationSpace, frame_ids: Sequence[int])
     return out
 
 
-def support_mask(space: ConfigurationSpace, frame_ids: Sequence[int]) -> np.ndarray:
-    """Configuration coordinates of the joints carrying one of the frames, bool ``(nq,)``."""
-    model = space.model
-    joints = set()
-    for f in frame_ids:
-        j = int(model.frames[f].parentJoint)
-        while j > 0:
-            joints.add(j)
-            j = int(model.parents[j])
-    out = np.zeros(space.nq, dtype=bool)
+def support_mask(space: ConfigurationSpace, frame_ids: Sequence[int], tangent: bool = False) -> np.ndarray:
+    """Coordinates of the joints carrying one of the frames: bool ``(nq,)``, or ``(nv,)``
+    with ``tangent``."""
+    joints = carrying_joints(space.model, frame_ids)
+    out = np.zeros(space.nv if tangent else space.nq, dtype=bool)
     for ji in space.joints:
         if ji.id in joints:
-            out[ji.q_slice] = True
+            out[ji.v_slice if tangent else ji.q_slice] = True
     return out
 
 

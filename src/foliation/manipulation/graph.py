@@ -38,7 +38,7 @@ import numpy as np
 from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace
 from foliation.constraints.explicit import ExplicitPose
-from foliation.constraints.functions import RelativeTransformation
+from foliation.constraints.functions import RelativeTransformation, carrying_joints
 from foliation.constraints.implicit import ImplicitConstraint
 from foliation.errors import FoliationError, UnknownNameError
 from foliation.model.composite import CompositeRobot
@@ -184,19 +184,8 @@ class TransitionPathResult:
     projected: bool
 
 
-def _rhs(solver: Solver, q: np.ndarray) -> np.ndarray:
-    """``solver.rhs_from_configuration(q)`` with the quaternion of each explicit pose
-    normalized: node configurations carry the rounding of many integrations, and a pose
-    read from them is a rotation only up to that rounding."""
-    r = solver.rhs_from_configuration(q)
-    for i in range(len(solver.explicit)):
-        k = solver.m + 7 * i + 3
-        r[k:k + 4] /= np.linalg.norm(r[k:k + 4])
-    return r
-
-
 def _leaf(solver: Solver, q: np.ndarray):
-    """The parsed right-hand side of ``_rhs(solver, q)`` (internal: for solver calls)."""
+    """``solver.rhs_from_configuration(q)`` parsed, for solver calls."""
     return solver._leaf_rhs(solver.space.check(q))
 
 
@@ -402,15 +391,8 @@ class ConstraintGraph:
             jid = int(model.frames[f._f2].parentJoint)
             if jid not in roots or jid in explicit_out:
                 continue
-            if f._f1 is not None:
-                j1 = int(model.frames[f._f1].parentJoint)
-                anc = j1
-                carried = False
-                while anc > 0:
-                    carried |= anc == jid
-                    anc = int(model.parents[anc])
-                if carried:
-                    continue
+            if f._f1 is not None and jid in carrying_joints(model, [f._f1]):
+                continue
             groups.setdefault((jid, f._f1), []).append(c)
         out = list(constraints)
         merged_joints = set()
@@ -548,7 +530,7 @@ class ConstraintGraph:
 
     def leaf_rhs(self, transition: Transition | str, q: np.ndarray) -> np.ndarray:
         """Right-hand side of the transition's path constraints through ``q`` (its leaf)."""
-        return _rhs(self.path_solver(transition), q)
+        return self.path_solver(transition).rhs_from_configuration(q)
 
     def generate_target(self, transition: Transition | str, q_near: np.ndarray,
                         q_rand: np.ndarray) -> ProjectionResult:

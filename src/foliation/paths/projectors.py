@@ -114,7 +114,7 @@ class PathProjector(abc.ABC):
                              f"the solver's space {self.space.nq}")
         solver = self.solver
         q0 = path.initial
-        r = solver._parse_rhs(solver.rhs_from_configuration(q0) if rhs is None else rhs)
+        r = solver._leaf_rhs(q0) if rhs is None else solver._parse_rhs(rhs)
         if solver.error(q0, r) > solver.options.error_threshold:
             return PathProjectionResult(PathProjectionStatus.START_NOT_SATISFIED, None, 0.0, 0)
         pieces = path.paths if isinstance(path, PathVector) else [path]

@@ -86,7 +86,7 @@ class ConstrainedPlanningProblem(PlanningProblem):
         jump and collapse tests), certifying each accepted straight piece at once."""
         pj, solver, space = self.projector, self.solver, self.space
         step = pj.step
-        rhs = solver._parse_rhs(solver.rhs_from_configuration(q0))
+        rhs = solver._leaf_rhs(q0)
         if solver.error(q0, rhs) > solver.options.error_threshold:
             f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
                                   "the start does not satisfy the constraints")

@@ -483,26 +483,14 @@ class Solver:
 
     def rhs_from_configuration(self, q: np.ndarray) -> np.ndarray:
         """Flat right-hand side of the leaf through ``q``: parameterizable rows get ``f(q)``,
-        constant ones keep theirs. Does not change the solver."""
-        q = self.space.check(q)
-        imp = self._rhs.implicit.copy()
-        if self._param_rows.any():
-            for k, c in enumerate(self.constraints):
-                if not c.constant_rhs:
-                    sl = self._constraint_rows[k]
-                    imp[sl] = c.rhs_from_configuration(q)
-                    # keep the solver's own values on non-equality rows
-                    keep = ~self._param_rows[sl]
-                    imp[sl][keep] = self._rhs.implicit[sl][keep]
-        Ts = [e.rhs_from_configuration(q) if not e.constant_rhs else pin.SE3(T)
-              for e, T in zip(self.explicit, self._rhs.explicit)]
-        return self._flatten(_Rhs(imp, Ts))
+        constant ones keep theirs; the rotations of parameterizable explicit poses are
+        re-normalized (a configuration carrying the rounding of many integrations reads
+        as a pose only up to it). Does not change the solver."""
+        return self._flatten(self._leaf_rhs(self.space.check(q)))
 
     def _leaf_rhs(self, q: np.ndarray) -> _Rhs:
-        """:meth:`rhs_from_configuration` as a parsed right-hand side, with one forward
-        kinematics for every constraint and the rotations of explicit poses
-        re-normalized (a configuration carrying the rounding of many integrations reads
-        as a pose only up to it). ``q`` is not checked."""
+        """:meth:`rhs_from_configuration` as a parsed right-hand side (one forward
+        kinematics for every constraint). ``q`` is not checked."""
         base = self._rhs
         params = self._param_functions
         Ts = base.explicit
@@ -530,7 +518,7 @@ class Solver:
 
     def set_rhs_from_configuration(self, q: np.ndarray) -> None:
         """Set the parameterizable right-hand sides from ``q`` (the leaf through ``q``)."""
-        self._rhs = self._parse_rhs(self.rhs_from_configuration(q))
+        self._rhs = self._leaf_rhs(self.space.check(q))
 
     # -- evaluation -----------------------------------------------------------------------
     def _apply_explicit(self, q: np.ndarray, rhs: _Rhs) -> None:
