@@ -4,27 +4,43 @@
     python benchmarks/compare.py --quick                 # 5 seeds, small budgets, minutes
     python benchmarks/compare.py                         # 20 seeds, the issues' budgets
     python benchmarks/compare.py --problems grasp-ball --seeds 10
+    python benchmarks/summary.py                         # results/SUMMARY.md from the JSON
 
 Every run is a fresh process (HPP: ``hpp/hpp_solve.py`` in the HPP venv; foliation:
-``ours_solve.py``), and for each seed HPP's run and ours follow each other, so that both
-sides see the same machine load. Medians over all runs, failures counted at the budget
-(CPU seconds, equal for both sides). Writes ``results/compare[-quick].json`` and ``.md``.
+``ours_solve.py`` with this interpreter and its ``PYTHONPATH``: set
+``PYTHONPATH=/path/to/tree/src`` to measure another source tree), and for each seed HPP's
+run and ours follow each other, so that both sides see the same machine load. Medians over
+all runs, failures counted at the budget (CPU seconds, equal for both sides). Writes
+``results/compare[-quick].json`` and ``.md``.
 
-Settings (HPP side -> ours):
+Per run: planning CPU (the child's own clock, planning only); whole-process CPU (user +
+system time of the child process from start to exit, ``resource.getrusage(RUSAGE_CHILDREN)``
+around it: interpreter start, imports, building the problem, planning, path optimization),
+less the CPU the child reports for measuring its paths afterwards (``measurement_cpu_s``:
+dense samples, HPP's re-check), which is not part of the work compared; the optimizer's
+CPU; the arm's joint-space length of the final path (radians, summed |difference| of the
+robot arm's joint coordinates between consecutive samples at 4001 evenly spaced
+parameters, the same function on both sides); on HPP's side, the largest excursion of the
+raw path past a joint bound (its Dichotomy does not check bounds).
+
+Settings (HPP side -> ours), ``SETTINGS``:
 - ur5-obstacles, BiRRTPlanner / DiffusingPlanner: Discretized 0.05 -> discretized 0.05;
   Dichotomy -> certified.
 - grasp-ball, ManipulationPlanner, Progressive projector 0.1: Dichotomy -> certified;
-  Discretized 0.05 -> discretized 0.05. pyhpp cannot exclude the gripper-ball pairs per
-  transition, which handicaps its continuous validation.
-- grasp-ball-in-box, five-state graph: Discretized 0.01 -> discretized 0.01 and certified.
+  Dichotomy with the ball-gripper collision pairs dropped (unsound; a bracket of what the
+  per-transition pairs pyhpp cannot set would save) -> certified; Discretized 0.05 ->
+  discretized 0.05.
+- grasp-ball-in-box, five-state graph posed as ``grasp-ball-in-box.yaml`` on both sides:
+  Discretized 0.01 -> discretized 0.01.
 - grasp-ball-factory (graph of HPP's ConstraintGraphFactory on HPP's side, of ours on
   ours), Progressive projector 0.1: Dichotomy -> certified; Discretized 0.05 ->
   discretized 0.05; CPU budget 30 s.
 - grasp-ball-in-box-factory: Discretized 0.01 -> discretized 0.01; Dichotomy -> certified;
   60 s.
-- ur3-spheres (HPP's benchmark), Progressive projector 0.01 on HPP's side: Dichotomy ->
-  certified; 60 s.
-Footnotes printed under the table (FOOTNOTES) say where the two sides still differ.
+- ur3-spheres (HPP's benchmark): Dichotomy -> certified, with the path projector step
+  0.01 (HPP's benchmark) on both sides, then 0.1 (ours.yaml) on both sides; 60 s.
+Footnotes (``summary.py``) say where the two sides still differ, with figures from the
+results.
 """
 
 from __future__ import annotations
@@ -32,62 +48,65 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
+import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
-from common import fmt, machine, write  # noqa: E402
+from common import machine, write  # noqa: E402
+from summary import render_tables  # noqa: E402
 
 VENV = Path(os.environ.get("FOLIATION_HPP_VENV", Path.home() / ".cache/foliation/hpp-venv"))
+SAMPLES = 4001  # evenly spaced samples of each path for the path metrics (both sides)
 
-# (problem, hpp planner, hpp validation, step, our validation, budget, quick budget)
+
+class Setting(NamedTuple):
+    problem: str
+    planner: str          # HPP's planner (ours: the problem's, or this one on ur5-obstacles)
+    hpp_validation: str
+    step: float | None    # discretization step (both sides), None for dichotomy
+    our_validation: str
+    budget: float         # CPU seconds, both sides
+    quick_budget: float
+    projector_step: float | None = None  # path projector step, both sides (None: each default)
+    hpp_variant: str | None = None       # "drop-pairs": HPP without the gripper-object pairs
+
+
+# Runs in this order (the motion-planning rows last).
 SETTINGS = [
-    ("ur5-obstacles", "birrt", "discretized", 0.05, "discretized", 10, 5),
-    ("ur5-obstacles", "birrt", "dichotomy", None, "certified", 10, 5),
-    ("ur5-obstacles", "diffusing", "discretized", 0.05, "discretized", 10, 5),
-    ("ur5-obstacles", "diffusing", "dichotomy", None, "certified", 10, 5),
-    ("grasp-ball", "manipulation", "dichotomy", None, "certified", 30, 10),
-    ("grasp-ball", "manipulation", "discretized", 0.05, "discretized", 30, 10),
-    ("grasp-ball-in-box", "manipulation", "discretized", 0.01, "discretized", 60, 20),
-    ("grasp-ball-in-box", "manipulation", "discretized", 0.01, "certified", 60, 20),
-    ("grasp-ball-factory", "manipulation", "dichotomy", None, "certified", 30, 10),
-    ("grasp-ball-factory", "manipulation", "discretized", 0.05, "discretized", 30, 10),
-    ("grasp-ball-in-box-factory", "manipulation", "discretized", 0.01, "discretized", 60, 20),
-    ("grasp-ball-in-box-factory", "manipulation", "dichotomy", None, "certified", 60, 20),
-    ("ur3-spheres", "manipulation", "dichotomy", None, "certified", 60, 20),
+    Setting("grasp-ball-factory", "manipulation", "dichotomy", None, "certified", 30, 10),
+    Setting("grasp-ball-factory", "manipulation", "discretized", 0.05, "discretized", 30, 10),
+    Setting("grasp-ball-in-box-factory", "manipulation", "discretized", 0.01, "discretized", 60, 20),
+    Setting("grasp-ball-in-box-factory", "manipulation", "dichotomy", None, "certified", 60, 20),
+    Setting("grasp-ball", "manipulation", "dichotomy", None, "certified", 30, 10),
+    Setting("grasp-ball", "manipulation", "dichotomy", None, "certified", 30, 10,
+            hpp_variant="drop-pairs"),
+    Setting("grasp-ball", "manipulation", "discretized", 0.05, "discretized", 30, 10),
+    Setting("grasp-ball-in-box", "manipulation", "discretized", 0.01, "discretized", 60, 20),
+    Setting("ur3-spheres", "manipulation", "dichotomy", None, "certified", 60, 20, projector_step=0.01),
+    Setting("ur3-spheres", "manipulation", "dichotomy", None, "certified", 60, 20, projector_step=0.1),
+    Setting("ur5-obstacles", "birrt", "discretized", 0.05, "discretized", 10, 5),
+    Setting("ur5-obstacles", "birrt", "dichotomy", None, "certified", 10, 5),
+    Setting("ur5-obstacles", "diffusing", "discretized", 0.05, "discretized", 10, 5),
+    Setting("ur5-obstacles", "diffusing", "dichotomy", None, "certified", 10, 5),
 ]
 
-# Where HPP's side differs from ours (benchmarks/hpp/README.md has the details).
-FOOTNOTES = {
-    "pairs": "pyhpp cannot exclude gripper-object pairs per transition: its continuous "
-             "validation checks the held object against the fingers (a 2.5 mm gap for the "
-             "ball), which slows it down.",
-    "factory": "HPP's graph is made by pyhpp's ConstraintGraphFactory from the same "
-               "gripper, handle and contact surfaces (placement complement kept from "
-               "grasp-while-placed to preplacement, as ours; loops of weight 0 on both sides). "
-               "It differs from ours in: its "
-               "contact placement leaves the ball 0.07 mm above the ground; Dichotomy "
-               "checks collisions only, not joint bounds, so some HPP paths take the held "
-               "ball slightly (mm) past its x or y bound.",
-    "ur3": "As HPP's benchmark: graph of pyhpp's ConstraintGraphFactory with the "
-           "placements given as constraints, plus level-set transitions (weight 10) that "
-           "ours does not have (ours takes a chain's new leaf from a node of another "
-           "component with probability 0.9 instead); HPP's path projector is "
-           "Progressive 0.01, ours progressive 0.1 (ur3-spheres.yaml). HPP's own script "
-           "assigns its validation and projector as attributes, which pyhpp ignores; "
-           "here they are set.",
-}
 
-
-def footnotes(problem: str, planner: str, hpp_validation: str) -> list:
-    """Keys of FOOTNOTES that apply to a row."""
+def footnotes(problem: str, planner: str, hpp_validation: str, hpp_variant: str | None = None) -> list:
+    """Keys of summary.FOOTNOTES that apply to a row."""
     keys = []
-    if planner == "manipulation" and hpp_validation == "dichotomy":
+    if planner == "manipulation" and hpp_validation == "dichotomy" and hpp_variant != "drop-pairs":
         keys.append("pairs")
+    if hpp_variant == "drop-pairs":
+        keys.append("dropped")
+    if problem == "grasp-ball" and hpp_validation == "dichotomy" and hpp_variant is None:
+        keys.append("bracket")
     if problem.endswith("-factory"):
         keys.append("factory")
     if problem == "ur3-spheres":
@@ -95,12 +114,25 @@ def footnotes(problem: str, planner: str, hpp_validation: str) -> list:
     return keys
 
 
+def _cpu_children() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def run(cmd, budget) -> dict:
+    """One child process; its JSON line, with its whole-process CPU (``process_cpu_s``:
+    user + system from start to exit, by getrusage(RUSAGE_CHILDREN) around it; the runs
+    are sequential so the difference is this child's) and ``process_cpu_net_s`` (less
+    the CPU it reports for measuring its paths)."""
+    c0, w0 = _cpu_children(), time.perf_counter()
     try:
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget * 4 + 60)
+        pcpu, pwall = _cpu_children() - c0, time.perf_counter() - w0
         line = [x for x in out.stdout.strip().splitlines() if x.startswith("{")]
         if out.returncode == 0 and line:
             r = json.loads(line[-1])
+            r["process_cpu_s"], r["process_wall_s"] = pcpu, pwall
+            r["process_cpu_net_s"] = pcpu - (r.get("measurement_cpu_s") or 0.0)
             if not isinstance(r.get("cpu_time_s"), (int, float)):
                 r["cpu_time_s"] = budget
                 r["solved"] = False
@@ -117,17 +149,44 @@ def summary(runs, budget):
     cpu = [r["cpu_time_s"] if r["solved"] else budget for r in runs]
     wall = [r.get("wall_time_s") or budget for r in runs]
     nodes = [r["nodes"] for r in runs if r.get("nodes") is not None]
+    proc = [r["process_cpu_net_s"] for r in runs if isinstance(r.get("process_cpu_net_s"), (int, float))]
 
     def med(key):  # over the solved runs that have the figure
         xs = [r[key] for r in runs if r["solved"] and isinstance(r.get(key), (int, float))]
         return float(np.median(xs)) if xs else None
+    exc = [r["raw_bound_excursion"] for r in runs
+           if r["solved"] and isinstance(r.get("raw_bound_excursion"), (int, float))]
     return {"runs": len(runs), "solved": sum(bool(r["solved"]) for r in runs),
             "cpu_median_s": float(np.median(cpu)), "cpu_max_s": float(np.max(cpu)),
             "wall_median_s": float(np.median(wall)), "wall_max_s": float(np.max(wall)),
             "nodes_median": float(np.median(nodes)) if nodes else None,
+            "process_cpu_median_s": float(np.median(proc)) if proc else None,
+            "process_cpu_max_s": float(np.max(proc)) if proc else None,
+            "setup_cpu_median_s": med("setup_cpu_s"),
             "length_median": med("path_length"), "length_optimized_median": med("path_length_optimized"),
             "optimization_cpu_median_s": med("optimization_cpu_s"),
+            "arm_length_median_rad": med("arm_length_rad"),
+            "arm_length_half_samples_median_rad": med("arm_length_rad_half_samples"),
+            "raw_bound_excursions": exc,
             "errors": [r["error"] for r in runs if r.get("error")][:3]}
+
+
+def source_of_foliation() -> dict:
+    """The foliation tree the children import (this interpreter, this PYTHONPATH) and
+    its git commit (with ``dirty`` if it has changes under src/)."""
+    out = subprocess.run([sys.executable, "-c", "import foliation; print(foliation.__file__)"],
+                         capture_output=True, text=True)
+    path = Path(out.stdout.strip()).parent if out.returncode == 0 else None
+    info = {"path": str(path) if path else None, "commit": None, "dirty": None}
+    if path is None:
+        return info
+    git = ["git", "-C", str(path)]
+    rev = subprocess.run(git + ["rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    if rev.returncode == 0:
+        info["commit"] = rev.stdout.strip()
+        st = subprocess.run(git + ["status", "--porcelain", "--", "."], capture_output=True, text=True)
+        info["dirty"] = bool(st.stdout.strip())
+    return info
 
 
 def main(argv=None):
@@ -144,30 +203,39 @@ def main(argv=None):
     if not use_hpp and not args.no_hpp:
         print(f"HPP venv not found at {VENV}: run benchmarks/hpp/setup_hpp.sh (our side only)",
               file=sys.stderr)
-    payload = {"machine": machine(), "seeds": seeds, "rows": []}
-    rows, details = [], []
-    marks = {}  # footnote key -> number, in order of first use
-    for problem, hplanner, hval, step, ours_val, budget, qbudget in SETTINGS:
-        if args.problems and problem not in args.problems:
+    cmdline = " ".join(["python", "benchmarks/compare.py", *(argv if argv is not None else sys.argv[1:])])
+    if os.environ.get("PYTHONPATH"):
+        cmdline = f"PYTHONPATH={os.environ['PYTHONPATH']} " + cmdline
+    payload = {"machine": machine(), "foliation_source": source_of_foliation(), "command": cmdline,
+               "seeds": seeds, "samples": SAMPLES, "rows": []}
+    name = args.out or ("compare-quick" if args.quick else "compare")
+    for st in SETTINGS:
+        if args.problems and st.problem not in args.problems:
             continue
-        b = qbudget if args.quick else budget
+        b = st.quick_budget if args.quick else st.budget
         hpp_runs, our_runs = [], []
         for seed in range(1, seeds + 1):
             if use_hpp:
-                cmd = [str(hpp_py), str(HERE / "hpp" / "hpp_solve.py"), "--problem", problem,
-                       "--seed", str(seed), "--planner", hplanner, "--validation", hval,
-                       "--cpu-budget", str(b)]
-                if step is not None:
-                    cmd += ["--step", str(step)]
+                cmd = [str(hpp_py), str(HERE / "hpp" / "hpp_solve.py"), "--problem", st.problem,
+                       "--seed", str(seed), "--planner", st.planner, "--validation", st.hpp_validation,
+                       "--cpu-budget", str(b), "--check-samples", str(SAMPLES)]
+                if st.step is not None:
+                    cmd += ["--step", str(st.step)]
+                if st.projector_step is not None:
+                    cmd += ["--projector-step", str(st.projector_step)]
+                if st.hpp_variant == "drop-pairs":
+                    cmd += ["--drop-gripper-object-pairs"]
                 hpp_runs.append(run(cmd, b))
-            cmd = [sys.executable, str(HERE / "ours_solve.py"), "--problem", problem, "--seed", str(seed),
-                   "--validation", ours_val, "--cpu-budget", str(b)]
-            if hplanner != "manipulation":
-                cmd += ["--planner", hplanner]
-            if ours_val == "discretized":
-                cmd += ["--step", str(step)]
+            cmd = [sys.executable, str(HERE / "ours_solve.py"), "--problem", st.problem, "--seed", str(seed),
+                   "--validation", st.our_validation, "--cpu-budget", str(b), "--samples", str(SAMPLES)]
+            if st.planner != "manipulation":
+                cmd += ["--planner", st.planner]
+            if st.our_validation == "discretized":
+                cmd += ["--step", str(st.step)]
+            if st.projector_step is not None:
+                cmd += ["--projector-step", str(st.projector_step)]
             our_runs.append(run(cmd, b))
-            print(problem, hplanner, hval, seed,
+            print(st.problem, st.planner, st.hpp_validation, st.hpp_variant or "", st.projector_step or "", seed,
                   "hpp", hpp_runs[-1]["solved"] if hpp_runs else "-",
                   round(hpp_runs[-1]["cpu_time_s"], 3) if hpp_runs else "-",
                   "ours", our_runs[-1]["solved"], round(our_runs[-1]["cpu_time_s"], 3),
@@ -175,50 +243,19 @@ def main(argv=None):
         hs = summary(hpp_runs, b) if hpp_runs else None
         us = summary(our_runs, b)
         ratio = us["cpu_median_s"] / hs["cpu_median_s"] if hs and hs["cpu_median_s"] > 0 else None
-        keys = footnotes(problem, hplanner, hval)
-        payload["rows"].append({"problem": problem, "planner": hplanner, "hpp_validation": hval,
-                                "footnotes": [FOOTNOTES[k] for k in keys],
-                                "our_validation": ours_val, "step": step, "budget_cpu_s": b,
-                                "hpp": hs, "ours": us, "ratio": ratio,
+        pratio = (us["process_cpu_median_s"] / hs["process_cpu_median_s"]
+                  if hs and hs["process_cpu_median_s"] and us["process_cpu_median_s"] else None)
+        payload["rows"].append({"problem": st.problem, "planner": st.planner,
+                                "hpp_validation": st.hpp_validation, "hpp_variant": st.hpp_variant,
+                                "footnotes": footnotes(st.problem, st.planner, st.hpp_validation, st.hpp_variant),
+                                "our_validation": st.our_validation, "step": st.step,
+                                "projector_step": st.projector_step, "budget_cpu_s": b,
+                                "hpp": hs, "ours": us, "ratio": ratio, "process_ratio": pratio,
                                 "hpp_runs": hpp_runs, "our_runs": our_runs})
-        hv = f"{hval}{' ' + str(step) if step else ''}"
-        ov = f"{ours_val}{' ' + str(step) if ours_val == 'discretized' else ''}"
-        for k in keys:
-            marks.setdefault(k, len(marks) + 1)
-        note = "".join(f" ({marks[k]})" for k in keys)
-        rows.append(f"| {problem} | {hplanner} | {hv}{note} | {ov} | {b:g} | "
-                    f"{hs['solved'] if hs else '-'}/{hs['runs'] if hs else '-'} | "
-                    f"{fmt(hs['cpu_median_s']) if hs else '-'} | {us['solved']}/{us['runs']} | "
-                    f"{fmt(us['cpu_median_s'])} | {fmt(ratio)} | "
-                    f"{fmt(hs['nodes_median']) if hs else '-'} / {fmt(us['nodes_median'])} |")
-        print(rows[-1], flush=True)
-
-        def side(x):
-            if x is None:
-                return ["-"] * 6
-            return [fmt(x["cpu_max_s"]), fmt(x["wall_median_s"]), fmt(x["wall_max_s"]),
-                    fmt(x.get("length_median")), fmt(x.get("length_optimized_median")),
-                    fmt(x.get("optimization_cpu_median_s"))]
-        details.append(f"| {problem} | {hplanner} | {hv}{note} | {ov} | " + " | ".join(side(hs)) + " | "
-                       + " | ".join(side(us)) + " |")
-    m = payload["machine"]
-    table = "\n".join([
-        f"# foliation vs HPP 9.0.2 ({m['date']}, commit {m['commit']}, {m['cpus']} CPUs, "
-        f"{m['machine']})", "",
-        f"{seeds} seeds per row, each run in its own process, HPP's and ours interleaved per seed. "
-        "CPU seconds, medians over all runs, failures counted at the budget.", "",
-        "| problem | planner | HPP validation | our validation | budget (s) | HPP solved | "
-        "HPP CPU median (s) | ours solved | our CPU median (s) | ratio ours/HPP | nodes HPP / ours |",
-        "|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
-        "Maximum CPU, wall-clock median and maximum (s), and path length (each side's own "
-        "configuration-space metric, medians over the solved runs) before and after each side's "
-        "path optimizer, with the optimizer's CPU median (s, not counted above):", "",
-        "| problem | planner | HPP validation | our validation | HPP CPU max | HPP wall median | "
-        "HPP wall max | HPP length | HPP optimized | HPP opt. CPU | our CPU max | our wall median | "
-        "our wall max | our length | our optimized | our opt. CPU |",
-        "|" + "---|" * 16, *details, "",
-        *[f"({n}) {FOOTNOTES[k]}" for k, n in marks.items()], ""])
-    out = write(args.out or ("compare-quick" if args.quick else "compare"), payload, table)
+        # results so far, at each row (a long run can be read, or summarized, before it ends)
+        write(name, payload, render_tables([(name, payload)]))
+    table = render_tables([(name, payload)])
+    out = write(name, payload, table)
     print(table)
     print(f"written {out}")
 

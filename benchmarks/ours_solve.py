@@ -24,6 +24,12 @@ def main(argv=None):
     ap.add_argument("--validation", default="certified", choices=("certified", "discretized"))
     ap.add_argument("--step", type=float, default=0.05)
     ap.add_argument("--cpu-budget", type=float, default=30.0)
+    ap.add_argument("--projector-step", type=float, default=None,
+                    help="step of the graph's path projector (default: the problem file's)")
+    ap.add_argument("--samples", type=int, default=4001,
+                    help="evenly spaced samples of the final path for the path metrics "
+                         "(arm joint-space length, bound excursion; 0: none), as "
+                         "hpp_solve.py's --check-samples")
     ap.add_argument("--no-optimize", action="store_true",
                     help="skip the path optimization (by default: the problem file's, as `foliation solve`)")
     args = ap.parse_args(argv)
@@ -31,6 +37,8 @@ def main(argv=None):
     from foliation.problems import ValidationSettings, load_problem, resolve_problem
 
     spec = load_problem(resolve_problem(args.problem))
+    if args.projector_step is not None:
+        spec = with_projector_step(spec, args.projector_step)
     t = time.process_time()
     problem = spec.build(ValidationSettings(method=args.validation, step=args.step))
     setup = time.process_time() - t
@@ -38,7 +46,8 @@ def main(argv=None):
     rng = np.random.default_rng(args.seed)
     out = {"problem": args.problem, "validation": args.validation,
            "step": args.step if args.validation == "discretized" else None, "seed": args.seed,
-           "setup_cpu_s": setup, "error": None}
+           "setup_cpu_s": setup, "error": None,
+           "projector_step": projector_step(spec) if spec.is_manipulation else None}
     if spec.is_manipulation:
         from foliation.manipulation.planner import ManipulationRRT
 
@@ -53,9 +62,75 @@ def main(argv=None):
                nodes=res.stats.nodes, iterations=res.stats.iterations,
                path_length=res.path.length if res.solved else None, path_length_optimized=None,
                optimization_cpu_s=None, optimizer=None)
-    if res.solved and not args.no_optimize:
-        out.update(optimize(spec, problem, res, rng))
+    final = None
+    if res.solved:
+        final = res.path
+        if not args.no_optimize:
+            opt, final = optimize(spec, problem, res, rng)
+            out.update(opt)
+    # Measurement (not part of the work compared): dense samples of the final path; its
+    # CPU time is reported so that the caller can take it out of the whole process's.
+    m0 = time.process_time()
+    if final is not None and args.samples > 0:
+        try:
+            out.update(measure(problem, final, args.samples))
+        except Exception as e:  # noqa: BLE001 - the measurement never fails the run
+            out["measurement_error"] = f"{type(e).__name__}: {e}"
+    out["measurement_cpu_s"] = time.process_time() - m0
     print(json.dumps(out))
+
+
+def projector_step(spec):
+    section = spec.factory if spec.factory is not None else spec.graph
+    return float((section.get("projector") or {}).get("step", 0.1))
+
+
+def with_projector_step(spec, step: float):
+    """The problem with its graph's path projector step replaced."""
+    import dataclasses
+
+    if not spec.is_manipulation:
+        raise SystemExit("--projector-step needs a manipulation problem")
+    key = "factory" if spec.factory is not None else "graph"
+    section = dict(getattr(spec, key))
+    section["projector"] = {**(section.get("projector") or {"name": "progressive"}), "step": step}
+    return dataclasses.replace(spec, **{key: section})
+
+
+def path_metrics(qs, arm, lower, upper, names) -> dict:
+    """From dense samples of a path (one configuration per row): the robot's joint-space
+    length (radians: summed |difference| of the arm coordinates between consecutive
+    samples; also from every other sample, which shows whether the sampling has
+    converged) and the largest excursion past a joint bound (amount and coordinate).
+    The same function is in ``benchmarks/hpp/hpp_solve.py``."""
+    qs = np.asarray(qs, dtype=float)
+    a = qs[:, arm]
+    length = float(np.abs(np.diff(a, axis=0)).sum())
+    half = float(np.abs(np.diff(a[::2], axis=0)).sum())
+    over = np.maximum(qs - np.asarray(upper)[None, :], np.asarray(lower)[None, :] - qs)
+    k = int(np.argmax(over.max(axis=0)))
+    exc = float(max(over[:, k].max(), 0.0))
+    return {"arm_length_rad": round(length, 6), "arm_length_rad_half_samples": round(half, 6),
+            "bound_excursion": round(exc, 6),
+            "bound_excursion_coordinate": names[k] if exc > 0 else None}
+
+
+def measure(problem, path, samples: int) -> dict:
+    """``samples`` evenly spaced parameters of the final path (as hpp_solve.py's
+    check_path): the arm's joint-space length and the largest bound excursion."""
+    space = problem.space
+    model = space.model if hasattr(space, "model") else problem.robot.model
+    arm, names = [], [None] * model.nq
+    for j in range(1, model.njoints):
+        iq, nq = model.joints[j].idx_q, model.joints[j].nq
+        for i in range(nq):
+            names[iq + i] = model.names[j] + (f"[{i}]" if nq > 1 else "")
+        if model.names[j].split("/")[0] in ("ur5", "ur3"):
+            arm.extend(range(iq, iq + nq))
+    L = path.length
+    qs = np.array([path(L * k / max(samples - 1, 1)) for k in range(samples)])
+    m = path_metrics(qs, arm, space.lower, space.upper, names)
+    return {**m, "path_samples": samples}
 
 
 def optimize(spec, problem, res, rng) -> dict:
@@ -76,6 +151,8 @@ def optimize(spec, problem, res, rng) -> dict:
         if m:
             edges = partial_shortcut_along_transitions(problem.graph, edges, rng, PartialShortcutOptions(m))
         length = sum(e.path.length for e in edges)
+        from foliation.paths import PathVector
+        path = PathVector(problem.space, [e.path for e in edges])
         name = "shortcut_along_transitions + partial_shortcut_along_transitions"
     else:
         path = res.path
@@ -85,8 +162,9 @@ def optimize(spec, problem, res, rng) -> dict:
             path = partial_shortcut(problem, path, rng, PartialShortcutOptions(m))
         length = path.length
         name = "random_shortcut + partial_shortcut"
-    return {"path_length_optimized": length, "optimization_cpu_s": time.process_time() - t,
-            "optimizer": f"{name} ({n} + {m} iterations)"}
+    cpu = time.process_time() - t
+    return {"path_length_optimized": length, "optimization_cpu_s": cpu,
+            "optimizer": f"{name} ({n} + {m} iterations)"}, path
 
 
 if __name__ == "__main__":

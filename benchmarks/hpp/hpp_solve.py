@@ -253,9 +253,41 @@ def _initialize_graph(problem, graph, core, robot, args) -> None:
     problem.constraintGraph(graph)
 
 
+# --drop-gripper-object-pairs: set by main() before the problem is built.
+DROP_GRIPPER_OBJECT_PAIRS = False
+DROPPED_PAIRS = None  # how many pairs drop_gripper_object_pairs removed
+
+
+def drop_gripper_object_pairs(robot) -> int:
+    """Remove the collision pairs between the geometries of the gripper's joint (the
+    wrist's last joint, which carries the fingers) and those of the objects (free-flyer
+    root joints). UNSOUND: the gripper may then pass through an object anywhere, not only
+    while holding it; it brackets what per-transition pairs (which pyhpp 9.0.2 cannot set)
+    would save. Returns the number of pairs removed. Must run before the problem is made
+    (its CollisionValidation copies the pairs)."""
+    import pinocchio as pin
+
+    model, gm = robot.model(), robot.geomModel()
+    gripper = {j for j in range(model.njoints) if model.names[j].endswith("/wrist_3_joint")}
+    objects = {j for j in range(model.njoints) if model.names[j].endswith("/root_joint")
+               and model.joints[j].nq == 7}
+    drop = []
+    for cp in gm.collisionPairs:
+        a = gm.geometryObjects[cp.first].parentJoint
+        b = gm.geometryObjects[cp.second].parentJoint
+        if (a in gripper and b in objects) or (b in gripper and a in objects):
+            drop.append(pin.CollisionPair(cp.first, cp.second))
+    for cp in drop:
+        gm.removeCollisionPair(cp)
+    return len(drop)
+
+
 def _new_manipulation_problem(robot):
     from pyhpp.manipulation import Problem
 
+    global DROPPED_PAIRS
+    if DROP_GRIPPER_OBJECT_PAIRS:
+        DROPPED_PAIRS = drop_gripper_object_pairs(robot)
     problem = Problem(robot)
     # A new pyhpp Problem checks nothing until these are added, and its projection
     # parameters start uninitialised.
@@ -314,8 +346,14 @@ def build_grasp_ball(args):
     }
 
 
+PREGRASP_IN_BOX = (0.0, 0.237, 0.0, 0.5, 0.5, -0.5, 0.5)  # gripperAboveBall of the YAML
+BALL_ABOVE_GROUND_IN_BOX = (0.0, 0.0, 0.125, 0.0, 0.0, 0.0, 1.0)  # ballAboveGround (z row)
+
+
 def build_grasp_ball_in_box(args):
-    """The harder course exercise: the ball starts in the open box; five-state graph."""
+    """The harder course exercise: the ball starts in the open box; five-state graph,
+    posed as our ``grasp-ball-in-box.yaml``: pregrasp 10 cm back along the approach axis,
+    the ball lifted to z = 0.125, no complement on the lift transitions."""
     robot = _load_ur5_ball_ground("ur5-pokeball-box", with_box=True)
     problem = _new_manipulation_problem(robot)
     F, T = False, True
@@ -329,17 +367,15 @@ def build_grasp_ball_in_box(args):
         "placement/complement": _transformation(
             problem, "placement/complement", "", ball, BALL_ON_GROUND, [T, T, F, F, F, T],
             constant=False),
-        # Gripper 6.3 cm further back along the approach axis than in the grasp.
+        # As grasp-ball-in-box.yaml: the gripper 10 cm further back along the approach
+        # axis than in the grasp (0.137 + 0.1).
         "gripper-above-ball": _transformation(
             problem, "gripper-above-ball", "ur5/wrist_3_joint", ball,
-            (0.0, 0.2, 0.0, 0.5, 0.5, -0.5, 0.5), [T] * 6),
-        # Ball held 10 cm above the ground, level (z, rx, ry), x, y, rz free.
+            PREGRASP_IN_BOX, [T] * 6),
+        # The ball held 12.5 cm above the ground, level (z, rx, ry), x, y, rz free.
         "ball-above-ground": _transformation(
-            problem, "ball-above-ground", "", ball, (0.3, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0),
+            problem, "ball-above-ground", "", ball, BALL_ABOVE_GROUND_IN_BOX,
             [F, F, T, T, T, F]),
-        "ball-above-ground/complement": _transformation(
-            problem, "ball-above-ground/complement", "", ball,
-            (0.3, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0), [T, T, F, F, F, T], constant=False),
     }
     states = [  # most restrictive first
         ("grasp-placement", ["grasp", "placement"]),
@@ -348,7 +384,9 @@ def build_grasp_ball_in_box(args):
         ("placement", ["placement"]),
         ("grasp", ["grasp"]),
     ]
-    pc, bc = ["placement/complement"], ["ball-above-ground/complement"]
+    # take-ball-up / put-ball-down carry no complement (as grasp-ball-in-box.yaml): the
+    # lift is not held vertical.
+    pc, bc = ["placement/complement"], []
     transitions = [
         ("transit", "placement", "placement", "placement", pc),
         ("approach-ball", "placement", "gripper-above-ball", "placement", pc),
@@ -574,18 +612,63 @@ def make_planner(name: str, problem):
     raise ValueError(name)
 
 
-def check_path(problem, path, samples: int) -> dict:
+def arm_coordinates(robot) -> list:
+    """Configuration indices of the robot arm's joints (the joints of the ``ur5/`` or
+    ``ur3/`` model), the coordinates of the common path-length metric."""
+    model = robot.model()
+    idx = []
+    for j in range(1, model.njoints):
+        if model.names[j].split("/")[0] in ("ur5", "ur3"):
+            iq, nq = model.joints[j].idx_q, model.joints[j].nq
+            idx.extend(range(iq, iq + nq))
+    return idx
+
+
+def coordinate_names(robot) -> list:
+    model = robot.model()
+    names = [None] * model.nq
+    for j in range(1, model.njoints):
+        iq, nq = model.joints[j].idx_q, model.joints[j].nq
+        for i in range(nq):
+            names[iq + i] = model.names[j] + (f"[{i}]" if nq > 1 else "")
+    return names
+
+
+def path_metrics(qs, arm, lower, upper, names) -> dict:
+    """From dense samples of a path (one configuration per row): the robot's joint-space
+    length (radians: summed |difference| of the arm coordinates between consecutive
+    samples; also from every other sample, which shows whether the sampling has
+    converged) and the largest excursion past a joint bound (amount and coordinate).
+    The same function is in ``benchmarks/ours_solve.py``."""
+    import numpy as np
+
+    qs = np.asarray(qs, dtype=float)
+    a = qs[:, arm]
+    length = float(np.abs(np.diff(a, axis=0)).sum())
+    half = float(np.abs(np.diff(a[::2], axis=0)).sum())
+    over = np.maximum(qs - np.asarray(upper)[None, :], np.asarray(lower)[None, :] - qs)
+    k = int(np.argmax(over.max(axis=0)))
+    exc = float(max(over[:, k].max(), 0.0))
+    return {"arm_length_rad": round(length, 6), "arm_length_rad_half_samples": round(half, 6),
+            "bound_excursion": round(exc, 6),
+            "bound_excursion_coordinate": names[k] if exc > 0 else None}
+
+
+def check_path(problem, path, samples: int, robot=None) -> dict:
     """Validate `samples` evenly spaced configurations of the path (collision + bounds).
 
     invalid counts the refused samples; of them, out_of_bounds those refused for a joint
     bound only (the report of JointBoundValidation), projection those whose evaluation
-    failed; the others collide."""
+    failed; the others collide. With ``robot``, the same samples give path_metrics (the
+    joint-space length of the arm, the largest bound excursion)."""
     tr = path.timeRange()
     t0, t1 = tr.first, tr.second
     invalid, bounds, projection, first = 0, 0, 0, None
+    qs = []
     for k in range(samples):
         t = t0 + (t1 - t0) * k / max(samples - 1, 1)
         q, ok = path.eval(t)
+        qs.append(q)
         if not ok:
             invalid += 1
             projection += 1
@@ -597,8 +680,13 @@ def check_path(problem, path, samples: int) -> dict:
             if "out of range" in report and "ollision" not in report:
                 bounds += 1
             first = first or f"t={t:.4f}: {report.strip()}"
-    return {"samples": samples, "invalid": invalid, "out_of_bounds": bounds,
-            "projection": projection, "first_invalid": first}
+    out = {"samples": samples, "invalid": invalid, "out_of_bounds": bounds,
+           "projection": projection, "first_invalid": first}
+    if robot is not None and qs:
+        model = robot.model()
+        out.update(path_metrics(qs, arm_coordinates(robot), model.lowerPositionLimit,
+                                model.upperPositionLimit, coordinate_names(robot)))
+    return out
 
 
 OPTIMIZERS = ("auto", "core", "manipulation", "graph")
@@ -631,9 +719,10 @@ def make_optimizer(args, problem):
     return manipulation.GraphRandomShortcut(problem), "manipulation.GraphRandomShortcut"
 
 
-def optimize_path(args, problem, path, record: dict) -> None:
+def optimize_path(args, problem, path, record: dict):
     """Run the path optimizer on the solved path; its CPU time is kept apart from
-    cpu_time_s. A failure is recorded (optimization_error), never raised."""
+    cpu_time_s. Returns the optimized path, or None: a failure is recorded
+    (optimization_error), never raised."""
     record["optimizer"] = None
     record["path_length_optimized"] = None
     record["optimization_cpu_s"] = None
@@ -653,12 +742,8 @@ def optimize_path(args, problem, path, record: dict) -> None:
             record["optimization_cpu_s"] = round(time.process_time() - c0, 6)
         record["optimization_error"] = f"{type(e).__name__}: {str(e).strip()}"
         traceback.print_exc(file=sys.stderr)
-        return
-    if args.check_samples > 0:
-        try:
-            record["path_check_optimized"] = check_path(problem, optimized, args.check_samples)
-        except Exception as e:  # noqa: BLE001
-            record["path_check_optimized"] = {"error": f"{type(e).__name__}: {e}"}
+        return None
+    return optimized
 
 
 # --------------------------------------------------------------------------------------
@@ -670,6 +755,7 @@ def solve(args, record: dict) -> None:
     built = BUILDERS[args.problem](args)
     record["setup_cpu_s"] = round(time.process_time() - setup_c0, 4)
     record["collision_pairs"] = built["collision_pairs"]
+    record["dropped_collision_pairs"] = DROPPED_PAIRS
     for key in ("graph_counts", "handle_clearance", "handle_mask"):
         if key in built:
             record[key] = built[key]
@@ -756,10 +842,33 @@ def solve(args, record: dict) -> None:
     record["cpu_time_s"] = round(cpu, 6)
     record["path_length"] = round(float(path.length()), 6)
     record["path_subpaths"] = path.numberPaths() if hasattr(path, "numberPaths") else None
+    optimized = optimize_path(args, problem, path, record) if args.optimize else None
+    # Measurement (not part of the work compared): dense samples of the raw and the
+    # optimized path, re-checked, and the path metrics; its CPU time is reported so that
+    # the caller can take it out of the whole process's.
+    m0 = time.process_time()
+    try:
+        measure_paths(args, problem, built["robot"], path, optimized, record)
+    except Exception as e:  # noqa: BLE001 - the measurement never fails the run
+        record["measurement_error"] = f"{type(e).__name__}: {e}"
+        traceback.print_exc(file=sys.stderr)
+    record["measurement_cpu_s"] = round(time.process_time() - m0, 6)
+
+
+def measure_paths(args, problem, robot, path, optimized, record) -> None:
     if args.check_samples > 0:
-        record["path_check"] = check_path(problem, path, args.check_samples)
-    if args.optimize:
-        optimize_path(args, problem, path, record)
+        record["path_check"] = check_path(problem, path, args.check_samples, robot)
+        if optimized is not None:
+            try:
+                record["path_check_optimized"] = check_path(problem, optimized, args.check_samples, robot)
+            except Exception as e:  # noqa: BLE001
+                record["path_check_optimized"] = {"error": f"{type(e).__name__}: {e}"}
+        final = record.get("path_check_optimized") if optimized is not None else record["path_check"]
+        if isinstance(final, dict) and "arm_length_rad" in final:
+            record["arm_length_rad"] = final["arm_length_rad"]
+            record["arm_length_rad_half_samples"] = final["arm_length_rad_half_samples"]
+        record["raw_bound_excursion"] = record["path_check"].get("bound_excursion")
+        record["raw_bound_excursion_coordinate"] = record["path_check"].get("bound_excursion_coordinate")
 
 
 def parse_args(argv=None):
@@ -787,6 +896,9 @@ def parse_args(argv=None):
     ap.add_argument("--hash-seed", type=int, default=None,
                     help="PYTHONHASHSEED of the solving process (default: --seed); it fixes "
                          "the order in which HPP's graph factory adds constraints")
+    ap.add_argument("--drop-gripper-object-pairs", action="store_true",
+                    help="UNSOUND: remove the collision pairs between the gripper's joint and "
+                         "the objects (brackets what per-transition pairs would save)")
     ap.add_argument("--check-samples", type=int, default=2001,
                     help="re-check this many configurations of the found path (0: no check)")
     ap.add_argument("--no-optimize", dest="optimize", action="store_false",
@@ -812,8 +924,10 @@ def parse_args(argv=None):
 
 
 def main(argv=None) -> int:
+    global DROP_GRIPPER_OBJECT_PAIRS
     args = parse_args(argv)
     ensure_environment(args.hash_seed)
+    DROP_GRIPPER_OBJECT_PAIRS = args.drop_gripper_object_pairs
     record = {
         "problem": args.problem,
         "planner": args.planner,
