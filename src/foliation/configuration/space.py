@@ -60,9 +60,21 @@ _SHORTNAMES = {
 }
 
 
+# per joint type: (translation coordinates in q, translation coordinates in v, rotation
+# coordinates in v, unit-norm coordinates in q), each as (offset, count) within the joint
+_STRUCTURE = {
+    "revolute": ((0, 0), (0, 0), (0, 1), (0, 0)),
+    "continuous": ((0, 0), (0, 0), (0, 1), (0, 2)),
+    "prismatic": ((0, 1), (0, 1), (0, 0), (0, 0)),
+    "planar": ((0, 2), (0, 2), (2, 1), (2, 2)),
+    "freeflyer": ((0, 3), (0, 3), (3, 3), (3, 4)),
+    "spherical": ((0, 0), (0, 0), (0, 3), (0, 4)),
+}
+
+
 @dataclass(frozen=True)
 class JointInfo:
-    """Where a joint lives in configuration and tangent vectors.
+    """Where a joint lives in configuration and tangent vectors, and its structure.
 
     Attributes:
         name: joint name with its model prefix, e.g. ``ur5/shoulder_pan_joint``.
@@ -70,6 +82,13 @@ class JointInfo:
         id: index of the joint in the pinocchio model.
         q_offset, nq: slice ``q[q_offset:q_offset + nq]``.
         v_offset, nv: slice ``v[v_offset:v_offset + nv]``.
+        parent: index of the parent joint in the pinocchio model (0: the world).
+
+    The structure properties (``q_translation``, ``v_translation``, ``v_rotation``,
+    ``q_unit``) are slices of the full ``q`` or ``v`` vectors, empty where the joint has
+    no such part. Along a straight path of the space, translation coordinates move on a
+    straight line (in the parent joint's frame) and unit-norm coordinates (a quaternion,
+    or the (cos, sin) of a continuous or planar joint) on a great circle.
     """
 
     name: str
@@ -79,6 +98,7 @@ class JointInfo:
     nq: int
     v_offset: int
     nv: int
+    parent: int = 0
 
     @property
     def q_slice(self) -> slice:
@@ -87,6 +107,46 @@ class JointInfo:
     @property
     def v_slice(self) -> slice:
         return slice(self.v_offset, self.v_offset + self.nv)
+
+    def _part(self, k: int, base: int) -> slice:
+        o, n = _STRUCTURE[self.type][k]
+        return slice(base + o, base + o + n)
+
+    @property
+    def q_translation(self) -> slice:
+        """Translation coordinates in ``q`` (prismatic: 1, planar: x, y, free-flyer: x, y, z),
+        in the parent joint's frame."""
+        return self._part(0, self.q_offset)
+
+    @property
+    def v_translation(self) -> slice:
+        """Translation velocity coordinates in ``v`` (world-aligned for planar and free-flyer
+        joints: see :meth:`ConfigurationSpace.tangent_to_model`)."""
+        return self._part(1, self.v_offset)
+
+    @property
+    def v_rotation(self) -> slice:
+        """Angular velocity coordinates in ``v`` (1 for revolute, continuous and planar
+        joints, 3 for spherical joints and free-flyers)."""
+        return self._part(2, self.v_offset)
+
+    @property
+    def q_unit(self) -> slice:
+        """Unit-norm coordinates in ``q``: a quaternion (x, y, z, w) or a (cos, sin) pair."""
+        return self._part(3, self.q_offset)
+
+    @property
+    def is_root(self) -> bool:
+        """Whether the joint is attached to the world (its model's root)."""
+        return self.parent == 0
+
+    @property
+    def translates(self) -> bool:
+        return self.q_translation.stop > self.q_translation.start
+
+    @property
+    def rotates(self) -> bool:
+        return self.v_rotation.stop > self.v_rotation.start
 
 
 def _joint_group(kind: str):
@@ -126,7 +186,8 @@ class ConfigurationSpace:
                 raise ConfigurationError(
                     f"joint {model.names[j]!r} has unsupported type {jm.shortname()}; "
                     f"supported: {', '.join(JOINT_TYPES)}")
-            joints.append(JointInfo(model.names[j], kind, j, jm.idx_q, jm.nq, jm.idx_v, jm.nv))
+            joints.append(JointInfo(model.names[j], kind, j, jm.idx_q, jm.nq, jm.idx_v, jm.nv,
+                                    int(model.parents[j])))
         self.joints: tuple[JointInfo, ...] = tuple(joints)
         self._by_name = {ji.name: ji for ji in joints}
         # Cartesian product of per-joint groups, consecutive vector spaces merged
@@ -151,10 +212,8 @@ class ConfigurationSpace:
         if group is None:
             group = pin.liegroups.Rn(0)
         self.group = group
-        self._quat_blocks = [(ji.q_offset + (3 if ji.type == "freeflyer" else 0))
-                             for ji in joints if ji.type in ("freeflyer", "spherical")]
-        self._so2_blocks = [(ji.q_offset + (2 if ji.type == "planar" else 0))
-                            for ji in joints if ji.type in ("continuous", "planar")]
+        self._quat_blocks = [ji.q_unit.start for ji in joints if ji.q_unit.stop - ji.q_unit.start == 4]
+        self._so2_blocks = [ji.q_unit.start for ji in joints if ji.q_unit.stop - ji.q_unit.start == 2]
         unit = np.zeros(self.nq, dtype=bool)
         for o in self._quat_blocks:
             unit[o:o + 4] = True
@@ -177,9 +236,17 @@ class ConfigurationSpace:
     _BOUND_TOL = 1e-9
 
     def _tolerant_bounds(self) -> None:
-        """Cache the bounds widened by the default tolerance (for :meth:`within_bounds`)."""
+        """Cache the bounds widened by the default tolerance (for :meth:`within_bounds`),
+        and the unit-norm blocks whose bounds exclude part of their circle or sphere (the
+        only coordinates whose bounds can be left between the ends of a straight path)."""
         self._lo_tol = self._lower - self._BOUND_TOL
         self._hi_tol = self._upper + self._BOUND_TOL
+        blocks = []
+        for ji in self.joints:
+            s = ji.q_unit
+            if s.stop > s.start and (np.any(self._lower[s] > -1.0) or np.any(self._upper[s] < 1.0)):
+                blocks.append(s)
+        self._cut_unit_blocks = blocks
 
     # -- layout ---------------------------------------------------------------------------
     def joint(self, name: str) -> JointInfo:
@@ -332,6 +399,42 @@ class ConfigurationSpace:
         k = int(bad[0])
         return (f"{self._coord_name(k)} = {q[k]:.6g} outside bounds "
                 f"[{self._lower[k]:.6g}, {self._upper[k]:.6g}]")
+
+    def path_bounds_violation(self, q0: np.ndarray, q1: np.ndarray, tol: float = 1e-9
+                              ) -> tuple[float, str] | None:
+        """``None`` if the whole straight path ``interpolate(q0, q1, u)``, ``u`` in [0, 1],
+        lies within bounds (up to ``tol``), else ``(u, message)`` for a violating point.
+
+        Vector coordinates move linearly, so their bounds hold along the path when they hold
+        at both ends. Unit-norm coordinates (quaternions, (cos, sin) pairs) move on a great
+        circle ``x(u) = cos(u phi) a + sin(u phi) b``: each component is
+        ``R cos(u phi - delta)``, whose extremes over ``[0, phi]`` are computed exactly.
+        """
+        for u, q in ((0.0, q0), (1.0, q1)):
+            msg = self.bounds_violation(q, tol)
+            if msg is not None:
+                return u, msg
+        if not self._cut_unit_blocks:
+            return None
+        qm = self.group.interpolate(q0, q1, 0.5)
+        for s in self._cut_unit_blocks:
+            a, m = q0[s], qm[s]
+            half = float(np.arccos(np.clip(a.dot(m), -1.0, 1.0)))   # phi / 2, in [0, pi/2]
+            if half < 1e-7:  # the block hardly moves: within 1e-14 of its chord
+                continue
+            b = (m - np.cos(half) * a) / np.sin(half)
+            phi = 2.0 * half
+            R = np.hypot(a, b)
+            delta = np.arctan2(b, a)
+            lo, hi = self._lower[s], self._upper[s]
+            for c in range(a.size):
+                for ext, psi in ((R[c], delta[c]), (-R[c], delta[c] + np.pi)):
+                    psi = float(np.mod(psi, 2.0 * np.pi))
+                    if psi <= phi and not lo[c] - tol <= ext <= hi[c] + tol:
+                        k = s.start + c
+                        return psi / phi, (f"{self._coord_name(k)} reaches {ext:.6g} at u = {psi / phi:.6g} "
+                                           f"along the path, outside bounds [{lo[c]:.6g}, {hi[c]:.6g}]")
+        return None
 
     # -- Lie group operations -------------------------------------------------------------
     def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -25,6 +25,13 @@ explicit one), refuse a start that does not satisfy the constraints, and project
 coordinate the constraints depend on unchanged (:attr:`Solver.variables
 <foliation.solver.Solver.variables>`: the arm moves, the resting ball does not) satisfies
 them everywhere; it is kept as it is, without projections.
+
+Whatever the projector and its step, the constraints are then verified along the straight
+pieces between projected points at a spacing that no user or file sets
+(:mod:`foliation.paths.sampling`: samples at most 0.01 apart in parameter and in every
+coordinate, tolerance 1e-3, the rule ``foliation check`` applies): a piece that misses it
+is split at its projected middle until it holds, or the path stops there
+(``DISCONTINUITY``).
 """
 
 from __future__ import annotations
@@ -37,7 +44,12 @@ import numpy as np
 
 from foliation.paths.constrained import ConstrainedPath
 from foliation.paths.path import Path, PathVector, StraightPath
+from foliation.paths.sampling import CONSTRAINT_TOLERANCE, straight_fractions
 from foliation.solver.newton import Solver, _Rhs
+
+_MAX_SPLITS = 12
+"""Depth of the splits of one piece whose constraints miss the tolerance before the
+projected path stops there (2^-12 of the projector's step)."""
 
 UNMOVED_TOLERANCE = 1e-9
 """Largest change of a constrained coordinate along a straight piece that path projectors
@@ -134,7 +146,8 @@ class PathProjector(abc.ABC):
                 start = proj.end
                 continue
             st, proj, frac, n = self._project_piece(piece, start, r)
-            count += n
+            st, proj, frac, m = self._verified(st, proj, frac, r)
+            count += n + m
             out.append(proj)
             if st is not PathProjectionStatus.COMPLETE:
                 done += frac * piece.length
@@ -152,6 +165,60 @@ class PathProjector(abc.ABC):
         """Project one piece whose start projects to ``q0`` (on the constraints).
 
         Returns ``(status, prefix, fraction of the piece, projections)``."""
+
+    def _chord_satisfied(self, qa: np.ndarray, qb: np.ndarray, rhs: _Rhs) -> bool:
+        """Whether the constraints hold within :data:`CONSTRAINT_TOLERANCE` at the
+        verification samples inside the straight piece ``qa -> qb``
+        (:func:`~foliation.paths.sampling.straight_fractions`; its ends are projected
+        points)."""
+        error, interpolate = self.solver.error, self.space.interpolate
+        for u in straight_fractions(self.space, qa, qb)[1:-1]:
+            if not error(interpolate(qa, qb, u), rhs, checked=False) <= CONSTRAINT_TOLERANCE:
+                return False
+        return True
+
+    def _verified(self, status: PathProjectionStatus, proj: ConstrainedPath, frac: float, rhs: _Rhs
+                  ) -> tuple[PathProjectionStatus, ConstrainedPath, float, int]:
+        """Verify the constraints along the straight pieces between the projected points of
+        ``proj``, whatever the projector's step (module :mod:`foliation.paths.sampling`):
+        a piece that misses the tolerance is split at the projection of its middle
+        parameter, recursively; where the split does not converge, or the projected middle
+        is farther than the piece is long, the path stops at the piece's start (a
+        discontinuity). Returns the refined ``(status, path, fraction, projections)``."""
+        tk, qk = proj.knots()
+        if len(tk) < 2:
+            return status, proj, frac, 0
+        space, inner = self.space, proj.inner
+        ts, qs = [float(tk[0])], [qk[0]]
+        count = 0
+        refined = False
+        for i in range(len(tk) - 1):
+            a_t, a_q = ts[-1], qs[-1]
+            stack = [(float(tk[i + 1]), qk[i + 1])]
+            while stack:
+                b_t, b_q = stack[-1]
+                if self._chord_satisfied(a_q, b_q, rhs):
+                    stack.pop()
+                    ts.append(b_t)
+                    qs.append(b_q)
+                    a_t, a_q = b_t, b_q
+                    continue
+                refined = True
+                d_ab = space.distance(a_q, b_q)
+                m_t = 0.5 * (a_t + b_t)
+                res = self._solve(inner(m_t), rhs) if len(stack) < _MAX_SPLITS else None
+                count += res is not None
+                if (res is None or not res.success or
+                        space.distance(a_q, res.q) + space.distance(res.q, b_q) > 2.0 * d_ab + 1e-12):
+                    t_end = ts[-1]
+                    full = float(tk[-1])
+                    path = self._path(inner.extract(0.0, t_end) if t_end < full else inner, rhs, ts, qs)
+                    return (PathProjectionStatus.DISCONTINUITY, path,
+                            frac * (t_end / full if full > 0 else 0.0), count)
+                stack.append((m_t, res.q))
+        if not refined:
+            return status, proj, frac, 0
+        return status, self._path(inner, rhs, ts, qs), frac, count
 
     def _solve(self, q: np.ndarray, rhs: _Rhs):
         return self.solver._solve(np.array(q, dtype=float), rhs)

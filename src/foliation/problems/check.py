@@ -1,18 +1,28 @@
 """Independent re-validation of a path file against its problem.
 
-:func:`check_path` rebuilds the path from the file's waypoints and verifies, in order:
+The path is the straight pieces between the file's waypoints; :func:`check_path` certifies
+that path, never the file's claims about it:
 
-1. the path starts at the problem's initial configuration and ends at one of its goals;
+1. it starts at the problem's initial configuration and ends at one of its goals;
 2. segment parameters match the segment lengths;
-3. continuity: every sample lies on the path at its parameter, and consecutive samples
-   are no further apart than the sample step;
-4. constraints: for a constrained problem, every sample satisfies them; for a
-   manipulation problem, the samples of each segment satisfy the path constraints of its
-   transition with the leaf's right-hand side taken at the segment start (the ball at rest
-   outside grasps, rigidly held inside them), within ``constraint_tolerance``;
-5. bounds and a certified collision check of every straight piece (whatever validation
-   the problem was planned with), with the transition's collision semantics for
-   manipulation problems.
+3. the file's ``samples`` are claims, verified as such: each lies on the path at its
+   parameter, and consecutive ones are no further apart than the file's ``step``. They are
+   never used as the path;
+4. constraints, at samples that :func:`check_path` builds itself: every waypoint, and points
+   at most :data:`~foliation.paths.sampling.SAMPLE_SPACING` apart in path parameter and in
+   every tangent coordinate (:func:`~foliation.paths.sampling.straight_fractions`). For a
+   constrained problem, its path constraints with the leaf through the initial
+   configuration; for a manipulation problem, the path constraints of each segment's
+   transition with the leaf taken at the segment's start, except that a parameterizable
+   constraint the previous segment also has keeps the previous segment's right-hand side
+   (an object at rest stays exactly where it was put down: the leaf cannot drift by a
+   tolerance per segment). Tolerance ``constraint_tolerance``;
+5. bounds along every piece and a certified collision check of every piece (whatever
+   validation the problem was planned with), with the transition's collision semantics
+   for manipulation problems.
+
+Failure messages name what failed: ``constraint``, ``collision`` or ``bounds`` (or the
+claim of the file that does not hold).
 """
 
 from __future__ import annotations
@@ -23,7 +33,9 @@ from typing import Any
 import numpy as np
 
 from foliation.errors import PathFileError
+from foliation.paths.sampling import CONSTRAINT_TOLERANCE, straight_fractions
 from foliation.problems.pathfile import path_from_document, segment_pieces
+from foliation.validation.result import FailureReason
 from foliation.validation.validators import CertifiedValidator
 
 __all__ = ["CheckResult", "check_path"]
@@ -41,12 +53,13 @@ class CheckResult:
     collision_calls: int = 0
 
 
-def _fail(msg: str, n: int, calls: int = 0) -> CheckResult:
-    return CheckResult(False, msg, n, calls)
+class _Refused(Exception):
+    """A check that failed (internal: becomes an invalid :class:`CheckResult`)."""
 
 
 def check_path(problem, doc: dict[str, Any], source: str = "path file",
-               min_clearance: float = 1e-6, constraint_tolerance: float = 1e-3) -> CheckResult:
+               min_clearance: float = 1e-6,
+               constraint_tolerance: float = CONSTRAINT_TOLERANCE) -> CheckResult:
     """Check a path file document against a problem (see the module docstring).
 
     ``min_clearance`` is the distance under which certification gives up; it is smaller
@@ -56,16 +69,36 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
     Raises:
         PathFileError: the file is malformed or does not match the problem's layout.
     """
-    space = problem.space
     if not doc.get("solved"):
-        return _fail("the path file holds no solution (solved: false)", 0)
-    path = path_from_document(space, doc, source)
+        return CheckResult(False, "the path file holds no solution (solved: false)", 0)
+    path = path_from_document(problem.space, doc, source)
     n = len(path)
-    if space.distance(path.initial, problem.q_init) > _TOL:
-        return _fail("the path does not start at the problem's initial configuration", n)
-    if min(space.distance(path.end, g) for g in problem.q_goals) > _TOL:
-        return _fail("the path does not end at a goal configuration of the problem", n)
     groups = segment_pieces(doc, path, source)
+    calls = 0
+    try:
+        _check_query(problem, path)
+        seg_bounds = _check_segment_parameters(groups, source)
+        _check_sample_claims(problem.space, path, doc, source)
+        _check_constraints(problem, groups, seg_bounds, source, constraint_tolerance)
+        calls = _check_collisions(problem, groups, seg_bounds, min_clearance)
+    except _Refused as exc:
+        msg, calls = exc.args if len(exc.args) == 2 else (exc.args[0], calls)
+        return CheckResult(False, msg, n, calls)
+    constrained = getattr(problem, "graph", None) is not None or getattr(problem, "solver", None) is not None
+    return CheckResult(True, f"valid: {len(groups)} segments, length {path.length:.6g}, "
+                             f"certified collision free" + (", constraints satisfied" if constrained else ""),
+                       len(groups), calls)
+
+
+def _check_query(problem, path) -> None:
+    space = problem.space
+    if space.distance(path.initial, problem.q_init) > _TOL:
+        raise _Refused("the path does not start at the problem's initial configuration")
+    if min(space.distance(path.end, g) for g in problem.q_goals) > _TOL:
+        raise _Refused("the path does not end at a goal configuration of the problem")
+
+
+def _check_segment_parameters(groups, source: str) -> list[tuple[float, float]]:
     t_start = 0.0
     seg_bounds = []
     for i, (s, pieces) in enumerate(groups):
@@ -75,10 +108,15 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
         except (KeyError, TypeError, ValueError):
             raise PathFileError(f"{source}: segment {i} needs numbers t0 and t1") from None
         if abs(a - t0) > _TOL * max(1.0, t1) or abs(b - t1) > _TOL * max(1.0, t1):
-            return _fail(f"segment {i}: [t0, t1] = [{a:.9g}, {b:.9g}] does not match the "
-                         f"waypoints ([{t0:.9g}, {t1:.9g}])", n)
+            raise _Refused(f"segment {i}: [t0, t1] = [{a:.9g}, {b:.9g}] does not match the "
+                           f"waypoints ([{t0:.9g}, {t1:.9g}])")
         seg_bounds.append((t0, t1))
         t_start = t1
+    return seg_bounds
+
+
+def _check_sample_claims(space, path, doc: dict, source: str) -> None:
+    """The file's samples are claims about the path: each must hold."""
     smp = doc["samples"]
     try:
         step = float(smp["step"])
@@ -86,67 +124,103 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
         qs = np.asarray(smp["q"], dtype=float)
     except (KeyError, TypeError, ValueError):
         raise PathFileError(f"{source}: samples need step, t and q") from None
-    if ts.size == 0 or qs.shape != (ts.size, space.nq):
+    if not (np.isfinite(step) and step > 0):
+        raise PathFileError(f"{source}: samples.step must be a positive finite number, got {step}")
+    if ts.ndim != 1 or ts.size == 0 or qs.shape != (ts.size, space.nq):
         raise PathFileError(f"{source}: samples.q must hold one configuration of {space.nq} "
                             f"numbers per samples.t entry")
+    if not (np.all(np.isfinite(ts)) and np.all(np.isfinite(qs))):
+        raise PathFileError(f"{source}: samples hold a non-finite number")
     if np.any(np.diff(ts) < 0):
-        return _fail("sample parameters are not increasing", n)
+        raise _Refused("sample parameters are not increasing")
     if abs(ts[0]) > _TOL or abs(ts[-1] - path.length) > _TOL * max(1.0, path.length):
-        return _fail("samples do not cover the path from start to end", n)
+        raise _Refused("samples do not cover the path from start to end")
     for i, (t, q) in enumerate(zip(ts, qs)):
         if i > 0 and space.distance(qs[i - 1], q) > step * (1 + 1e-6) + _TOL:
-            return _fail(f"discontinuity: samples {i - 1} and {i} (t = {t:.6g}) are "
-                         f"{space.distance(qs[i - 1], q):.6g} apart, more than the step {step:g}", n)
+            raise _Refused(f"discontinuity: samples {i - 1} and {i} (t = {t:.6g}) are "
+                           f"{space.distance(qs[i - 1], q):.6g} apart, more than the step {step:g}")
         if not space.is_normalized(q):
-            return _fail(f"sample {i}: unnormalized quaternion", n)
+            raise _Refused(f"sample {i}: unnormalized quaternion")
         d = space.distance(path(t), q)
         if d > 1e-5:
-            return _fail(f"discontinuity: sample {i} (t = {t:.6g}) is {d:.6g} away from the "
-                         f"path through the waypoints", n)
+            raise _Refused(f"discontinuity: sample {i} (t = {t:.6g}) is {d:.6g} away from the "
+                           f"path through the waypoints")
+
+
+def _segment_solvers(problem, groups, source: str):
+    """``(solver, rhs, what)`` per segment, the right-hand sides of shared
+    parameterizable constraints carried from segment to segment (module docstring, 4)."""
     graph = getattr(problem, "graph", None)
     solver = getattr(problem, "solver", None)
-    # constraints along the path
+    if graph is None:
+        if solver is None:
+            return None
+        rhs = solver.rhs_from_configuration(groups[0][1][0].initial)
+        return [(solver, rhs, None)] * len(groups)
+    out = []
+    carried: dict[str, np.ndarray] = {}
     for k, (s, pieces) in enumerate(groups):
-        if graph is None and solver is None:
-            break
-        t0, t1 = seg_bounds[k]
-        sel = np.nonzero((ts >= t0 - _TOL) & (ts <= t1 + _TOL))[0]
-        if graph is not None:
-            name = s.get("transition")
-            if name is None:
-                return _fail(f"segment {k}: no transition named in a manipulation path", n)
-            try:
-                sol = graph.path_solver(name)
-            except Exception as exc:  # noqa: BLE001 - unknown transition name
-                raise PathFileError(f"{source}: segment {k}: {exc}") from None
-            rhs = sol.rhs_from_configuration(pieces[0].initial)
-        else:
-            sol, rhs = solver, None
-        for i in sel:
-            e = sol.error(qs[i], rhs) if rhs is not None else sol.error(qs[i])
-            if e > constraint_tolerance:
-                names = [] if graph is not None else [
-                    repr(c.name) for c in sol.constraints if c.error(qs[i]) > constraint_tolerance]
-                what = (f"transition {s.get('transition')!r}" if graph is not None else
-                        f"constraint {', '.join(names)}" if names else "the constraints")
-                return _fail(f"segment {k}: sample {i} (t = {ts[i]:.6g}) violates {what} "
-                             f"(residual {e:.3g} > {constraint_tolerance:g})", n)
+        name = s.get("transition")
+        if not isinstance(name, str):
+            raise PathFileError(f"{source}: segment {k}: a manipulation path names the transition "
+                                f"of each segment (a string), got {name!r}")
+        try:
+            sol = graph.path_solver(name)
+        except Exception as exc:  # noqa: BLE001 - unknown transition name, with close matches
+            raise PathFileError(f"{source}: segment {k}: {exc}") from None
+        rhs = sol.rhs_from_configuration(pieces[0].initial)
+        layout = sol.rhs_layout()
+        for cname, sl, param in layout:
+            if param and cname in carried and carried[cname].size == sl.stop - sl.start:
+                rhs[sl] = carried[cname]
+        carried = {cname: rhs[sl].copy() for cname, sl, param in layout if param}
+        out.append((sol, rhs, f"transition {name!r}"))
+    return out
+
+
+def _check_constraints(problem, groups, seg_bounds, source: str, tol: float) -> None:
+    solvers = _segment_solvers(problem, groups, source)
+    if solvers is None:
+        return
+    space = problem.space
+    for k, ((s, pieces), (sol, rhs, what)) in enumerate(zip(groups, solvers)):
+        t = seg_bounds[k][0]
+        for p in pieces:
+            for u in straight_fractions(space, p.q0, p.q1):
+                q = p.q0 if u == 0.0 else p.q1 if u == 1.0 else space.interpolate(p.q0, p.q1, u)
+                e = sol.error(q, rhs)
+                if not e <= tol:
+                    names = _violated(sol, q, rhs, tol)
+                    of = f" of {what}" if what else ""
+                    raise _Refused(f"segment {k}: constraint violated at t = {t + u * p.length:.6g}: "
+                                   f"the path violates {names}{of} (residual {e:.3g} > {tol:g})")
+            t += p.length
+
+
+def _violated(sol, q: np.ndarray, rhs: np.ndarray, tol: float) -> str:
+    """Names of the constraints of ``sol`` that ``q`` violates, for messages."""
+    layout = sol.rhs_layout()
+    res = sol.residual(q, rhs)
+    names = [repr(name) for name, sl, _ in layout[:len(sol.constraints)] if not np.abs(res[sl]).max() <= tol]
+    if not names:  # an explicit constraint (an object's pose)
+        names = [repr(name) for name, _, _ in layout[len(sol.constraints):]]
+    return ("constraint " if len(names) == 1 else "constraints ") + ", ".join(names)
+
+
+def _check_collisions(problem, groups, seg_bounds, min_clearance: float) -> int:
+    graph = getattr(problem, "graph", None)
     calls = 0
     for k, (s, pieces) in enumerate(groups):
-        if graph is not None:
-            checker = graph.collision_checker(s["transition"])
-        else:
-            checker = problem.checker
-        validator = CertifiedValidator(problem.robot, space, checker, min_clearance=min_clearance)
+        checker = graph.collision_checker(s["transition"]) if graph is not None else problem.checker
+        validator = CertifiedValidator(problem.robot, problem.space, checker, min_clearance=min_clearance)
         t = seg_bounds[k][0]
         for p in pieces:
             res = validator.validate(p)
             calls += res.collision_calls
             if not res.valid:
-                return _fail(f"segment {k}: {res.failure.reason.value} at t = {t + res.failure.t:.6g}: "
-                             f"{res.failure.message}", n, calls)
+                f = res.failure
+                kind = {FailureReason.BOUNDS: "bounds", FailureReason.COLLISION: "collision",
+                        FailureReason.CLEARANCE: "collision not excluded (clearance)"}.get(f.reason, f.reason.value)
+                raise _Refused(f"segment {k}: {kind} at t = {t + f.t:.6g}: {f.message}", calls)
             t += p.length
-    return CheckResult(True, f"valid: {len(groups)} segments, length {path.length:.6g}, "
-                             f"certified collision free" + (", constraints satisfied"
-                                                            if graph is not None or solver is not None else ""),
-                       len(groups), calls)
+    return calls

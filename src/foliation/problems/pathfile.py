@@ -146,10 +146,15 @@ def read_path_file(path: str | Path) -> dict[str, Any]:
         doc = json.loads(p.read_text())
     except FileNotFoundError:
         raise PathFileError(f"{p}: path file not found") from None
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise PathFileError(f"{p}: not a readable JSON path file: {exc}") from None
+    except RecursionError:
+        raise PathFileError(f"{p}: not a readable JSON path file: nested too deep") from None
     if not isinstance(doc, dict):
         raise PathFileError(f"{p}: expected a JSON object")
+    where = _non_finite(doc)
+    if where is not None:
+        raise PathFileError(f"{p}: {where}: non-finite number (NaN and infinities are refused)")
     if doc.get("schema") != PATH_SCHEMA:
         raise PathFileError(f"{p}: unsupported path file schema {doc.get('schema')!r} "
                             f"(expected {PATH_SCHEMA})")
@@ -157,6 +162,21 @@ def read_path_file(path: str | Path) -> dict[str, Any]:
         if key not in doc:
             raise PathFileError(f"{p}: missing key {key!r}")
     return doc
+
+
+def _non_finite(doc: Any) -> str | None:
+    """The key path (``waypoints[3][2]``) of the first non-finite number in ``doc``, or None."""
+    stack: list[tuple[Any, str]] = [(doc, "")]
+    while stack:
+        obj, at = stack.pop()
+        if isinstance(obj, float):
+            if not np.isfinite(obj):
+                return at or "the document"
+        elif isinstance(obj, dict):
+            stack.extend((v, f"{at}.{k}" if at else str(k)) for k, v in reversed(list(obj.items())))
+        elif isinstance(obj, list):
+            stack.extend((v, f"{at}[{i}]") for i, v in reversed(list(enumerate(obj))))
+    return None
 
 
 def path_from_document(space: ConfigurationSpace, doc: dict[str, Any], source: str = "path file"

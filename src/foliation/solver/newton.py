@@ -481,6 +481,17 @@ class Solver:
                 raise ConstraintError(f"set_rhs changes the constant right-hand side of {e.name!r}")
         self._rhs = new
 
+    def rhs_layout(self) -> list[tuple[str, slice, bool]]:
+        """Where each constraint's right-hand side lies in the flat layout:
+        ``(name, slice, parameterizable)`` per implicit constraint (its rows) then per
+        explicit one (its 7 numbers). A parameterizable constraint's right-hand side names a
+        leaf: two transitions sharing a constraint share its leaf."""
+        out = [(c.name, self._constraint_rows[k], not c.constant_rhs)
+               for k, c in enumerate(self.constraints)]
+        out += [(e.name, slice(self.m + 7 * i, self.m + 7 * i + 7), not e.constant_rhs)
+                for i, e in enumerate(self.explicit)]
+        return out
+
     def rhs_from_configuration(self, q: np.ndarray) -> np.ndarray:
         """Flat right-hand side of the leaf through ``q``: parameterizable rows get ``f(q)``,
         constant ones keep theirs; the rotations of parameterizable explicit poses are
@@ -899,9 +910,14 @@ class Solver:
         r = self._rhs if rhs is None else self._parse_rhs(rhs)
         return self._evaluate(np.array(q, dtype=float), r, False).copy()
 
-    def error(self, q: np.ndarray, rhs=None) -> float:
-        """Worst residual at ``q`` over implicit rows and explicit constraints (inf norm)."""
-        q = self.space.check(q)
+    def error(self, q: np.ndarray, rhs=None, *, checked: bool = True) -> float:
+        """Worst residual at ``q`` over implicit rows and explicit constraints (inf norm).
+
+        ``checked=False`` skips the checks of ``q`` (shape, finite numbers, unit
+        quaternions): for a float64 array known to be a configuration, such as an
+        interpolation of checked configurations along a path."""
+        if checked:
+            q = self.space.check(q)
         r = self._rhs if rhs is None else self._parse_rhs(rhs)
         q = np.array(q, dtype=float)
         v = self._evaluate(q, r, False)

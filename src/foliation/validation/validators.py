@@ -70,6 +70,17 @@ def validate_configuration(space: ConfigurationSpace, checker: CollisionChecker,
     return None
 
 
+def _path_bounds_failure(space: ConfigurationSpace, path: StraightPath) -> ValidationFailure | None:
+    """The bounds failure of a straight path anywhere along it
+    (:meth:`ConfigurationSpace.path_bounds_violation`), or ``None``."""
+    found = space.path_bounds_violation(path.q0, path.q1)
+    if found is None:
+        return None
+    u, msg = found
+    q = path.q0 if u == 0.0 else path.q1 if u == 1.0 else space.interpolate(path.q0, path.q1, u)
+    return ValidationFailure(FailureReason.BOUNDS, u * path.length, q, None, msg)
+
+
 class PathValidator(abc.ABC):
     """Validates paths; subclasses implement :meth:`_validate_piece` for non-vector paths."""
 
@@ -128,12 +139,10 @@ class DiscretizedValidator(PathValidator):
         return L, None
 
     def _validate_straight(self, path: StraightPath, n: int):
-        # bounds are convex along a straight path: checking both ends is enough
         L, q0, q1 = path.length, path.q0, path.q1
-        for t, q in ((0.0, q0), (L, q1)):
-            msg = self.space.bounds_violation(q)
-            if msg is not None:
-                return 0.0, ValidationFailure(FailureReason.BOUNDS, t, q, None, msg)
+        failure = _path_bounds_failure(self.space, path)
+        if failure is not None:
+            return 0.0, failure
         interpolate, collides = self.space.group.interpolate, self.checker.in_collision
         for i in range(n + 1):
             q = q0 if i == 0 else interpolate(q0, q1, i / n)
@@ -177,38 +186,41 @@ class CertifiedValidator(PathValidator):
         self.min_clearance = float(min_clearance)
         self.max_checks = int(max_checks)
         model = robot.model
-        reach = geometry_reach(model, robot.collision_model)
+        # reach without the travel of translating joints: that part is bounded per path
+        reach = geometry_reach(model, robot.collision_model, travel=False)
         nj = model.njoints
         rot = np.zeros((nj, space.nv))
         trans = np.zeros((nj, space.nv))
+        by_id = {ji.id: ji for ji in space.joints}
         for ji in space.joints:
-            j, o = ji.id, ji.v_offset
-            if ji.type in ("revolute", "continuous", "spherical"):
-                rot[j, o:o + ji.nv] = 1
-            elif ji.type == "prismatic":
-                trans[j, o] = 1
-            elif ji.type == "freeflyer":
-                trans[j, o:o + 3] = 1
-                rot[j, o + 3:o + 6] = 1
-            elif ji.type == "planar":
-                trans[j, o:o + 2] = 1
-                rot[j, o + 2] = 1
+            rot[ji.id, ji.v_rotation] = 1
+            trans[ji.id, ji.v_translation] = 1
         self._rot_sel = rot
         self._trans_sel = trans
         pairs = robot.collision_pairs
         A_rot = np.zeros((len(pairs), nj))
         A_trans = np.zeros((len(pairs), nj))
+        # nested[i][k, j] = 1: joint i translates the body of pair k whose reach from the
+        # rotating joint j (an ancestor of i) therefore grows by |translation of i|
+        nested: dict[int, np.ndarray] = {}
         for k, p in enumerate(pairs):
             ga = robot.collision_model.getGeometryId(p.first)
             gb = robot.collision_model.getGeometryId(p.second)
             anc_a, anc_b = ancestors(model, p.first_joint), ancestors(model, p.second_joint)
             common = set(anc_a) & set(anc_b)
             for anc, g in ((anc_a, ga), (anc_b, gb)):
-                for j in anc:
-                    if j in common:
-                        continue
+                chain = [j for j in anc if j not in common]   # child first
+                for pos, j in enumerate(chain):
                     A_rot[k, j] = reach[j, g]
                     A_trans[k, j] = 1.0
+                    ji = by_id.get(j)
+                    if ji is None or not ji.translates:
+                        continue
+                    above = [a for a in chain[pos + 1:] if a in by_id and by_id[a].rotates]
+                    if above:
+                        B = nested.setdefault(j, np.zeros((len(pairs), nj)))
+                        B[k, above] = 1.0
+        self._nested_all = [(by_id[i].q_translation, B) for i, B in sorted(nested.items())]
         self._A_rot_all = A_rot
         self._A_trans_all = A_trans
         self._rows_key = None
@@ -216,19 +228,32 @@ class CertifiedValidator(PathValidator):
             checker.prepare_hulls()
 
     def velocity_bounds(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        """Upper bounds of each active pair's relative speed per unit of ``u`` (m)."""
+        """Upper bounds of each active pair's relative speed per unit of ``u`` (m).
+
+        A translating joint (prismatic, or the translation of a planar joint or of a
+        free-flyer) below a rotating one lengthens the lever of the rotating joint by its
+        translation, which moves on a straight line along the path: its norm is at most
+        its larger value at the two ends. The bound is therefore finite for every joint
+        type wherever it sits in the tree, and does not depend on any joint limits.
+        """
         dq = self.space.difference(q0, q1)
         d2 = dq * dq
         w_rot = np.sqrt(self._rot_sel @ d2)
         w_trans = np.sqrt(self._trans_sel @ d2)
-        A_rot, A_trans = self._active_rows()
-        return A_rot @ w_rot + A_trans @ w_trans
+        A_rot, A_trans, nested = self._active_rows()
+        V = A_rot @ w_rot + A_trans @ w_trans
+        for sl, B in nested:
+            travel = max(float(np.linalg.norm(q0[sl])), float(np.linalg.norm(q1[sl])))
+            if travel > 0.0:
+                V += travel * (B @ w_rot)
+        return V
 
-    def _active_rows(self) -> tuple[np.ndarray, np.ndarray]:
+    def _active_rows(self) -> tuple[np.ndarray, np.ndarray, list]:
         """The speed-bound rows of the active pairs (cached while the active set stays)."""
         idx = self.checker.active_indices(copy=False)
         if self._rows_key is not idx:
-            self._rows = (self._A_rot_all[idx], self._A_trans_all[idx])
+            self._rows = (self._A_rot_all[idx], self._A_trans_all[idx],
+                          [(sl, B[idx]) for sl, B in self._nested_all])
             self._rows_key = idx
         return self._rows
 
@@ -256,10 +281,9 @@ class CertifiedValidator(PathValidator):
 
     def _validate_straight(self, path: StraightPath):
         q0, q1, L = path.q0, path.q1, path.length
-        for t, q in ((0.0, q0), (L, q1)):
-            msg = self.space.bounds_violation(q)
-            if msg is not None:
-                return 0.0, ValidationFailure(FailureReason.BOUNDS, t, q, None, msg)
+        failure = _path_bounds_failure(self.space, path)
+        if failure is not None:
+            return 0.0, failure
         V = self.velocity_bounds(q0, q1)
         moving = V > 0
         Vm = V[moving]
