@@ -161,6 +161,22 @@ def test_sliding_ball_in_short_segments_sampled_after_each_boundary_is_refused(g
     assert_refused(rc, text)
 
 
+def test_sliding_ball_in_steps_under_the_tolerance_is_refused(grasp_ball, tmp_path, capsys):
+    """250 consecutive transit segments each move the unheld ball 0.8 mm, less than the
+    constraint tolerance (1e-3): every segment stays within the tolerance of the leaf at
+    its own start, but the ball slides 20 cm. Consecutive transit segments are on one leaf
+    (nothing holds the ball between them), so the drift must be caught."""
+    doc, problem = grasp_ball
+    space = problem.space
+    n = 250
+    slides = [space.interpolate(problem.q_init, problem.q_goals[0], k / n) for k in range(n + 1)]
+    segments = [("transit", "placement", [a, b]) for a, b in zip(slides[:-1], slides[1:])]
+    ts = np.concatenate([[0.0], np.cumsum([space.distance(a, b) for a, b in zip(slides[:-1], slides[1:])])])
+    bad, _ = manipulation_document(doc, space, segments, ts, 0.01)
+    rc, text = run_check("grasp-ball", write(tmp_path, bad), capsys)
+    assert_refused(rc, text)
+
+
 def tilted_tray_document(doc, problem, step):
     """Probe (c): the real ur5-tray solution with an excursion at its start to a waypoint
     where the tray is tilted by 0.6 rad; two samples (start and end)."""
