@@ -12,7 +12,7 @@ import numpy as np
 from foliation.collision import CollisionChecker  # noqa: F401  (see the README's API tour)
 from foliation.configuration import ConfigurationSpace, reach_weights
 from foliation.constraints import ComparisonType, ExplicitPose, ImplicitConstraint, RelativeTransformation
-from foliation.manipulation import ConstraintGraph, ManipulationProblem, ManipulationRRT
+from foliation.manipulation import ConstraintGraph, GraphMotions, ManipulationProblem, ManipulationRRT
 from foliation.model import CompositeRobot, ModelSpec, geometry_reach
 from foliation.planners import PlannerOptions
 
@@ -51,11 +51,12 @@ def build():
     graph.add_transition("transfer", "grasp", "grasp")
     graph.add_transition("release-ball", "grasp", "placement")
 
+    motions = GraphMotions(graph)    # each transition's solvers, projector, checker, validator
     q = np.array([0, -1.57, 1.57, 0, 0, 0, 0.3, 0, 0.025, 0, 0, 0, 1.0])
-    q_init = graph.project_onto_state(q, "placement").q
+    q_init = motions.project_onto_state(q, "placement").q
     q[7] = 0.2
-    q_goal = graph.project_onto_state(q, "placement").q
-    return ManipulationProblem(graph, q_init, [q_goal], name="grasp-ball")
+    q_goal = motions.project_onto_state(q, "placement").q
+    return ManipulationProblem(graph, q_init, [q_goal], name="grasp-ball", motions=motions)
 
 
 def main(argv=None):

@@ -31,38 +31,38 @@ PREGRASP = [0, 0.237, 0, 0.5, 0.5, -0.5, 0.5]   # the grasp, 10 cm further along
 
 def approach(problem, q_leaf, rng, tries=200):
     """Paths ``q_leaf -> pregrasp -> grasp`` with the ball lying still, or None."""
-    g, space = problem.graph, problem.space
+    m, space = problem.motions, problem.space
     ball = space.joint("pokeball/root_joint")
     T_ball = pin.XYZQUATToSE3(q_leaf[ball.q_slice])
     pregrasp = Solver(space, [ImplicitConstraint(RelativeTransformation(
         space, "ur5/wrist_3_joint", "pokeball/root_joint", offset1=PREGRASP))],
         explicit=[ExplicitPose(space, "pokeball/root_joint", None, T_ball)])
-    checker = g.collision_checker("transit")
+    checker = m.collision_checker("transit")
     for _ in range(tries):
         pre = pregrasp.solve(space.random(rng))
         if not pre.success or checker.in_collision(pre.q):
             continue
-        to_pre = g.validate_transition_path("transit", q_leaf, pre.q)
+        to_pre = m.validate_transition_path("transit", q_leaf, pre.q)
         if not to_pre.valid:
             continue
-        grasp = g.generate_target("grasp-ball", pre.q, pre.q)     # the grasp next to it
+        grasp = m.generate_target("grasp-ball", pre.q, pre.q)     # the grasp next to it
         if not grasp.success:
             continue
-        to_grasp = g.validate_transition_path("grasp-ball", pre.q, grasp.q)
+        to_grasp = m.validate_transition_path("grasp-ball", pre.q, grasp.q)
         if to_grasp.valid:
             return grasp.q, PathVector(space, [to_pre.path, to_grasp.path])
     return None
 
 
 def solve_by_hand(problem, rng, attempts=20):
-    g = problem.graph
+    g, m = problem.graph, problem.motions
     q_init, q_goal = problem.q_init, problem.q_goals[0]
     for _ in range(attempts):
         start, end = approach(problem, q_init, rng), approach(problem, q_goal, rng)
         if start is None or end is None:
             continue
         (q1, path1), (q2, path2) = start, end
-        carry = g.validate_transition_path("transfer", q1, q2)
+        carry = m.validate_transition_path("transfer", q1, q2)
         if carry.valid:
             print(f"states: {g.state_of(q_init).name} -> {g.state_of(q1).name} -> "
                   f"{g.state_of(q2).name} -> {g.state_of(q_goal).name}")

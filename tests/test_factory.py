@@ -21,6 +21,7 @@ from foliation.manipulation.derived import (
     locked_placement,
 )
 from foliation.manipulation.factory import FactoryError, GraphFactory, Rule
+from foliation.manipulation.motions import GraphMotions
 from foliation.model import CompositeRobot, ModelSpec
 from foliation.model.resources import bundled_scenes_dir
 from foliation.model.semantics import Gripper, Semantics, robot_semantics
@@ -280,7 +281,7 @@ def test_membership_more_grasps_first(ur3_spheres):
     assert g.state_of(q).name == "free"
     # a configuration with sphere0 in the gripper is in the grasp state, not in free
     gc = next(c for c in g.state("ur3/gripper grasps sphere0/handle").constraints)
-    res = g.project_onto_state(q, "ur3/gripper grasps sphere0/handle")
+    res = ur3_spheres.motions.project_onto_state(q, "ur3/gripper grasps sphere0/handle")
     assert res.success and g.state_of(res.q).name == "ur3/gripper grasps sphere0/handle"
     assert gc.is_satisfied(res.q)
 
@@ -288,13 +289,14 @@ def test_membership_more_grasps_first(ur3_spheres):
 def test_graph_operations_on_generated_graph(pokeball, rng):
     robot, space, sem = pokeball
     g = GraphFactory(robot, space, sem).build()
+    m = GraphMotions(g)
     q0 = space.neutral()
     q0[:6] = [0, -1.57, 1.57, 0, 0, 0]
     q0[6:9] = [0.3, 0, 0.025]
     assert g.state_of(q0).name == "free"
     name = "ur5/gripper > pokeball/handle | f_01"
     for _ in range(100):
-        res = g.generate_target(name, q0, space.random(rng))
+        res = m.generate_target(name, q0, space.random(rng))
         if res.success:
             break
     assert res.success
@@ -303,7 +305,7 @@ def test_graph_operations_on_generated_graph(pokeball, rng):
     assert g.in_state(qp, g.state("ur5/gripper > pokeball/handle | f_pregrasp"))
     # the ball at rest is not checked against the ground; the gripper is checked against it
     pairs = robot.collision_pairs
-    off = {str(pairs[k]) for k in np.nonzero(~g.collision_checker("Loop | f").active)[0]}
+    off = {str(pairs[k]) for k in np.nonzero(~m.collision_checker("Loop | f").active)[0]}
     assert any("ground" in p and "pokeball" in p for p in off)
     assert not any("wrist" in p or "tool0" in p or "forearm" in p for p in off)
 
@@ -489,13 +491,13 @@ def test_chain_targets_end_on_the_leaf_of_another_configuration(ur3_spheres):
     """A release can put the sphere exactly where another configuration has it (the
     leaf another connected component is on), or fail at once when that place is taken."""
     pb = ur3_spheres
-    g, space = pb.graph, pb.space
+    g, m, space = pb.graph, pb.motions, pb.space
     rng = np.random.default_rng(0)
     grasp = g.chain("ur3/gripper > sphere0/handle | f")
     release = g.chain("ur3/gripper < sphere0/handle | 0-0")
-    assert [c.name for c in g.chain_new_leaf(grasp)] == ["ur3/gripper grasps sphere0/handle/complement"]
-    assert [c.name for c in g.chain_new_leaf(release)] == ["place_sphere0/complement"]
-    ts = next(t for t in (g.chain_targets(grasp, pb.q_init, space.random(rng)) for _ in range(50))
+    assert [c.name for c in m.chain_new_leaf(grasp)] == ["ur3/gripper grasps sphere0/handle/complement"]
+    assert [c.name for c in m.chain_new_leaf(release)] == ["place_sphere0/complement"]
+    ts = next(t for t in (m.chain_targets(grasp, pb.q_init, space.random(rng)) for _ in range(50))
               if t is not None)
     assert len(ts) == len(grasp.transitions)
     assert g.state_of(ts[-1]).name == "ur3/gripper grasps sphere0/handle"
@@ -503,7 +505,7 @@ def test_chain_targets_end_on_the_leaf_of_another_configuration(ur3_spheres):
     q_leaf = pb.q_init.copy()
     q_leaf[6:9] = [-0.2, 0.25, 0.02]
     q_leaf[9:13] = [0, 0, np.sin(0.15), np.cos(0.15)]
-    tr = next(t for t in (g.chain_targets(release, ts[-1], space.random(rng), q_leaf) for _ in range(50))
+    tr = next(t for t in (m.chain_targets(release, ts[-1], space.random(rng), q_leaf) for _ in range(50))
               if t is not None)
     assert g.state_of(tr[-1]).name == "free"
     assert np.abs(space.difference(tr[-1], q_leaf)[6:12]).max() < 1e-3
@@ -511,7 +513,7 @@ def test_chain_targets_end_on_the_leaf_of_another_configuration(ur3_spheres):
     # on sphere1's place: the waypoint above it is free, the grasp-while-placed is not
     taken = pb.q_init.copy()
     taken[6:9] = pb.q_init[13:16]
-    assert all(g.chain_targets(release, ts[-1], space.random(rng), taken) is None for _ in range(5))
+    assert all(m.chain_targets(release, ts[-1], space.random(rng), taken) is None for _ in range(5))
 
 
 def test_factory_loops_weigh_zero_by_default(ur3_spheres):
@@ -540,7 +542,7 @@ def test_local_targets_start_newton_from_the_near_node(ur3_spheres, local, monke
     from foliation.manipulation import ManipulationRRT
     from foliation.planners import PlannerOptions
 
-    g = ur3_spheres.graph
+    g = ur3_spheres.motions
     calls = []
     original = type(g).chain_targets
 
@@ -563,7 +565,7 @@ def test_support_polygon_rows_are_frozen_in_target_solvers(pokeball, rng):
     robot, _, sem = pokeball
     space = make_space(robot)
     space.set_bounds("pokeball/root_joint", [-1, 1, -1, 1, -0.1, 1])  # beyond the ground's edges
-    g = GraphFactory(robot, space, sem).build()
+    g = GraphMotions(GraphFactory(robot, space, sem).build())
     name = "ur5/gripper > pokeball/handle | f_01"
     solver = g.target_solver(name)
     assert [f.name for f, _ in solver._frozen] == ["pokeball/bottom on ground/surface/inside"]
@@ -629,10 +631,9 @@ def test_leaf_right_hand_sides_are_those_of_the_constraints(ur3_spheres, rng):
     is what each constraint reads from the configuration: ``f(q)`` on the equality rows
     of the parameterizable ones, the pose of the object in its frame for explicit ones
     (rotation normalized), the constant values elsewhere; for every solver of the graph."""
-    g = ur3_spheres.graph
-    g.finalize()
-    solvers = ([g.path_solver(t) for t in g.transitions] + [g.target_solver(t) for t in g.transitions]
-               + [g._chain_solver(c, i)[0] for c in g.chains for i in range(len(c.transitions) - 1)])
+    g, m = ur3_spheres.graph, ur3_spheres.motions
+    solvers = ([m.path_solver(t) for t in g.transitions] + [m.target_solver(t) for t in g.transitions]
+               + [m.chain_solver(c, i)[0] for c in g.chains for i in range(len(c.transitions) - 1)])
     for s in solvers:
         q = ur3_spheres.space.random(rng)
         r = s.rhs_from_configuration(q)

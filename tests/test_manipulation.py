@@ -143,25 +143,25 @@ def test_same_seed_same_solution(problem):
 
 
 def test_graph_operations(problem):
-    g = problem.graph
+    g, m = problem.graph, problem.motions
     q0 = problem.q_init
     assert g.state_of(q0).name == "placement"
     rng = np.random.default_rng(0)
     # a grasp configuration on the leaf of q0 (ball still at its place)
     for _ in range(200):
-        res = g.generate_target("grasp-ball", q0, problem.space.random(rng))
+        res = m.generate_target("grasp-ball", q0, problem.space.random(rng))
         if res.success:
             break
     assert res.success
     qg = res.q
     assert g.state_of(qg).name == "grasp"           # grasp is tested first
     np.testing.assert_allclose(qg[6:9], q0[6:9], atol=1e-4)
-    assert g.same_leaf("grasp-ball", q0, qg)
+    assert m.same_leaf("grasp-ball", q0, qg)
     # a configuration with the ball elsewhere is on another leaf
     q_other = q0.copy()
     q_other[7] += 0.1
-    assert not g.same_leaf("transit", q0, q_other)
-    proj = g.transition_path("transit", q0, q_other)
+    assert not m.same_leaf("transit", q0, q_other)
+    proj = m.transition_path("transit", q0, q_other)
     assert not proj.complete or proj.path.end[7] == pytest.approx(q0[7])
     assert [t.name for t in g.transitions_between(g.state("grasp"), g.state("placement"))] == ["release-ball"]
 
@@ -176,7 +176,7 @@ def test_state_membership_error_names_closest(problem):
 def test_collision_semantics_per_transition(problem):
     g = problem.graph
     pairs = problem.robot.collision_pairs
-    off = lambda t: {str(pairs[k]) for k in np.nonzero(~g.collision_checker(t).active)[0]}
+    off = lambda t: {str(pairs[k]) for k in np.nonzero(~problem.motions.collision_checker(t).active)[0]}
     transfer = off("transfer")
     assert transfer and all("pokeball" in p for p in transfer)
     assert any("wrist_3_link" in p for p in transfer)

@@ -21,42 +21,31 @@ constraints (lecture, *Constraint graph* and *Foliation*).
   against each other: a held ball against the gripper holding it, a resting ball against
   the world. Every other pair is.
 
-The graph operations are public: :meth:`ConstraintGraph.project_onto_state`,
-:meth:`~ConstraintGraph.generate_target`, :meth:`~ConstraintGraph.transition_path`,
-:meth:`~ConstraintGraph.validate_transition_path`, :meth:`~ConstraintGraph.state_of`,
-:meth:`~ConstraintGraph.transitions_between`.
+The graph holds the structure: :meth:`ConstraintGraph.state_of`,
+:meth:`~ConstraintGraph.transitions_between`, :meth:`~ConstraintGraph.selectable`. The
+motion along each transition (its solvers, projector, collision checker and validator: a
+:class:`~foliation.planners.motion.Motion`) and the graph operations of the course
+(projecting onto a state, generating a target, validating a transition's path, a chain's
+waypoints) are in :mod:`foliation.manipulation.motions`.
 """
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace
 from foliation.constraints.explicit import ExplicitPose
-from foliation.constraints.functions import RelativeTransformation, carrying_joints
 from foliation.constraints.implicit import ImplicitConstraint
 from foliation.errors import FoliationError, UnknownNameError
 from foliation.model.composite import CompositeRobot
-from foliation.paths.path import Path, StraightPath
-from foliation.paths.projectors import (
-    DichotomyProjector,
-    GlobalProjector,
-    PathProjectionResult,
-    ProgressiveProjector,
-)
-from foliation.solver.newton import ProjectionResult, Solver, SolverOptions, _Rhs
-from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
-from foliation.validation.validators import CertifiedValidator, DiscretizedValidator
+from foliation.paths.projectors import DichotomyProjector, GlobalProjector, ProgressiveProjector
+from foliation.solver.newton import SolverOptions
 
-__all__ = ["State", "Transition", "Chain", "ConstraintGraph", "GraphError", "StateMembershipError",
-           "TransitionPathResult", "PROJECTORS"]
-
-log = logging.getLogger(__name__)
+__all__ = ["State", "Transition", "Chain", "ConstraintGraph", "MotionSettings", "GraphError",
+           "StateMembershipError", "PROJECTORS"]
 
 Constraint = ImplicitConstraint | ExplicitPose
 
@@ -101,7 +90,8 @@ class Transition:
         containing: the state whose constraints hold along the transition's paths.
         weight: relative probability of being selected among the source's transitions.
         constraints: the transition's own constraints (parameterizable right-hand side).
-        stats: counters filled by the planner (see :class:`TransitionStats`).
+        selectable: ``False`` for a sub-transition of a chain (see
+            :meth:`ConstraintGraph.add_transition`).
     """
 
     name: str
@@ -111,7 +101,6 @@ class Transition:
     weight: float = 1.0
     constraints: tuple[Constraint, ...] = ()
     selectable: bool = True
-    stats: TransitionStats = field(default_factory=lambda: TransitionStats())
 
     def __repr__(self) -> str:
         return f"Transition({self.name!r}: {self.source.name} -> {self.target.name})"
@@ -134,7 +123,6 @@ class Chain:
     name: str
     transitions: tuple[Transition, ...]
     weight: float = 1.0
-    stats: TransitionStats = field(default_factory=lambda: TransitionStats())
 
     @property
     def source(self) -> State:
@@ -148,81 +136,50 @@ class Chain:
         return f"Chain({self.name!r}: {' -> '.join([self.source.name] + [t.target.name for t in self.transitions])})"
 
 
-@dataclass
-class TransitionStats:
-    """How often a transition was tried by the planner, and why it failed."""
-
-    chosen: int = 0
-    success: int = 0
-    target_projection: int = 0
-    path_projection: int = 0
-    collision: int = 0
-    leaf_sampled: int = 0
-    """Chains: extensions whose new leaf was taken from another connected component."""
-
-    def as_dict(self) -> dict:
-        return {"chosen": self.chosen, "success": self.success, "leaf_sampled": self.leaf_sampled,
-                "failures": {"target_projection": self.target_projection,
-                             "path_projection": self.path_projection,
-                             "collision": self.collision}}
-
-
 @dataclass(frozen=True)
-class TransitionPathResult:
-    """Result of :meth:`ConstraintGraph.validate_transition_path`.
+class MotionSettings:
+    """How the motions of a graph's transitions are built (:class:`GraphMotions
+    <foliation.manipulation.motions.GraphMotions>`)."""
 
-    Attributes:
-        valid: the whole path projects continuously and is collision free.
-        path: the projected path up to the first failure (the valid prefix).
-        failure: the first failure (``PROJECTION``, ``COLLISION``...), or ``None``.
-        projected: whether the projection covered the whole path.
-    """
+    solver_options: SolverOptions = field(default_factory=SolverOptions)
+    """Newton options of every projection."""
+    projector: str = "progressive"
+    """Path projector: ``progressive``, ``dichotomy`` or ``global``."""
+    projector_step: float = 0.1
+    """Step of the path projector (path parameter)."""
+    validation: str = "certified"
+    """Path validation: ``certified`` or ``discretized``."""
+    validation_step: float = 0.05
+    """Step of discretized validation (path parameter)."""
+    min_clearance: float = 1e-4
+    """Distance (m) under which certified validation treats a pair as touching."""
 
-    valid: bool
-    path: Path
-    failure: ValidationFailure | None
-    projected: bool
-
-
-def _leaf(solver: Solver, q: np.ndarray):
-    """``solver.rhs_from_configuration(q)`` parsed, for solver calls."""
-    return solver._leaf_rhs(solver.space.check(q))
-
-
-def _split(constraints: Sequence[Constraint]):
-    imp = [c for c in constraints if isinstance(c, ImplicitConstraint)]
-    exp = [c for c in constraints if isinstance(c, ExplicitPose)]
-    return imp, exp
-
-
-class _Solvers:
-    """The solvers of a transition (path and target), made once."""
-
-    def __init__(self, path: Solver, target: Solver, projector, checker: CollisionChecker,
-                 validator):
-        self.path = path
-        self.target = target
-        self.projector = projector
-        self.checker = checker
-        self.validator = validator
+    def __post_init__(self):
+        if self.projector not in PROJECTORS:
+            raise UnknownNameError("path projector", self.projector, PROJECTORS)
+        if self.validation not in ("certified", "discretized"):
+            raise GraphError(f"validation must be certified or discretized, got {self.validation!r}")
+        if not isinstance(self.solver_options, SolverOptions):
+            raise GraphError(f"solver_options must be SolverOptions, got {type(self.solver_options).__name__}")
 
 
 class ConstraintGraph:
-    """States, transitions and the solvers that go with them.
+    """States, transitions and chains: the structure of a manipulation problem.
 
     Args:
         robot: the composite robot.
         space: its configuration space.
-        solver_options: Newton options for every projection.
-        projector: ``progressive``, ``dichotomy`` or ``global`` path projector.
-        projector_step: step of the path projector (path parameter).
-        validation: ``certified`` or ``discretized``.
-        validation_step: step of discretized validation.
+        solver_options, projector, projector_step, validation, validation_step,
+            min_clearance: how the transitions' motions are built
+            (:attr:`motion_settings`, a :class:`MotionSettings`).
         membership_tolerance: a configuration satisfies a constraint when its worst
             residual row is below this.
 
-    Add states and transitions, then call :meth:`finalize` (the planner does) before
-    projecting. Not thread-safe.
+    The graph holds structure only (states, transitions, chains, weights, state
+    membership); the motions along its transitions (solvers, projectors, collision
+    checkers, validators) are built from it by :class:`GraphMotions
+    <foliation.manipulation.motions.GraphMotions>`, and the planner's statistics live in
+    its result. Not thread-safe.
     """
 
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace,
@@ -230,19 +187,12 @@ class ConstraintGraph:
                  projector_step: float = 0.1, validation: str = "certified",
                  validation_step: float = 0.05, membership_tolerance: float = 1e-3,
                  min_clearance: float = 1e-4):
-        if projector not in PROJECTORS:
-            raise UnknownNameError("path projector", projector, PROJECTORS)
-        if validation not in ("certified", "discretized"):
-            raise GraphError(f"validation must be certified or discretized, got {validation!r}")
         self.robot = robot
         self.space = space
-        self.solver_options = solver_options or SolverOptions()
-        self.projector_name = projector
-        self.projector_step = float(projector_step)
-        self.validation = validation
-        self.validation_step = float(validation_step)
+        self.motion_settings = MotionSettings(solver_options or SolverOptions(), projector,
+                                              float(projector_step), validation, float(validation_step),
+                                              float(min_clearance))
         self.membership_tolerance = float(membership_tolerance)
-        self.min_clearance = float(min_clearance)
         self.states: list[State] = []
         self.transitions: list[Transition] = []
         self.global_constraints: list[Constraint] = []
@@ -250,9 +200,6 @@ class ConstraintGraph:
         self._chain_by_name: dict[str, Chain] = {}
         self._state_by_name: dict[str, State] = {}
         self._tr_by_name: dict[str, Transition] = {}
-        self._state_solvers: dict[str, Solver] = {}
-        self._tr_solvers: dict[str, _Solvers] = {}
-        self._finalized = False
 
     # -- building -------------------------------------------------------------------------
     def add_state(self, name: str, constraints: Sequence[Constraint] = (), waypoint: bool = False) -> State:
@@ -266,7 +213,6 @@ class ConstraintGraph:
         s = State(name, tuple(constraints), waypoint)
         self.states.append(s)
         self._state_by_name[name] = s
-        self._finalized = False
         return s
 
     def add_transition(self, name: str, source: str, target: str, containing: str | None = None,
@@ -286,7 +232,6 @@ class ConstraintGraph:
                        tuple(constraints), bool(selectable))
         self.transitions.append(t)
         self._tr_by_name[name] = t
-        self._finalized = False
         return t
 
     def add_chain(self, name: str, transitions: Sequence[str], weight: float = 1.0) -> Chain:
@@ -324,7 +269,6 @@ class ConstraintGraph:
     def add_global_constraint(self, constraint: Constraint) -> None:
         """A constraint that holds in every state and along every transition."""
         self.global_constraints.append(constraint)
-        self._finalized = False
 
     def state(self, name: str) -> State:
         try:
@@ -345,153 +289,6 @@ class ConstraintGraph:
     def transitions_between(self, a: State, b: State) -> list[Transition]:
         """Transitions from ``a`` to ``b``."""
         return [t for t in self.transitions if t.source is a and t.target is b]
-
-    # -- solvers --------------------------------------------------------------------------
-    def _solver(self, constraints: Sequence[Constraint], merge: bool = False,
-                mergeable: Sequence[Constraint] | None = None) -> Solver:
-        """A solver of ``constraints``; with ``merge``, object poses fixed by several of
-        them are made explicit (:meth:`_merge_world_poses`), only from the constraints
-        in ``mergeable`` if given (those satisfied where the right-hand side is read)."""
-        seen, uniq = set(), []
-        for c in constraints:
-            if id(c) not in seen:
-                seen.add(id(c))
-                uniq.append(c)
-        if merge:
-            uniq = self._merge_world_poses(
-                uniq, None if mergeable is None else {id(c) for c in mergeable})
-        imp, exp = _split(uniq)
-        return Solver(self.space, imp, explicit=exp, options=self.solver_options)
-
-    def _merge_world_poses(self, constraints: list[Constraint], allowed: set[int] | None = None
-                           ) -> list[Constraint]:
-        """Replace implicit constraints that together fix an object's whole pose relative
-        to one frame (placement and its complement, rows z, rx, ry and x, y, rz; a grasp
-        with a free rotation and its complement) by one explicit constraint whose pose is
-        parameterizable. On a leaf that pose is constant, so the object's configuration is
-        computed instead of iterated. Only for equality rows, frames on an object's
-        free-flyer root body, when no explicit constraint already sets that object, and
-        from constraints that hold at the configuration the right-hand side is read from
-        (``allowed``: their ids; None: all, as for path solvers, whose leaf is set from
-        the path's start; a target solver reads it from ``q_near``, which satisfies the
-        containing state's and the transition's constraints, not the target state's)."""
-        model = self.space.model
-        groups: dict[tuple[int, int | None], list[ImplicitConstraint]] = {}
-        explicit_out = {c.joint.id for c in constraints if isinstance(c, ExplicitPose)}
-        roots = {j.id: j for j in self.space.joints
-                 if j.type == "freeflyer" and int(model.parents[j.id]) == 0}
-        for c in constraints:
-            if not (isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation)):
-                continue
-            if allowed is not None and id(c) not in allowed:
-                continue
-            f = c.function
-            if f._f2 is None or c._has_inequality:
-                continue
-            jid = int(model.frames[f._f2].parentJoint)
-            if jid not in roots or jid in explicit_out:
-                continue
-            if f._f1 is not None and jid in carrying_joints(model, [f._f1]):
-                continue
-            groups.setdefault((jid, f._f1), []).append(c)
-        out = list(constraints)
-        merged_joints = set()
-        for (jid, f1), cs in groups.items():
-            if jid in merged_joints:
-                continue
-            mask = np.zeros(6, dtype=bool)
-            for c in cs:
-                mask |= c.function.mask
-            if not mask.all():
-                continue
-            frame = None if f1 is None else model.frames[f1].name
-            merged = ExplicitPose(self.space, model.names[jid], frame, None, constant_rhs=False,
-                                  name=" + ".join(c.name for c in cs))
-            out = [c for c in out if all(c is not x for x in cs)] + [merged]
-            merged_joints.add(jid)
-        return out
-
-    def finalize(self) -> None:
-        """Build the solvers, projectors and per-transition collision checkers."""
-        if self._finalized:
-            return
-        if not self.states:
-            raise GraphError("the constraint graph has no state")
-        g = list(self.global_constraints)
-        for cache in ("_chain_solvers", "_chain_inv", "_chain_new_leaf"):
-            self.__dict__.pop(cache, None)
-        self._state_solvers = {s.name: self._solver(g + list(s.constraints)) for s in self.states}
-        self._tr_solvers = {}
-        proj_cls = PROJECTORS[self.projector_name]
-        for t in self.transitions:
-            path_c = g + list(t.containing.constraints) + list(t.constraints)
-            target_c = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
-            path = self._solver(path_c, merge=True)
-            target = self._solver(target_c, merge=True,
-                                  mergeable=g + list(t.containing.constraints) + list(t.constraints))
-            checker = CollisionChecker(self.robot, self._active_pairs(path_c))
-            if self.validation == "certified":
-                validator = CertifiedValidator(self.robot, self.space, checker,
-                                               min_clearance=self.min_clearance)
-            else:
-                validator = DiscretizedValidator(self.space, checker, self.validation_step)
-            self._tr_solvers[t.name] = _Solvers(path, target, proj_cls(path, self.projector_step),
-                                                checker, validator)
-        self._finalized = True
-        for c in self.chains:  # their solvers too, so that planning does not build them
-            for i in range(len(c.transitions) - 1):
-                self._chain_solver(c, i)
-            self.chain_new_leaf(c)
-            self._chain_invariants(c)
-
-    def _active_pairs(self, constraints: Sequence[Constraint]) -> np.ndarray:
-        """Pairs to check along paths with these constraints: all but rigidly linked ones."""
-        model = self.robot.model
-        masks: dict[tuple[int, int], np.ndarray] = {}
-
-        def joint_of_frame(fid):
-            return 0 if fid is None else int(model.frames[fid].parentJoint)
-
-        for c in constraints:
-            if isinstance(c, ExplicitPose):
-                key = tuple(sorted((c.joint.id, joint_of_frame(c._fid))))
-                masks[key] = np.ones(6, dtype=bool)
-            elif isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation):
-                f = c.function
-                if c._has_inequality:
-                    continue
-                key = tuple(sorted((joint_of_frame(f._f1), joint_of_frame(f._f2))))
-                masks[key] = masks.get(key, np.zeros(6, dtype=bool)) | f.mask
-        linked = {k for k, m in masks.items() if m.all() and k[0] != k[1]}
-        active = np.ones(len(self.robot.collision_pairs), dtype=bool)
-        if not linked:
-            return active
-        for i, p in enumerate(self.robot.collision_pairs):
-            if tuple(sorted((p.first_joint, p.second_joint))) in linked:
-                active[i] = False
-        return active
-
-    def state_solver(self, state: State | str) -> Solver:
-        self.finalize()
-        return self._state_solvers[state.name if isinstance(state, State) else state]
-
-    def path_solver(self, transition: Transition | str) -> Solver:
-        self.finalize()
-        return self._tr(transition).path
-
-    def target_solver(self, transition: Transition | str) -> Solver:
-        self.finalize()
-        return self._tr(transition).target
-
-    def collision_checker(self, transition: Transition | str) -> CollisionChecker:
-        self.finalize()
-        return self._tr(transition).checker
-
-    def _tr(self, transition) -> _Solvers:
-        name = transition.name if isinstance(transition, Transition) else transition
-        if name not in self._tr_solvers:
-            raise UnknownNameError("transition", name, self._tr_solvers)
-        return self._tr_solvers[name]
 
     # -- membership -----------------------------------------------------------------------
     def _residual(self, state: State, q: np.ndarray) -> float:
@@ -522,247 +319,6 @@ class ConstraintGraph:
     def in_state(self, q: np.ndarray, state: State) -> bool:
         return self._residual(state, q) <= self.membership_tolerance
 
-    # -- operations -----------------------------------------------------------------------
-    def project_onto_state(self, q: np.ndarray, state: State | str) -> ProjectionResult:
-        """Project ``q`` onto a state's constraints (Newton from ``q``)."""
-        st = self.state(state) if isinstance(state, str) else state
-        return self.state_solver(st).solve(q)
-
-    def leaf_rhs(self, transition: Transition | str, q: np.ndarray) -> np.ndarray:
-        """Right-hand side of the transition's path constraints through ``q`` (its leaf)."""
-        return self.path_solver(transition).rhs_from_configuration(q)
-
-    def generate_target(self, transition: Transition | str, q_near: np.ndarray,
-                        q_rand: np.ndarray) -> ProjectionResult:
-        """A configuration of the transition's target state on ``q_near``'s leaf, near
-        ``q_rand`` (Newton from ``q_rand``)."""
-        tr = self._tr(transition) if self._finalized else (self.finalize() or self._tr(transition))
-        return tr.target.solve(q_rand, _leaf(tr.target, q_near))
-
-    def same_leaf(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray,
-                  tol: float | None = None) -> bool:
-        """Whether ``q0`` and ``q1`` lie on the same leaf of the transition: both satisfy
-        its path constraints with the right-hand side through ``q0``."""
-        s = self.path_solver(transition)
-        tol = s.options.error_threshold if tol is None else tol
-        r0 = _leaf(s, q0)
-        return s.error(q0, r0) <= tol and s.error(q1, r0) <= tol
-
-    def transition_path(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray
-                        ) -> PathProjectionResult:
-        """Project the straight path ``q0 -> q1`` onto the transition's leaf through ``q0``.
-
-        The result carries the continuous prefix (a :class:`ConstrainedPath` with checked
-        knots) and whether it is complete.
-        """
-        self.finalize()
-        tr = self._tr(transition)
-        inner = StraightPath(self.space, q0, q1)
-        return tr.projector.project(inner, _leaf(tr.path, q0))
-
-    def validate_transition_path(self, transition: Transition | str, q0: np.ndarray,
-                                 q1: np.ndarray) -> TransitionPathResult:
-        """Project, then check collisions with the transition's collision semantics.
-
-        Returns the valid prefix: the part that projects continuously and is collision free.
-        """
-        self.finalize()
-        tr = self._tr(transition)
-        proj = self.transition_path(transition, q0, q1)
-        if proj.path is None:
-            f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
-                                  f"the start is not on the transition's constraints ({proj.status.value})")
-            return TransitionPathResult(False, StraightPath(self.space, q0, q0), f, False)
-        res: PathValidationResult = tr.validator.validate(proj.path)
-        if not res.valid:
-            return TransitionPathResult(False, res.prefix, res.failure, proj.complete)
-        if not proj.complete:
-            end = proj.path.end
-            f = ValidationFailure(FailureReason.PROJECTION, proj.path.length, end, None,
-                                  f"path projection stopped ({proj.status.value})")
-            return TransitionPathResult(False, proj.path, f, False)
-        return TransitionPathResult(True, proj.path, None, True)
-
-    def chain_waypoints(self, chain: Chain | str, q0: np.ndarray, q1: np.ndarray
-                        ) -> list[np.ndarray] | None:
-        """Waypoint configurations of a chain from ``q0`` to ``q1``, or None.
-
-        Waypoint ``i`` is generated like a target of sub-transition ``i`` from waypoint
-        ``i - 1`` (Newton from waypoint ``i - 1``, then from ``q1``), and also on the leaves through ``q1`` of the own
-        (parameterizable) constraints of the sub-transitions after it: these hold along the
-        rest of the chain, so the chain can end exactly at ``q1`` (the released object
-        where ``q1`` has it). The last sub-transition must then share its leaf with ``q1``.
-        """
-        self.finalize()
-        c = self.chain(chain) if isinstance(chain, str) else chain
-        subs = c.transitions
-        tol = self.solver_options.error_threshold
-        for con in self._chain_invariants(c):
-            # kept by every sub-transition: no waypoint can change it (cheap rejection)
-            if con.error(q1, con.rhs_from_configuration(q0)) > tol:
-                return None
-        ws = [np.array(q0, dtype=float)]
-        for i, t in enumerate(subs[:-1]):
-            q = self._chain_waypoint(c, i, ws[-1], q1, q1)
-            if q is None:
-                return None
-            ws.append(q)
-        if not self.same_leaf(subs[-1], ws[-1], q1):
-            return None
-        ws.append(np.array(q1, dtype=float))
-        return ws
-
-    def chain_new_leaf(self, chain: Chain | str) -> list[ImplicitConstraint]:
-        """The constraints whose right-hand side travelling along the chain sets, and
-        that its first sub-transition leaves free (a new grasp's complement, a released
-        object's placement complement): the leaf reached is chosen by the chain's
-        waypoints (see :meth:`chain_targets`). Empty if none."""
-        self.finalize()
-        c = self.chain(chain) if isinstance(chain, str) else chain
-        cache = self.__dict__.setdefault("_chain_new_leaf", {})
-        if c.name not in cache:
-            out: list[ImplicitConstraint] = []
-            for i in range(len(c.transitions) - 1):
-                solver, rows = self._chain_solver(c, i)
-                for k, con in enumerate(solver.constraints):
-                    if rows[solver._constraint_rows[k]].any() and all(con is not x for x in out):
-                        out.append(con)
-            cache[c.name] = out
-        return cache[c.name]
-
-    def leaf_key(self, constraints: Sequence[ImplicitConstraint], q: np.ndarray,
-                 decimals: int = 3) -> tuple:
-        """The right-hand sides of ``constraints`` through ``q``, rounded: configurations
-        with the same key lie on the same leaf of these constraints (up to rounding)."""
-        return tuple(np.round(np.concatenate([c.rhs_from_configuration(q) for c in constraints]),
-                              decimals).tolist()) if constraints else ()
-
-    def chain_targets(self, chain: Chain | str, q0: np.ndarray, q_guess: np.ndarray,
-                      q_leaf: np.ndarray | None = None) -> list[np.ndarray] | None:
-        """Targets of the sub-transitions of a chain from ``q0``: one configuration per
-        sub-transition, the one it goes to (its waypoint, the last in the chain's target
-        state), or None if one cannot be generated.
-
-        Without ``q_leaf``, target ``i`` is generated like :meth:`generate_target` of
-        sub-transition ``i`` from target ``i - 1`` (``q0`` for the first), Newton from
-        ``q_guess`` for the first and the last, from target ``i - 1`` for the others
-        (a small move: approach, grasp, lift). All are generated before any path is
-        built, so that a chain that cannot be completed costs projections only.
-
-        With ``q_leaf``, the chain ends on the leaf of ``q_leaf`` (a configuration of
-        another connected component): waypoint ``i`` is generated like in
-        :meth:`chain_waypoints`, the right-hand sides that the chain sets (the
-        parameterizable constraints of the sub-transitions after waypoint ``i`` that
-        earlier ones do not keep: a new grasp's complement, a released object's
-        placement complement) taken from ``q_leaf``; Newton starts from the previous
-        waypoint, then from ``q_guess``. Waypoints out of bounds or in collision (with
-        the semantics of the sub-transition that reaches them) are then rejected at
-        once: the leaf of ``q_leaf`` may be occupied here (the place of an object that
-        another component has elsewhere). The last target is generated like
-        :meth:`generate_target`, from ``q_guess``, else from the last waypoint.
-        """
-        from foliation.validation.validators import validate_configuration
-
-        self.finalize()
-        c = self.chain(chain) if isinstance(chain, str) else chain
-        subs = c.transitions
-        ws = [np.array(q0, dtype=float)]
-        for i in range(len(subs) - 1):
-            if q_leaf is None:
-                res = self.generate_target(subs[i], ws[-1], q_guess if i == 0 else ws[-1])
-                if not res.success:
-                    return None
-                q = res.q
-            else:
-                q = self._chain_waypoint(c, i, ws[-1], q_leaf, q_guess)
-                if q is None or validate_configuration(self.space, self._tr(subs[i]).checker, q) is not None:
-                    return None
-            ws.append(q)
-        last = self.generate_target(subs[-1], ws[-1], q_guess)
-        if not last.success and len(subs) > 1:
-            last = self.generate_target(subs[-1], ws[-1], ws[-1])
-        if not last.success:
-            return None
-        ws.append(last.q)
-        return ws[1:]
-
-    def _chain_waypoint(self, c: Chain, i: int, q_from: np.ndarray, q_leaf: np.ndarray,
-                        q_retry: np.ndarray) -> np.ndarray | None:
-        """Waypoint ``i`` of chain ``c`` after ``q_from``: the leg's constraints with the
-        right-hand side of ``q_from``, except the rows that take ``q_leaf``'s (the leaf the
-        chain moves to); Newton from ``q_from``, then from ``q_retry``; None on failure."""
-        solver, extra_rows = self._chain_solver(c, i)
-        rhs = _leaf(solver, q_from)
-        if extra_rows.any():
-            rows = extra_rows[:solver.m]  # implicit constraints only
-            imp = rhs.implicit.copy()
-            imp[rows] = _leaf(solver, q_leaf).implicit[rows]
-            rhs = _Rhs(imp, rhs.explicit)
-        res = solver.solve(q_from, rhs)
-        if not res.success:
-            res = solver.solve(q_retry, rhs)
-        return res.q if res.success else None
-
-    def _chain_invariants(self, chain: Chain) -> list[ImplicitConstraint]:
-        """The parameterizable constraints that every sub-transition of the chain keeps."""
-        cache = self.__dict__.setdefault("_chain_inv", {})
-        if chain.name not in cache:
-            first = [c for c in chain.transitions[0].constraints
-                     if isinstance(c, ImplicitConstraint) and not c.constant_rhs]
-            cache[chain.name] = [c for c in first if all(any(c is x for x in t.constraints)
-                                                         for t in chain.transitions[1:])]
-        return cache[chain.name]
-
-    def _chain_solver(self, chain: Chain, i: int):
-        key = (chain.name, i)
-        cache = self.__dict__.setdefault("_chain_solvers", {})
-        if key not in cache:
-            t = chain.transitions[i]
-            g = list(self.global_constraints)
-            base = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
-            extra = []
-            for later in chain.transitions[i + 1:]:
-                extra += [x for x in later.constraints
-                          if isinstance(x, ImplicitConstraint) and not x.constant_rhs
-                          and all(x is not y for y in base) and all(x is not y for y in extra)]
-            solver = self._solver(base + extra, merge=True,
-                                  mergeable=g + list(t.containing.constraints) + list(t.constraints))
-            rows = np.zeros(solver.rhs_size, dtype=bool)
-            for k, con in enumerate(solver.constraints):
-                if any(con is x for x in extra):
-                    rows[solver._constraint_rows[k]] = True
-            cache[key] = (solver, rows)
-        return cache[key]
-
     def chains_between(self, a: State, b: State) -> list[Chain]:
         """Chains from ``a`` to ``b``."""
         return [c for c in self.chains if c.source is a and c.target is b]
-
-    def valid_path_between(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray,
-                           max_gap: float = 1e-3) -> Path | None:
-        """The valid path of a transition from ``q0`` to exactly ``q1``, or None.
-
-        The projected path ends at the projection of ``q1``, which can differ from ``q1``
-        by the solver's tolerance (an object's pose recomputed by an explicit constraint);
-        a gap up to ``max_gap`` is closed by a straight piece, validated with the
-        transition's collision semantics, so that consecutive paths meet exactly.
-        """
-        res = self.validate_transition_path(transition, q0, q1)
-        if not res.valid:
-            return None
-        path = res.path
-        if self.space.distance(path.end, q1) > 0.0:
-            from foliation.paths.path import PathVector
-
-            gap = StraightPath(self.space, path.end, q1)
-            if gap.length > max_gap or not self._tr(transition).validator.validate(gap).valid:
-                return None
-            path = PathVector(self.space, [path, gap])
-        return path
-
-    def reset_stats(self) -> None:
-        for t in self.transitions:
-            t.stats = TransitionStats()
-        for c in self.chains:
-            c.stats = TransitionStats()
-

@@ -28,10 +28,11 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from foliation.errors import PlanningError
 from foliation.manipulation.graph import (
     Chain,
     ConstraintGraph,
@@ -39,21 +40,22 @@ from foliation.manipulation.graph import (
     StateMembershipError,
     Transition,
 )
+from foliation.manipulation.motions import GraphMotions
 from foliation.paths.path import PathVector
-from foliation.planners.result import Budget, PlannerOptions, PlanningStats, Progress, Status
-from foliation.planners.roadmap import Edge, Roadmap
+from foliation.planners.planner import MIN_EXTENSION, Planner
+from foliation.planners.problem import Problem
+from foliation.planners.result import PlannerOptions, PlanningResult, Progress
+from foliation.planners.roadmap import Edge
 from foliation.validation.result import FailureReason
 from foliation.validation.validators import validate_configuration
-from foliation.errors import PlanningError
 
-__all__ = ["ManipulationProblem", "ManipulationRRT", "ManipulationResult"]
+__all__ = ["ManipulationProblem", "ManipulationRRT", "ManipulationResult", "TransitionStats",
+           "SolutionSegment", "solution_segments"]
 
 log = logging.getLogger(__name__)
 
-_MIN_EXTENSION = 1e-6
 
-
-class ManipulationProblem:
+class ManipulationProblem(Problem):
     """A manipulation planning query on a constraint graph.
 
     Args:
@@ -64,10 +66,17 @@ class ManipulationProblem:
             is a goal: the planner generates goal configurations by projecting samples
             onto it.
         name: for reports.
+        motions: the graph's motions, if already built (default: built here).
+
+    Attributes:
+        motions: the motions of the graph's transitions and the graph operations
+            (:class:`~foliation.manipulation.motions.GraphMotions`), built once here.
     """
 
+    planners = ("manipulation-rrt",)
+
     def __init__(self, graph: ConstraintGraph, q_init: np.ndarray, q_goals: Sequence[np.ndarray] = (),
-                 goal_state: str | None = None, name: str = "problem"):
+                 goal_state: str | None = None, name: str = "problem", motions: GraphMotions | None = None):
         self.graph = graph
         self.robot = graph.robot
         self.space = graph.space
@@ -77,67 +86,86 @@ class ManipulationProblem:
         self.goal_state = graph.state(goal_state) if goal_state is not None else None
         if not self.q_goals and self.goal_state is None:
             raise PlanningError("a manipulation problem needs goal configurations or a goal state")
+        self.motions = motions if motions is not None else GraphMotions(graph)
+
+    def make_planner(self, name: str | None = None, options=None, progress=None, **settings):
+        self._planner_name(name)
+        return ManipulationRRT(self, options, progress, **settings)
+
+    def motion_of(self, transition: str | None):
+        """The motion of a path segment's transition (a manipulation path names one)."""
+        if not isinstance(transition, str):
+            raise PlanningError(f"a manipulation path names the transition of each segment, got {transition!r}")
+        return self.motions.motion(transition)
 
     def check_queries(self) -> None:
-        """Raise :class:`PlanningError` if the start or a goal is in no state, out of
-        bounds or in collision (with the collision semantics of its state's loops)."""
-        g = self.graph
-        g.finalize()
-        for what, q in [("initial configuration", self.q_init)] + [
-                (f"goal configuration {i}", x) for i, x in enumerate(self.q_goals)]:
+        """Raise :class:`~foliation.planners.problem.QueryError` if the start or a goal is
+        in no state, out of bounds or in collision (with the collision semantics of its
+        state's loops)."""
+        def valid(what, q):
             try:
-                s = g.state_of(q)
+                s = self.graph.state_of(q)
             except StateMembershipError as exc:
                 raise PlanningError(f"{what}: {exc}") from None
-            f = validate_configuration(self.space, self._checker_for(s), q)
+            f = validate_configuration(self.space, self.state_checker(s), q)
             if f is not None:
                 raise PlanningError(f"{what} is invalid: {f.message}")
+        self._check_query(valid)
 
-    def _checker_for(self, state: State):
+    def state_checker(self, state: State):
         """Collision checker of a loop transition of ``state`` (its collision semantics),
         else of any transition contained in it, else all pairs."""
         g = self.graph
         cands = [t for t in g.transitions if t.source is state and t.target is state] or \
                 [t for t in g.transitions if t.containing is state] or g.transitions
         if cands:
-            return g.collision_checker(cands[0])
+            return self.motions.collision_checker(cands[0])
         from foliation.collision.checker import CollisionChecker
         return CollisionChecker(self.robot)
 
 
+@dataclass
+class TransitionStats:
+    """How often the planner tried a transition or chain in one run, and why it failed."""
+
+    chosen: int = 0
+    success: int = 0
+    target_projection: int = 0
+    path_projection: int = 0
+    collision: int = 0
+    leaf_sampled: int = 0
+    """Chains: extensions whose new leaf was taken from another connected component."""
+
+    def as_dict(self) -> dict:
+        return {"chosen": self.chosen, "success": self.success, "leaf_sampled": self.leaf_sampled,
+                "failures": {"target_projection": self.target_projection,
+                             "path_projection": self.path_projection,
+                             "collision": self.collision}}
+
+
 @dataclass(frozen=True)
-class ManipulationResult:
-    """Outcome of a Manipulation RRT run.
+class ManipulationResult(PlanningResult):
+    """Outcome of a Manipulation RRT run: a :class:`PlanningResult` whose edges carry
+    their transition names.
 
     Attributes:
-        status: how the run ended.
-        path: the solution (``None`` unless solved); one piece per roadmap edge.
-        edges: the edges travelled, oriented, with their transition name as label.
-        transitions: the transition of each piece (``None`` for none).
-        states: the containing state name of each piece.
-        roadmap: the roadmap.
-        stats: times and counts.
-        transition_stats: per transition: chosen, successes, failures by reason.
+        transition_stats: per transition and chain: chosen, successes, failures by
+            reason (:meth:`TransitionStats.as_dict`).
     """
 
-    status: Status
-    path: PathVector | None
-    edges: list[Edge] | None
-    roadmap: Roadmap
-    stats: PlanningStats
-    transition_stats: dict
-    goal_index: int | None = None
+    transition_stats: dict = field(default_factory=dict)
 
     @property
-    def solved(self) -> bool:
-        return self.status is Status.SOLVED
+    def details(self) -> dict:
+        return {"transitions": self.transition_stats}
 
     @property
     def transitions(self) -> list[str | None]:
+        """The transition of each edge of the solution."""
         return [e.label for e in self.edges] if self.edges else []
 
 
-class ManipulationRRT:
+class ManipulationRRT(Planner):
     """Manipulation RRT on a constraint graph.
 
     Args:
@@ -160,6 +188,9 @@ class ManipulationRRT:
             is cheap to validate and seldom collides. Targets from the random
             configuration explore; local ones join states where the tree already is.
             Loops are not concerned (their target is on the node's own leaf).
+
+    Attributes:
+        stats: per transition and chain name, the :class:`TransitionStats` of the run.
     """
 
     name = "manipulation-rrt"
@@ -170,63 +201,36 @@ class ManipulationRRT:
         for name, p in (("leaf_sampling", leaf_sampling), ("local_targets", local_targets)):
             if not 0.0 <= p <= 1.0:
                 raise PlanningError(f"{name} must be in [0, 1], got {p}")
+        super().__init__(problem, options, progress)
         self.leaf_sampling = float(leaf_sampling)
         self.local_targets = float(local_targets)
-        self.problem = problem
         self.graph = problem.graph
-        self.options = options or PlannerOptions()
+        self.motions = problem.motions
         self.k_connect = max(self.options.connect_neighbours, 3)
-        self.progress = progress
-        self.roadmap = Roadmap(problem.space)
         self._leaf_keys: dict[tuple[str, int], tuple] = {}
+        self.stats: dict[str, TransitionStats] = {}
 
-    # -- main loop ------------------------------------------------------------------------
-    def solve(self, rng: np.random.Generator) -> ManipulationResult:
-        pb, g = self.problem, self.graph
-        g.finalize()
-        g.reset_stats()
-        pb.check_queries()
-        checkers = {id(t): g.collision_checker(t) for t in g.transitions}
-        calls0 = sum(c.calls for c in checkers.values())
-        budget = Budget(self.options)
-        rm = self.roadmap
-        self.init_node = self._add(pb.q_init)
-        self.goal_nodes = [self._add(q) for q in pb.q_goals]
-        goal = self._reached()
-        if goal is None:
-            for gn in self.goal_nodes:
-                self._connect_pair(self.init_node, gn)
-            goal = self._reached()
-        status = None
-        while goal is None:
-            status = budget.exhausted()
-            if status is not None:
-                break
-            budget.iterations += 1
-            self.iterate(rng)
-            goal = self._reached()
-            if self.progress is not None and budget.iterations % self.options.progress_every == 0:
-                self.progress(Progress(budget.iterations, len(rm), rm.n_components, budget.elapsed()))
-        wall, cpu = budget.times()
-        calls = sum(c.calls for c in checkers.values()) - calls0
-        stats = PlanningStats(wall, cpu, budget.iterations, len(rm), calls, rm.n_components)
-        tstats = {t.name: t.stats.as_dict() for t in list(g.transitions) + list(g.chains)}
-        if goal is None:
-            return ManipulationResult(status, None, None, rm, stats, tstats)
-        target = self.goal_nodes[goal]
-        edges = rm.path_edges(self.init_node, target)
-        path = PathVector(pb.space, [e.path for e in edges])
-        return ManipulationResult(Status.SOLVED, path, edges, rm, stats, tstats, goal)
+    # -- the loop's hooks -----------------------------------------------------------------
+    def _prepare(self) -> None:
+        g = self.graph
+        self.stats = {t.name: TransitionStats() for t in list(g.transitions) + list(g.chains)}
+        self._checkers = [self.motions.collision_checker(t) for t in g.transitions]
+
+    def _collision_calls(self) -> int:
+        return sum(c.calls for c in self._checkers)
+
+    def _add_query(self, q: np.ndarray) -> int:
+        return self._add(q)
+
+    def _solution_path(self, goal: int, edges) -> PathVector:
+        return PathVector(self.problem.space, [e.path for e in edges])
+
+    def _result(self, status, path, edges, stats, goal) -> ManipulationResult:
+        tstats = {name: s.as_dict() for name, s in self.stats.items()}
+        return ManipulationResult(status, path, edges, self.roadmap, stats, goal, tstats)
 
     def _add(self, q: np.ndarray, state: State | None = None) -> int:
         return self.roadmap.add_node(q, tag=(state or self.graph.state_of(q)).name)
-
-    def _reached(self) -> int | None:
-        rm = self.roadmap
-        for i, gn in enumerate(self.goal_nodes):
-            if rm.connected(self.init_node, gn):
-                return i
-        return None
 
     def iterate(self, rng: np.random.Generator) -> None:
         """One iteration: extend every component towards a random configuration, then
@@ -267,11 +271,12 @@ class ManipulationRRT:
     def extend(self, near: int, q_rand: np.ndarray, rng: np.random.Generator) -> int | None:
         """Extend node ``near`` towards ``q_rand`` along a transition (or a chain, one
         sub-transition after the other); the last new node or None."""
-        g, rm = self.graph, self.roadmap
+        g, m, rm = self.graph, self.motions, self.roadmap
         choice = self.select_transition(g.state(rm.tag(near)), rng)
         if choice is None:
             return None
-        choice.stats.chosen += 1
+        stats = self.stats[choice.name]
+        stats.chosen += 1
         steps = choice.transitions if isinstance(choice, Chain) else (choice,)
         if (self.local_targets > 0 and choice.source is not choice.target
                 and rng.random() < self.local_targets):
@@ -284,14 +289,14 @@ class ManipulationRRT:
                 if targets is False:
                     return None
             if targets is None:
-                targets = g.chain_targets(choice, rm.configuration(near), q_rand)
+                targets = m.chain_targets(choice, rm.configuration(near), q_rand)
                 if targets is None:
-                    choice.stats.target_projection += 1
+                    stats.target_projection += 1
                     return None
         node, last = near, None
         for k, t in enumerate(steps):
             if isinstance(choice, Chain):
-                t.stats.chosen += 1
+                self.stats[t.name].chosen += 1
             if targets is not None:
                 # each leg goes to its waypoint (re-projected on the leaf of the node
                 # reached, which is the waypoint up to the path projector's tolerance)
@@ -306,7 +311,7 @@ class ManipulationRRT:
             if not complete:
                 break
             if k == len(steps) - 1 and isinstance(choice, Chain):
-                choice.stats.success += 1
+                stats.success += 1
         return last
 
     def _leaf_targets(self, near: int, chain: Chain, q_rand: np.ndarray,
@@ -316,8 +321,8 @@ class ManipulationRRT:
         grasp made, or the object released, as there), or None if the chain chooses no
         leaf or there is no such node (the extension then proceeds as usual), False if
         the waypoints could not be generated (a failed extension)."""
-        g, rm = self.graph, self.roadmap
-        cons = g.chain_new_leaf(chain)
+        m, rm = self.motions, self.roadmap
+        cons = m.chain_new_leaf(chain)
         if not cons:
             return None
         cands = rm.nodes_with_tag(chain.target.name, exclude=near)
@@ -329,35 +334,35 @@ class ManipulationRRT:
         for n in cands:
             key = self._leaf_keys.get((chain.name, n))
             if key is None:
-                key = self._leaf_keys[(chain.name, n)] = g.leaf_key(cons, rm.configuration(n))
+                key = self._leaf_keys[(chain.name, n)] = m.leaf_key(cons, rm.configuration(n))
             bins.setdefault(key, []).append(n)
-        chain.stats.leaf_sampled += 1
+        self.stats[chain.name].leaf_sampled += 1
         nodes = list(bins.values())[int(rng.integers(len(bins)))]
         q_leaf = rm.configuration(nodes[int(rng.integers(len(nodes)))])
-        targets = g.chain_targets(chain, rm.configuration(near), q_rand, q_leaf)
+        targets = m.chain_targets(chain, rm.configuration(near), q_rand, q_leaf)
         if targets is None:
-            chain.stats.target_projection += 1
+            self.stats[chain.name].target_projection += 1
             return False
         return targets
 
     def _extend_one(self, near: int, t: Transition, q_rand: np.ndarray) -> tuple[int | None, bool]:
-        g, rm = self.graph, self.roadmap
+        m, rm = self.motions.motion(t), self.roadmap
+        stats = self.stats[t.name]
         q_near = rm.configuration(near)
-        target = g.generate_target(t, q_near, q_rand)
+        target = m.generate_target(q_near, q_rand)
         if not target.success:
-            t.stats.target_projection += 1
+            stats.target_projection += 1
             return None, False
-        res = g.validate_transition_path(t, q_near, target.q)
+        res = m.direct_path(q_near, target.q)
         if res.failure is not None:
             if res.failure.reason is FailureReason.PROJECTION:
-                t.stats.path_projection += 1
+                stats.path_projection += 1
             else:
-                t.stats.collision += 1
+                stats.collision += 1
         else:
-            t.stats.success += 1
-        if res.path.length <= _MIN_EXTENSION:
+            stats.success += 1
+        if res.prefix.length <= MIN_EXTENSION:
             return None, False
-        q_new = res.path.end
         if res.valid:
             state = t.target
         elif t.containing.waypoint:
@@ -365,12 +370,11 @@ class ManipulationRRT:
         else:
             state = None
         try:
-            new = self._add(q_new, state)
+            state = state or self.graph.state_of(res.prefix.end)
         except StateMembershipError:
             log.debug("extension along %s ended in no state; dropped", t.name)
             return None, False
-        rm.add_edge(near, new, res.path, t.name)
-        return new, res.valid
+        return self._add_prefix(near, res.prefix, t.name, state.name), res.valid
 
     def connect(self, node: int) -> None:
         """Try to join ``node`` to the nearest nodes of every other component."""
@@ -380,18 +384,18 @@ class ManipulationRRT:
             if rm.connected(cc[0], node):
                 continue
             for other in rm.nearest(q, component=cc[0], k=self.k_connect):
-                if self._connect_pair(node, other):
+                if self._connect(node, other):
                     break
 
-    def _connect_pair(self, a: int, b: int) -> bool:
+    def _connect(self, a: int, b: int) -> bool:
         """Add an edge a -> b through a transition whose leaf both share, or a chain of
         edges through waypoint configurations, if valid."""
-        g, rm = self.graph, self.roadmap
+        g, m, rm = self.graph, self.motions, self.roadmap
         qa, qb = rm.configuration(a), rm.configuration(b)
         sa, sb = g.state(rm.tag(a)), g.state(rm.tag(b))
         for src, dst, qs, qd, forward in ((sa, sb, qa, qb, True), (sb, sa, qb, qa, False)):
             for t in g.transitions_between(src, dst):
-                if not g.same_leaf(t, qs, qd):
+                if not m.same_leaf(t, qs, qd):
                     continue
                 path = self._leg(t, qs, qd)
                 if path is not None:
@@ -401,7 +405,7 @@ class ManipulationRRT:
                         rm.add_edge(b, a, path, t.name)
                     return True
             for c in g.chains_between(src, dst):
-                ws = g.chain_waypoints(c, qs, qd)
+                ws = m.chain_waypoints(c, qs, qd)
                 if ws is None:
                     continue
                 paths, ends = [], []
@@ -414,7 +418,7 @@ class ManipulationRRT:
                     w = path.end
                     ends.append(w)
                 else:
-                    c.stats.success += 1
+                    self.stats[c.name].success += 1
                     nodes = [a if forward else b]
                     for t, q in zip(c.transitions[:-1], ends[:-1]):
                         nodes.append(rm.add_node(q, tag=t.target.name))
@@ -425,14 +429,14 @@ class ManipulationRRT:
         return False
 
     def _leg(self, t: Transition, q0: np.ndarray, q1: np.ndarray):
-        return self.graph.valid_path_between(t, q0, q1)
+        return self.motions.valid_path_between(t, q0, q1)
 
     def _sample_goal(self, rng) -> None:
         """Project a random configuration onto the goal state and add it as a goal."""
         g, pb = self.graph, self.problem
-        res = g.project_onto_state(pb.space.random(rng), pb.goal_state)
+        res = self.motions.project_onto_state(pb.space.random(rng), pb.goal_state)
         if res.success and g.in_state(res.q, pb.goal_state):
-            f = validate_configuration(pb.space, pb._checker_for(pb.goal_state), res.q)
+            f = validate_configuration(pb.space, pb.state_checker(pb.goal_state), res.q)
             if f is None:
                 self.goal_nodes.append(self._add(res.q))
 
@@ -454,7 +458,7 @@ class SolutionSegment:
     reversed: bool
 
 
-def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
+def solution_segments(motions: GraphMotions, result: ManipulationResult,
                       knot_step: float = 0.01, edges: list[Edge] | None = None) -> list[SolutionSegment]:
     """The solution of a run as straight pieces between projected configurations.
 
@@ -469,7 +473,7 @@ def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
     from foliation.paths.constrained import ConstrainedPath
     from foliation.paths.path import StraightPath
 
-    space = graph.space
+    graph, space = motions.graph, motions.space
     out = []
     for e in (edges if edges is not None else result.edges) or []:
         t = graph.transition(e.label) if e.label else None
@@ -495,7 +499,7 @@ def solution_segments(graph: ConstraintGraph, result: ManipulationResult,
             fine.extend(qf if not fine else qf[1:])
         path = straight(fine)
         if t is not None:
-            v = graph._tr(t).validator
+            v = motions.motion(t).validator
             if not v.validate(path).valid:
                 log.debug("refined path of %s not valid; keeping its interpolation points", t.name)
                 path = straight(coarse)

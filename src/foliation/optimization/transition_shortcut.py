@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from foliation.manipulation.graph import ConstraintGraph
+from foliation.manipulation.motions import GraphMotions
 from foliation.optimization.shortcut import (
     PartialShortcutOptions,
     ShortcutOptions,
@@ -39,49 +39,49 @@ TransitionShortcutOptions = ShortcutOptions
 (``iterations`` are per run of same-transition edges)."""
 
 
-def _runs(graph: ConstraintGraph, edges: list[Edge]) -> list[list[Edge]]:
+def _runs(motions: GraphMotions, edges: list[Edge]) -> list[list[Edge]]:
     runs: list[list[Edge]] = []
     for e in edges:
         if runs and e.label is not None and runs[-1][-1].label == e.label:
             first = runs[-1][0]
-            if graph.same_leaf(e.label, first.path.initial, e.path.end):
+            if motions.same_leaf(e.label, first.path.initial, e.path.end):
                 runs[-1].append(e)
                 continue
         runs.append([e])
     return runs
 
 
-def shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge], rng: np.random.Generator,
+def shortcut_along_transitions(motions: GraphMotions, edges: list[Edge], rng: np.random.Generator,
                                options: TransitionShortcutOptions | None = None) -> list[Edge]:
     """Shorten a manipulation path given as oriented edges; return the new edges (one per
     run of same-transition, same-leaf edges, in order)."""
     opts = options or TransitionShortcutOptions()
-    space = graph.space
+    space = motions.space
     out: list[Edge] = []
-    for run in _runs(graph, edges):
+    for run in _runs(motions, edges):
         label = run[0].label
         current = PathVector(space, [e.path for e in run])
         if label is not None:
             current = shortcut_path(space, current,
-                                    lambda q0, q1, t=label: graph.valid_path_between(t, q0, q1),
+                                    lambda q0, q1, t=label: motions.valid_path_between(t, q0, q1),
                                     rng, opts)
         out.append(Edge(run[0].start, run[-1].end, current, label))
     return out
 
 
-def partial_shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge], rng: np.random.Generator,
+def partial_shortcut_along_transitions(motions: GraphMotions, edges: list[Edge], rng: np.random.Generator,
                                        options: PartialShortcutOptions | None = None) -> list[Edge]:
     """Partial shortcuts of a manipulation path given as oriented edges, each on its own
     leaf; return the new edges (one per run of same-transition, same-leaf edges)."""
     opts = options or PartialShortcutOptions()
-    space = graph.space
+    space = motions.space
     groups = joint_groups(space, opts.groups)
     out: list[Edge] = []
-    for run in _runs(graph, edges):
+    for run in _runs(motions, edges):
         label = run[0].label
         current = PathVector(space, [e.path for e in run])
         if label is not None:
-            solver = graph.path_solver(label)
+            solver = motions.path_solver(label)
             rhs = solver.rhs_from_configuration(current.initial)
 
             def project(q, solver=solver, rhs=rhs):
@@ -89,7 +89,7 @@ def partial_shortcut_along_transitions(graph: ConstraintGraph, edges: list[Edge]
                 return res.q if res.success else None
 
             current = partial_shortcut_path(space, current,
-                                            lambda q0, q1, t=label: graph.valid_path_between(t, q0, q1),
+                                            lambda q0, q1, t=label: motions.valid_path_between(t, q0, q1),
                                             rng, groups, opts, project)
         out.append(Edge(run[0].start, run[-1].end, current, label))
     return out

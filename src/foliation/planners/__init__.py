@@ -1,7 +1,9 @@
-"""Random motion planning: roadmap, nearest neighbours, RRT family, step-by-step
-primitives."""
+"""Motion planning: the problem and planner bases, the motion on a leaf, roadmap,
+nearest neighbours, RRT family, step-by-step primitives."""
 
-from foliation.planners.problem import DirectPathResult, PlanningProblem
+from foliation.planners.motion import DirectPathResult, Motion
+from foliation.planners.planner import Planner
+from foliation.planners.problem import PlanningProblem, Problem, QueryError
 from foliation.planners.result import (
     PlannerOptions,
     PlanningResult,
@@ -10,10 +12,10 @@ from foliation.planners.result import (
     Status,
 )
 from foliation.planners.roadmap import Edge, Roadmap
-from foliation.planners.rrt import PLANNERS, PRM, BiRRT, DiffusingRRT, Planner, make_planner
+from foliation.planners.rrt import PLANNERS, PRM, BiRRT, DiffusingRRT, make_planner
 
 __all__ = [
-    "PlanningProblem", "DirectPathResult", "PlannerOptions", "PlanningResult", "PlanningStats",
-    "Progress", "Status", "Roadmap", "Edge", "Planner", "BiRRT", "DiffusingRRT", "PRM",
-    "PLANNERS", "make_planner",
+    "Problem", "PlanningProblem", "QueryError", "Motion", "DirectPathResult", "PlannerOptions",
+    "PlanningResult", "PlanningStats", "Progress", "Status", "Roadmap", "Edge", "Planner", "BiRRT",
+    "DiffusingRRT", "PRM", "PLANNERS", "make_planner",
 ]

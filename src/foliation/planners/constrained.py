@@ -28,17 +28,19 @@ from foliation.constraints.implicit import ImplicitConstraint
 from foliation.errors import PlanningError
 from foliation.paths.constrained import ConstrainedPath
 from foliation.paths.path import PathVector, StraightPath
-from foliation.paths.projectors import PathProjectionStatus, ProgressiveProjector
-from foliation.planners.problem import DirectPathResult, PlanningProblem
+from foliation.paths.projectors import ProgressiveProjector
+from foliation.planners.motion import Motion
+from foliation.planners.problem import PlanningProblem
 from foliation.solver.newton import Solver, SolverOptions
-from foliation.validation.result import FailureReason, ValidationFailure
-from foliation.validation.validators import CertifiedValidator
 
 __all__ = ["ConstrainedPlanningProblem", "constrained_problem"]
 
 
 class ConstrainedPlanningProblem(PlanningProblem):
-    """A :class:`PlanningProblem` whose configurations and paths satisfy constraints.
+    """A :class:`PlanningProblem` whose configurations and paths satisfy constraints: its
+    motion (:class:`~foliation.planners.motion.Motion`) has the constraints as path
+    constraints, projects every path and certifies each projected piece as soon as the
+    progressive projector accepts it.
 
     Args:
         solver: Newton solver holding the constraints (right-hand sides constant).
@@ -46,96 +48,19 @@ class ConstrainedPlanningProblem(PlanningProblem):
         Other arguments as :class:`PlanningProblem`.
     """
 
-    def __init__(self, *args, solver: Solver, projector=None, **kwargs):
-        super().__init__(*args, **kwargs)
+    def __init__(self, robot, space, checker, validator, q_init, q_goals, *, solver: Solver,
+                 projector=None, name: str = "problem"):
+        motion = Motion(space, checker, validator, solver=solver,
+                        projector=projector or ProgressiveProjector(solver, 0.05),
+                        interleave=True, name=name)
+        super().__init__(robot, space, checker, validator, q_init, q_goals, name=name, motion=motion,
+                         sampler=self._sample_projected)
         self.solver = solver
-        self.projector = projector or ProgressiveProjector(solver, 0.05)
-        self._sampler = self._sample_projected
+        self.projector = motion.projector
 
     def _sample_projected(self, rng: np.random.Generator):
         res = self.solver.solve(self.space.random(rng))
         return res.q if res.success else None
-
-    def steer(self, q0, q1):
-        """The projection of the straight path (its continuous prefix)."""
-        return self.projector.project(StraightPath(self.space, q0, q1)).path
-
-    def direct_path(self, q0, q1, max_length: float = float("inf")) -> DirectPathResult:
-        inner = StraightPath(self.space, q0, q1)
-        if inner.length > max_length:
-            inner = inner.extract(0.0, max_length)
-        if type(self.projector) is ProgressiveProjector and isinstance(self.validator, CertifiedValidator):
-            return self._project_and_validate(inner.q0, inner.q1)
-        proj = self.projector.project(inner)
-        if proj.path is None:
-            f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
-                                  "the start does not satisfy the constraints")
-            empty = StraightPath(self.space, q0, q0)
-            return DirectPathResult(False, empty, empty, f)
-        res = self.validator.validate(proj.path)
-        if not res.valid:
-            return DirectPathResult(False, proj.path, res.prefix, res.failure)
-        if not proj.complete:
-            f = ValidationFailure(FailureReason.PROJECTION, proj.path.length, proj.path.end, None,
-                                  f"path projection stopped ({proj.status.value})")
-            return DirectPathResult(False, proj.path, proj.path, f)
-        return DirectPathResult(True, proj.path, proj.path, None)
-
-    def _project_and_validate(self, q0, q1) -> DirectPathResult:
-        """The progressive projector's march from ``q0`` towards ``q1`` (same steps, same
-        jump and collapse tests), certifying each accepted straight piece at once."""
-        pj, solver, space = self.projector, self.solver, self.space
-        step = pj.step
-        rhs = solver._leaf_rhs(q0)
-        if solver.error(q0, rhs) > solver.options.error_threshold:
-            f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
-                                  "the start does not satisfy the constraints")
-            empty = StraightPath(space, q0, q0)
-            return DirectPathResult(False, empty, empty, f)
-        qi = np.array(q0, dtype=float)
-        d = space.distance(qi, q1)
-        ts, qs, segs = [0.0], [qi], []
-        status = PathProjectionStatus.COMPLETE
-        failure, valid_until = None, None
-        while d > 1e-12:
-            last = d <= step
-            target = q1 if last else space.interpolate(qi, q1, step / d)
-            res = solver._solve(np.array(target, dtype=float), rhs)
-            if not res.success:
-                status = PathProjectionStatus.PROJECTION_FAILED
-                break
-            qn = res.q
-            delta = space.distance(qi, qn)
-            if delta > pj.max_ratio * step:
-                status = PathProjectionStatus.DISCONTINUITY
-                break
-            dn = space.distance(qn, q1)
-            if not last and d - dn < pj.collapse_ratio * step:
-                status = PathProjectionStatus.DISCONTINUITY
-                break
-            seg = StraightPath(space, qi, qn, delta)
-            v = self.validator.validate(seg)
-            t0 = ts[-1]
-            segs.append(seg)
-            ts.append(t0 + delta)
-            qs.append(qn)
-            if not v.valid:
-                f = v.failure
-                failure = ValidationFailure(f.reason, t0 + f.t, f.q, f.collision, f.message)
-                valid_until = t0 + v.prefix.length
-                break
-            qi, d = qn, dn
-            if last:
-                break
-        inner = PathVector(space, segs) if segs else StraightPath(space, q0, q0, 0.0)
-        path = ConstrainedPath(inner, solver, rhs, (np.array(ts), np.array(qs)), step)
-        if failure is not None:
-            return DirectPathResult(False, path, path.extract(0.0, valid_until), failure)
-        if status is not PathProjectionStatus.COMPLETE:
-            f = ValidationFailure(FailureReason.PROJECTION, path.length, path.end, None,
-                                  f"path projection stopped ({status.value})")
-            return DirectPathResult(False, path, path, f)
-        return DirectPathResult(True, path, path, None)
 
     def straighten(self, path, knot_step: float = 0.01) -> PathVector:
         """``path`` as straight pieces, the form path files store and ``foliation check``
@@ -180,11 +105,12 @@ class ConstrainedPlanningProblem(PlanningProblem):
 
     def check_queries(self) -> None:
         super().check_queries()
-        for what, q in [("initial configuration", self.q_init)] + [
-                (f"goal configuration {i}", g) for i, g in enumerate(self.q_goals)]:
+
+        def satisfied(what, q):
             e = self.solver.error(q)
             if e > self.solver.options.error_threshold:
                 raise PlanningError(f"{what} does not satisfy the constraints (residual {e:.3g})")
+        self._check_query(satisfied)
 
 
 def constrained_problem(robot, space, checker, validator, q_init, q_goals,

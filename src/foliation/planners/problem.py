@@ -10,46 +10,105 @@ The primitives are public so that a student writes RRT in a page of Python:
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace
-from foliation.errors import PlanningError
+from foliation.errors import PlanningError, UnknownNameError
 from foliation.model.composite import CompositeRobot
-from foliation.paths.path import Path, StraightPath
+from foliation.paths.path import Path
+from foliation.planners.motion import DirectPathResult, Motion
 from foliation.validation.result import PathValidationResult, ValidationFailure
-from foliation.validation.validators import PathValidator, validate_configuration
+from foliation.validation.validators import PathValidator
 
-__all__ = ["PlanningProblem", "DirectPathResult"]
+__all__ = ["Problem", "PlanningProblem", "DirectPathResult", "QueryError", "ALL_PLANNERS"]
+
+ALL_PLANNERS = ("birrt", "diffusing", "prm", "manipulation-rrt")
+"""Every planner name, whatever the problem (the CLI's ``--planner`` choices)."""
 
 
-@dataclass(frozen=True)
-class DirectPathResult:
-    """Result of :meth:`PlanningProblem.direct_path`.
+class QueryError(PlanningError):
+    """The initial configuration or a goal is invalid.
 
     Attributes:
-        valid: whether the whole path is valid.
-        path: the full path (steered, and projected when the problem has constraints).
-        prefix: its valid part (the whole path when ``valid``).
-        failure: first failure along the path, or ``None``.
+        key: ``"initial"`` or ``"goals"`` (the problem file's key).
+        index: the goal's index (``None`` for the initial configuration).
     """
 
-    valid: bool
-    path: Path
-    prefix: Path
-    failure: ValidationFailure | None
+    def __init__(self, message: str, key: str, index: int | None = None):
+        super().__init__(message)
+        self.key = key
+        self.index = index
 
 
-class PlanningProblem:
-    """Everything a planner needs: space, collision checking, path validation, queries.
+class Problem(abc.ABC):
+    """What every planning problem offers: plain, constrained and manipulation.
+
+    Attributes:
+        robot: the composite robot.
+        space: its configuration space.
+        q_init: the initial configuration, shape ``(nq,)``.
+        q_goals: goal configurations (a manipulation problem may also have a goal state).
+        name: for reports.
+        planners: names of the planners that solve it (:meth:`make_planner`), the
+            default first.
+    """
+
+    robot: CompositeRobot
+    space: ConfigurationSpace
+    q_init: np.ndarray
+    q_goals: list[np.ndarray]
+    name: str
+    planners: tuple[str, ...] = ()
+
+    @abc.abstractmethod
+    def check_queries(self) -> None:
+        """Raise :class:`QueryError` if the initial configuration or a goal is invalid."""
+
+    @abc.abstractmethod
+    def make_planner(self, name: str | None = None, options=None, progress=None, **settings):
+        """A planner of this problem (:class:`foliation.planners.Planner`) by name (default
+        the first of :attr:`planners`); raises :class:`PlanningError` naming the valid ones."""
+
+    @abc.abstractmethod
+    def motion_of(self, transition: str | None) -> Motion:
+        """The motion a path segment moves by: the problem's one motion, or the motion of
+        the segment's transition (``transition`` names it in a manipulation path)."""
+
+    def _planner_name(self, name: str | None) -> str:
+        if name is None:
+            return self.planners[0]
+        if name not in self.planners:
+            if name in ALL_PLANNERS:
+                raise PlanningError(f"problem {self.name!r} is solved by {', '.join(self.planners)}, "
+                                    f"not {name!r}")
+            raise UnknownNameError("planner", name, self.planners)
+        return name
+
+    def _check_query(self, validate: Callable[[str, np.ndarray], None]) -> None:
+        """Run ``validate(what, q)`` on the initial configuration and every goal, turning
+        its :class:`PlanningError` into a :class:`QueryError` that names the key."""
+        queries = [("initial configuration", "initial", None, self.q_init)] + [
+            (f"goal configuration {i}", "goals", i, g) for i, g in enumerate(self.q_goals)]
+        for what, key, index, q in queries:
+            try:
+                validate(what, q)
+            except QueryError:
+                raise
+            except PlanningError as exc:
+                raise QueryError(str(exc), key, index) from None
+
+
+class PlanningProblem(Problem):
+    """Everything a motion planner needs: space, one :class:`Motion`, queries.
 
     Args:
         robot: the composite robot.
         space: its configuration space (bounds and weights).
-        checker: collision checker (owned by this problem; not thread-safe).
+        checker: collision checker (owned by this problem's motion; not thread-safe).
         validator: path validator using ``checker``.
         q_init: initial configuration.
         q_goals: goal configurations (at least one).
@@ -59,24 +118,47 @@ class PlanningProblem:
         name: for reports.
     """
 
+    planners = ("birrt", "diffusing", "prm")
+
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace,
                  checker: CollisionChecker, validator: PathValidator,
                  q_init: np.ndarray, q_goals: Sequence[np.ndarray],
                  steer: Callable[[np.ndarray, np.ndarray], Path] | None = None,
                  sampler: Callable[[np.random.Generator], np.ndarray | None] | None = None,
-                 name: str = "problem"):
+                 name: str = "problem", motion: Motion | None = None):
         self.robot = robot
         self.space = space
-        self.checker = checker
-        self.validator = validator
         self.name = name
         self.q_init = space.check(q_init, "initial configuration")
         goals = [space.check(g, f"goal configuration {i}") for i, g in enumerate(q_goals)]
         if not goals:
             raise PlanningError("a planning problem needs at least one goal configuration")
         self.q_goals = goals
-        self._steer = steer or (lambda a, b: StraightPath(space, a, b))
+        self.motion = motion if motion is not None else Motion(space, checker, validator, steer=steer,
+                                                               name=name)
         self._sampler = sampler or space.random
+
+    def motion_of(self, transition: str | None = None) -> Motion:
+        if transition is not None:
+            raise PlanningError(f"problem {self.name!r} has no transitions (a segment names {transition!r})")
+        return self.motion
+
+    @property
+    def checker(self) -> CollisionChecker:
+        """The collision checker of the problem's motion."""
+        return self.motion.checker
+
+    @property
+    def validator(self) -> PathValidator:
+        """The path validator of the problem's motion."""
+        return self.motion.validator
+
+    def make_planner(self, name: str | None = None, options=None, progress=None, **settings):
+        from foliation.planners.rrt import PLANNERS
+
+        if settings:
+            raise PlanningError(f"planner {name!r} takes no settings {sorted(settings)}")
+        return PLANNERS[self._planner_name(name)](self, options, progress)
 
     # -- primitives ---------------------------------------------------------------------
     def sample(self, rng: np.random.Generator) -> np.ndarray | None:
@@ -85,15 +167,15 @@ class PlanningProblem:
 
     def steer(self, q0: np.ndarray, q1: np.ndarray) -> Path:
         """The path the planner would take from ``q0`` to ``q1``, not validated."""
-        return self._steer(q0, q1)
+        return self.motion.steer(q0, q1)
 
     def validate_configuration(self, q: np.ndarray) -> ValidationFailure | None:
         """``None`` if ``q`` is within bounds and collision free, else the failure."""
-        return validate_configuration(self.space, self.checker, q)
+        return self.motion.validate_configuration(q)
 
     def validate(self, path: Path) -> PathValidationResult:
         """Validate a path; the result carries its valid prefix."""
-        return self.validator.validate(path)
+        return self.motion.validate(path)
 
     def direct_path(self, q0: np.ndarray, q1: np.ndarray, max_length: float = float("inf")
                     ) -> DirectPathResult:
@@ -101,18 +183,17 @@ class PlanningProblem:
 
         Returns the path, its valid prefix and the first failure.
         """
-        path = self._steer(q0, q1)
-        if path.length > max_length:
-            path = path.extract(0.0, max_length)
-        res = self.validator.validate(path)
-        return DirectPathResult(res.valid, path, res.prefix, res.failure)
+        return self.motion.direct_path(q0, q1, max_length)
+
+    def straighten(self, path: Path) -> Path:
+        """``path`` in the form path files store and ``foliation check`` certifies:
+        straight pieces (a plain problem's paths already are)."""
+        return path
 
     def check_queries(self) -> None:
-        """Raise :class:`PlanningError` if the start or a goal is invalid."""
-        f = self.validate_configuration(self.q_init)
-        if f is not None:
-            raise PlanningError(f"initial configuration is invalid: {f.message}")
-        for i, g in enumerate(self.q_goals):
-            f = self.validate_configuration(g)
+        """Raise :class:`QueryError` if the start or a goal is invalid."""
+        def valid(what, q):
+            f = self.validate_configuration(q)
             if f is not None:
-                raise PlanningError(f"goal configuration {i} is invalid: {f.message}")
+                raise PlanningError(f"{what} is invalid: {f.message}")
+        self._check_query(valid)

@@ -107,6 +107,12 @@ class PlanningResult:
     def solved(self) -> bool:
         return self.status is Status.SOLVED
 
+    @property
+    def details(self) -> dict:
+        """Statistics beyond :attr:`stats`, by name, for reports and path files (none
+        here; a manipulation result adds its per-transition statistics)."""
+        return {}
+
 
 class Budget:
     """Time and iteration budget of a run."""

@@ -1,125 +1,20 @@
 """Random motion planners: bi-RRT (RRT-Connect), diffusing RRT and PRM.
 
-All share one loop shape (:class:`Planner`): the roadmap starts with the initial
-configuration and the goals, each iteration grows it, and the run stops when the initial
-configuration's component contains a goal, or when the budget is spent.
+All share the loop of :class:`~foliation.planners.planner.Planner`: the roadmap starts
+with the initial configuration and the goals, each iteration grows it, and the run stops
+when the initial configuration's component contains a goal, or when the budget is spent.
 """
 
 from __future__ import annotations
 
-import abc
 import logging
-from collections.abc import Callable
 
-import numpy as np
-
-from foliation.planners.problem import PlanningProblem
-from foliation.planners.result import (
-    Budget,
-    PlannerOptions,
-    PlanningResult,
-    PlanningStats,
-    Progress,
-    Status,
-)
-from foliation.planners.roadmap import Roadmap
+from foliation.planners.planner import Planner
+from foliation.planners.result import PlannerOptions
 
 __all__ = ["Planner", "BiRRT", "DiffusingRRT", "PRM", "PLANNERS", "make_planner"]
 
 log = logging.getLogger(__name__)
-
-_MIN_EXTENSION = 1e-6
-
-
-class Planner(abc.ABC):
-    """Base of the roadmap planners.
-
-    Args:
-        problem: the planning problem.
-        options: time and iteration limits, extension length.
-        progress: called with a :class:`Progress` every ``options.progress_every``
-            iterations.
-    """
-
-    name = "planner"
-
-    def __init__(self, problem: PlanningProblem, options: PlannerOptions | None = None,
-                 progress: Callable[[Progress], None] | None = None):
-        self.problem = problem
-        self.options = options or PlannerOptions()
-        self.progress = progress
-        self.roadmap = Roadmap(problem.space)
-
-    def solve(self, rng: np.random.Generator) -> PlanningResult:
-        """Run until solved or out of budget.
-
-        Args:
-            rng: the only source of randomness of the run.
-
-        Raises:
-            PlanningError: the start or a goal is in collision or out of bounds.
-        """
-        pb = self.problem
-        pb.check_queries()
-        calls0 = pb.checker.calls
-        budget = Budget(self.options)
-        rm = self.roadmap
-        self.init_node = rm.add_node(pb.q_init)
-        self.goal_nodes = [rm.add_node(g) for g in pb.q_goals]
-        status = None
-        goal = self._reached()
-        if goal is None:
-            # a direct path first, as HPP does
-            for gn in self.goal_nodes:
-                self._connect(self.init_node, gn)
-            goal = self._reached()
-        while goal is None:
-            status = budget.exhausted()
-            if status is not None:
-                break
-            budget.iterations += 1
-            self.iterate(rng)
-            goal = self._reached()
-            if self.progress is not None and budget.iterations % self.options.progress_every == 0:
-                self.progress(Progress(budget.iterations, len(rm), rm.n_components, budget.elapsed()))
-        wall, cpu = budget.times()
-        stats = PlanningStats(wall, cpu, budget.iterations, len(rm),
-                              pb.checker.calls - calls0, rm.n_components)
-        if goal is None:
-            return PlanningResult(status, None, None, rm, stats)
-        edges = rm.path_edges(self.init_node, self.goal_nodes[goal])
-        path = rm.path(self.init_node, self.goal_nodes[goal])
-        return PlanningResult(Status.SOLVED, path, edges, rm, stats, goal)
-
-    def _reached(self) -> int | None:
-        for i, gn in enumerate(self.goal_nodes):
-            if self.roadmap.connected(self.init_node, gn):
-                return i
-        return None
-
-    @abc.abstractmethod
-    def iterate(self, rng: np.random.Generator) -> None:
-        """One iteration: grow the roadmap."""
-
-    # -- shared steps -------------------------------------------------------------------
-    def _extend(self, near: int, q_target: np.ndarray, max_length: float) -> int | None:
-        """Extend from node ``near`` towards ``q_target``; add the valid prefix's end."""
-        rm = self.roadmap
-        res = self.problem.direct_path(rm.configuration(near), q_target, max_length)
-        if res.prefix.length <= _MIN_EXTENSION:
-            return None
-        new = rm.add_node(res.prefix.end)
-        rm.add_edge(near, new, res.prefix)
-        return new
-
-    def _connect(self, a: int, b: int) -> bool:
-        """Add an edge from node ``a`` to node ``b`` if the direct path is valid."""
-        rm = self.roadmap
-        res = self.problem.direct_path(rm.configuration(a), rm.configuration(b))
-        if res.valid:
-            rm.add_edge(a, b, res.path)
-            return True
-        return False
 
 
 class BiRRT(Planner):
@@ -157,9 +52,8 @@ class BiRRT(Planner):
         res = self.problem.direct_path(rm.configuration(near_b), q_new)
         if res.valid:
             rm.add_edge(near_b, new, res.path)
-        elif res.prefix.length > _MIN_EXTENSION:
-            n2 = rm.add_node(res.prefix.end)
-            rm.add_edge(near_b, n2, res.prefix)
+        else:
+            self._add_prefix(near_b, res.prefix)
 
 
 class DiffusingRRT(Planner):
@@ -196,9 +90,8 @@ class DiffusingRRT(Planner):
         res = self.problem.direct_path(rm.configuration(a), rm.configuration(b))
         if res.valid:
             rm.add_edge(a, b, res.path)
-        elif res.prefix.length > _MIN_EXTENSION:
-            n = rm.add_node(res.prefix.end)
-            rm.add_edge(a, n, res.prefix)
+        else:
+            self._add_prefix(a, res.prefix)
 
 
 class PRM(Planner):
@@ -228,13 +121,9 @@ class PRM(Planner):
 PLANNERS: dict[str, type[Planner]] = {"birrt": BiRRT, "diffusing": DiffusingRRT, "prm": PRM}
 
 
-def make_planner(name: str, problem: PlanningProblem, options: PlannerOptions | None = None,
-                 progress=None) -> Planner:
-    """Planner by name (``birrt``, ``diffusing``, ``prm``)."""
-    from foliation.errors import UnknownNameError
-
-    try:
-        cls = PLANNERS[name]
-    except KeyError:
-        raise UnknownNameError("planner", name, PLANNERS) from None
-    return cls(problem, options, progress)
+def make_planner(name: str, problem, options: PlannerOptions | None = None, progress=None,
+                 **settings) -> Planner:
+    """Planner by name for a problem (``birrt``, ``diffusing``, ``prm`` for motion
+    planning; ``manipulation-rrt`` for a manipulation problem): the problem's
+    :meth:`~foliation.planners.problem.Problem.make_planner`."""
+    return problem.make_planner(name, options, progress, **settings)

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from foliation.errors import PathFileError
+from foliation.errors import FoliationError, PathFileError
 from foliation.paths.sampling import CONSTRAINT_TOLERANCE, straight_fractions
 from foliation.problems.pathfile import path_from_document, segment_pieces
 from foliation.validation.result import FailureReason
@@ -84,7 +84,7 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
     except _Refused as exc:
         msg, calls = exc.args if len(exc.args) == 2 else (exc.args[0], calls)
         return CheckResult(False, msg, n, calls)
-    constrained = getattr(problem, "graph", None) is not None or getattr(problem, "solver", None) is not None
+    constrained = any(problem.motion_of(s.get("transition")).solver is not None for s, _ in groups)
     return CheckResult(True, f"valid: {len(groups)} segments, length {path.length:.6g}, "
                              f"certified collision free" + (", constraints satisfied" if constrained else ""),
                        len(groups), calls)
@@ -147,43 +147,48 @@ def _check_sample_claims(space, path, doc: dict, source: str) -> None:
                            f"path through the waypoints")
 
 
-def _segment_solvers(problem, groups, source: str):
-    """``(solver, rhs, what)`` per segment, the right-hand sides of shared
-    parameterizable constraints carried from segment to segment (module docstring, 4)."""
-    graph = getattr(problem, "graph", None)
-    solver = getattr(problem, "solver", None)
-    if graph is None:
-        if solver is None:
-            return None
-        rhs = solver.rhs_from_configuration(groups[0][1][0].initial)
-        return [(solver, rhs, None)] * len(groups)
+def _segment_motions(problem, groups, source: str) -> list:
+    """The motion of each segment (:meth:`Problem.motion_of
+    <foliation.planners.problem.Problem.motion_of>`)."""
+    out = []
+    for k, (s, _) in enumerate(groups):
+        try:
+            out.append(problem.motion_of(s.get("transition")))
+        except FoliationError as exc:  # no or unknown transition name, with close matches
+            raise PathFileError(f"{source}: segment {k}: {exc}") from None
+    return out
+
+
+def _segment_leaves(motions, groups) -> list:
+    """The right-hand side of each segment's path constraints (``None`` without
+    constraints): the leaf through the segment's start, the parameterizable constraints
+    that the previous segment also has keeping its right-hand side (module docstring, 4)."""
     out = []
     carried: dict[str, np.ndarray] = {}
-    for k, (s, pieces) in enumerate(groups):
-        name = s.get("transition")
-        if not isinstance(name, str):
-            raise PathFileError(f"{source}: segment {k}: a manipulation path names the transition "
-                                f"of each segment (a string), got {name!r}")
-        try:
-            sol = graph.path_solver(name)
-        except Exception as exc:  # noqa: BLE001 - unknown transition name, with close matches
-            raise PathFileError(f"{source}: segment {k}: {exc}") from None
+    for motion, (s, pieces) in zip(motions, groups):
+        sol = motion.solver
+        if sol is None:
+            out.append(None)
+            carried = {}
+            continue
         rhs = sol.rhs_from_configuration(pieces[0].initial)
         layout = sol.rhs_layout()
         for cname, sl, param in layout:
             if param and cname in carried and carried[cname].size == sl.stop - sl.start:
                 rhs[sl] = carried[cname]
         carried = {cname: rhs[sl].copy() for cname, sl, param in layout if param}
-        out.append((sol, rhs, f"transition {name!r}"))
+        out.append(rhs)
     return out
 
 
 def _check_constraints(problem, groups, seg_bounds, source: str, tol: float) -> None:
-    solvers = _segment_solvers(problem, groups, source)
-    if solvers is None:
-        return
+    motions = _segment_motions(problem, groups, source)
     space = problem.space
-    for k, ((s, pieces), (sol, rhs, what)) in enumerate(zip(groups, solvers)):
+    for k, ((s, pieces), motion, rhs) in enumerate(zip(groups, motions, _segment_leaves(motions, groups))):
+        sol = motion.solver
+        if sol is None:
+            continue
+        what = f"transition {s['transition']!r}" if s.get("transition") is not None else None
         t = seg_bounds[k][0]
         for p in pieces:
             for u in straight_fractions(space, p.q0, p.q1):
@@ -208,10 +213,9 @@ def _violated(sol, q: np.ndarray, rhs: np.ndarray, tol: float) -> str:
 
 
 def _check_collisions(problem, groups, seg_bounds, min_clearance: float) -> int:
-    graph = getattr(problem, "graph", None)
     calls = 0
     for k, (s, pieces) in enumerate(groups):
-        checker = graph.collision_checker(s["transition"]) if graph is not None else problem.checker
+        checker = problem.motion_of(s.get("transition")).checker
         validator = CertifiedValidator(problem.robot, problem.space, checker, min_clearance=min_clearance)
         t = seg_bounds[k][0]
         for p in pieces:

@@ -96,15 +96,31 @@ class PlannerSettings:
     RRT, its ``leaf_sampling`` and ``local_targets`` probabilities (see
     :class:`~foliation.manipulation.ManipulationRRT`)."""
 
-    name: str = "birrt"
+    name: str | None = None
+    """Planner name; ``None``: the problem's default (bi-RRT, or the Manipulation RRT for
+    a problem with a graph or a factory)."""
     options: PlannerOptions = field(default_factory=PlannerOptions)
-    leaf_sampling: float = 0.9
-    local_targets: float = 0.5
+    """Budget and extension options."""
+    leaf_sampling: float | None = None
+    """Manipulation RRT: probability of taking a chain's new leaf from another component
+    (``None``: the planner's default, 0.9)."""
+    local_targets: float | None = None
+    """Manipulation RRT: probability of generating state-changing targets from the near
+    node (``None``: the planner's default, 0.5)."""
+
+    @property
+    def settings(self) -> dict:
+        """The planner-specific settings the file gives, as keyword arguments of the
+        planner (:meth:`~foliation.planners.problem.Problem.make_planner`)."""
+        return {k: v for k, v in (("leaf_sampling", self.leaf_sampling),
+                                  ("local_targets", self.local_targets)) if v is not None}
 
     @property
     def manipulation_kwargs(self) -> dict:
-        """Keyword arguments of :class:`~foliation.manipulation.ManipulationRRT`."""
-        return {"leaf_sampling": self.leaf_sampling, "local_targets": self.local_targets}
+        """Keyword arguments of :class:`~foliation.manipulation.ManipulationRRT`, the
+        defaults filled in."""
+        return {"leaf_sampling": 0.9 if self.leaf_sampling is None else self.leaf_sampling,
+                "local_targets": 0.5 if self.local_targets is None else self.local_targets}
 
 
 @dataclass(frozen=True)
@@ -228,6 +244,7 @@ class ProblemSpec:
         q_init = configuration_from(space, self.initial, where / "initial")
         q_goals = [configuration_from(space, g, where / "goals" / i) for i, g in enumerate(self.goals)]
         if self.graph is not None or self.factory is not None:
+            from foliation.manipulation.motions import GraphMotions
             from foliation.manipulation.planner import ManipulationProblem
 
             if self.factory is not None:  # generated graph (problems/factory_spec.py)
@@ -239,10 +256,15 @@ class ProblemSpec:
             else:
                 graph = build_graph(robot, space, constraints, self.graph, where / "graph", v,
                                     self.solver_options())
-            q_init = _project(graph, q_init, self.project_initial, where / "project_initial")
-            q_goals = [_project(graph, g, self.project_goals, where / "project_goals") for g in q_goals]
             try:
-                return ManipulationProblem(graph, q_init, q_goals, self.goal_state, name=self.name)
+                motions = GraphMotions(graph)
+            except FoliationError as exc:
+                raise where.error(str(exc)) from None
+            q_init = _project(motions, q_init, self.project_initial, where / "project_initial")
+            q_goals = [_project(motions, g, self.project_goals, where / "project_goals") for g in q_goals]
+            try:
+                return ManipulationProblem(graph, q_init, q_goals, self.goal_state, name=self.name,
+                                           motions=motions)
             except FoliationError as exc:
                 raise where.error(str(exc)) from None
         checker = CollisionChecker(robot)
@@ -271,11 +293,11 @@ class ProblemSpec:
             raise where.error(str(exc)) from None
 
 
-def _project(graph, q, state, where: Where):
+def _project(motions, q, state, where: Where):
     if state is None:
         return q
     try:
-        res = graph.project_onto_state(q, state)
+        res = motions.project_onto_state(q, state)
     except FoliationError as exc:
         raise where.error(str(exc)) from None
     if not res.success:
@@ -389,8 +411,8 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
     pd = doc.get("planner", {}) or {}
     w = where / "planner"
     check_keys(pd, w, _PLANNER_KEYS)
-    pname = pd.get("name", "birrt")
-    if pname not in PLANNERS and pname != "manipulation-rrt":
+    pname = pd.get("name")
+    if pname is not None and pname not in PLANNERS and pname != "manipulation-rrt":
         raise (w / "name").error(f"unknown planner {pname!r}; expected one of {', '.join([*PLANNERS, 'manipulation-rrt'])}")
     kw = {}
     for key in ("time_limit", "max_extension"):
@@ -551,8 +573,9 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
                       "clock": o.clock, "max_iterations": o.max_iterations,
                       "max_extension": _num_out(o.max_extension),
                       "connect_neighbours": o.connect_neighbours}
-    if spec.is_manipulation:
-        doc["planner"].update(spec.planner.manipulation_kwargs)
+    if spec.planner.name is None:
+        del doc["planner"]["name"]
+    doc["planner"].update(spec.planner.settings)
     v = spec.validation
     doc["validation"] = {"method": v.method, "step": v.step, "min_clearance": v.min_clearance}
     doc["optimization"] = {"shortcut_iterations": spec.shortcut_iterations,

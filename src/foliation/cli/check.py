@@ -1,0 +1,30 @@
+"""``foliation check``: certify a path file against its problem
+(:func:`foliation.problems.check.check_path`)."""
+
+from __future__ import annotations
+
+import argparse
+
+from foliation.cli.common import EXIT_FAILED, EXIT_OK
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    c = sub.add_parser("check", help="re-validate a path file against its problem")
+    c.add_argument("problem", help="problem file or bundled example name")
+    c.add_argument("pathfile", help="path file written by `foliation solve`")
+    return c
+
+
+def run(args) -> int:
+    from foliation.problems.check import check_path
+    from foliation.problems.pathfile import read_path_file
+    from foliation.problems.problem import load_problem, resolve_problem
+
+    spec = load_problem(resolve_problem(args.problem))
+    doc = read_path_file(args.pathfile)
+    problem = spec.build()
+    res = check_path(problem, doc, args.pathfile)
+    print(f"{args.pathfile}: {res.message}")
+    return EXIT_OK if res.valid else EXIT_FAILED

@@ -1,0 +1,130 @@
+"""From a planner's result to the path a robot executes and a path file stores.
+
+:func:`solution` shortens a solved run with the optimizers that suit its problem and
+returns a :class:`Solution`: straight pieces, grouped in segments. A motion planning
+path (plain or constrained) is shortened by the random and partial shortcuts of
+:mod:`foliation.optimization.shortcut`, and a constrained one is then re-projected into
+certified straight pieces; a manipulation path is shortened run by run along its
+transitions (:mod:`foliation.optimization.transition_shortcut`), and each of its roadmap
+edges becomes a labelled segment. Which of the two happens depends on the problem's class
+(:func:`functools.singledispatch`), so that callers such as the command line never ask.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from foliation.manipulation.planner import ManipulationProblem, ManipulationResult, solution_segments
+from foliation.optimization.shortcut import (
+    PartialShortcutOptions,
+    ShortcutOptions,
+    partial_shortcut,
+    random_shortcut,
+)
+from foliation.optimization.transition_shortcut import (
+    partial_shortcut_along_transitions,
+    shortcut_along_transitions,
+)
+from foliation.paths.path import PathVector
+from foliation.planners.problem import PlanningProblem, Problem
+from foliation.planners.result import PlanningResult
+
+__all__ = ["OptimizationOptions", "Solution", "solution"]
+
+
+@dataclass(frozen=True)
+class OptimizationOptions:
+    """How a solution is shortened."""
+
+    shortcut_iterations: int = 50
+    """Random shortcut attempts (per run of one transition on one leaf for a manipulation
+    path); 0 skips the random shortcut."""
+    partial_shortcut_iterations: int = 30
+    """Partial shortcut attempts (one joint group moved straight at a time); 0 skips it."""
+
+    def __post_init__(self):
+        for name in ("shortcut_iterations", "partial_shortcut_iterations"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {v!r}")
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self.shortcut_iterations or self.partial_shortcut_iterations)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A solved path as straight pieces.
+
+    Attributes:
+        path: the straight pieces, from the initial configuration to a goal.
+        segment_paths: the path of each labelled segment (its pieces), or ``None`` when
+            each piece is its own unlabelled segment (motion planning).
+        labels: one dict per labelled segment (``transition``, ``state``, ``reversed``),
+            or ``None``.
+        length_before_optimization: the planner's path length.
+        optimization_cpu_s: CPU time of the shortcuts (``None`` when none ran).
+    """
+
+    path: PathVector
+    segment_paths: list[PathVector] | None
+    labels: list[dict] | None
+    length_before_optimization: float
+    optimization_cpu_s: float | None
+
+    def piece_transitions(self) -> list[str | None] | None:
+        """The transition of each straight piece (``None`` without labels)."""
+        if self.labels is None:
+            return None
+        return [lab.get("transition") for sp, lab in zip(self.segment_paths, self.labels)
+                for _ in (sp.paths if isinstance(sp, PathVector) else [sp])]
+
+
+@functools.singledispatch
+def solution(problem: Problem, result: PlanningResult, rng: np.random.Generator,
+             options: OptimizationOptions | None = None) -> Solution:
+    """The solution of a solved ``result`` of ``problem``, shortened with ``options``
+    (``None``: not shortened), drawing from ``rng``."""
+    raise TypeError(f"no solution builder for problems of type {type(problem).__name__}")
+
+
+@solution.register
+def _(problem: PlanningProblem, result: PlanningResult, rng: np.random.Generator,
+      options: OptimizationOptions | None = None) -> Solution:
+    path = result.path
+    before = path.length
+    cpu = None
+    if options is not None and options.enabled:
+        t0 = time.process_time()
+        if options.shortcut_iterations:
+            path = random_shortcut(problem, path, rng, ShortcutOptions(options.shortcut_iterations))
+        if options.partial_shortcut_iterations:
+            path = partial_shortcut(problem, path, rng, PartialShortcutOptions(options.partial_shortcut_iterations))
+        cpu = time.process_time() - t0
+    return Solution(problem.straighten(path), None, None, before, cpu)
+
+
+@solution.register
+def _(problem: ManipulationProblem, result: ManipulationResult, rng: np.random.Generator,
+      options: OptimizationOptions | None = None) -> Solution:
+    edges = result.edges
+    before = sum(e.path.length for e in edges)
+    cpu = None
+    if options is not None and options.enabled:
+        t0 = time.process_time()
+        if options.shortcut_iterations:
+            edges = shortcut_along_transitions(problem.motions, edges, rng,
+                                               ShortcutOptions(options.shortcut_iterations))
+        if options.partial_shortcut_iterations:
+            edges = partial_shortcut_along_transitions(
+                problem.motions, edges, rng, PartialShortcutOptions(options.partial_shortcut_iterations))
+        cpu = time.process_time() - t0
+    segs = solution_segments(problem.motions, result, edges=edges)
+    seg_paths = [s.path for s in segs]
+    labels = [{"transition": s.transition, "state": s.state, "reversed": s.reversed} for s in segs]
+    return Solution(PathVector(problem.space, seg_paths), seg_paths, labels, before, cpu)
