@@ -210,7 +210,7 @@ def test_explicit_pose_output_and_jacobian(space):
         data = space.model.createData()
         pin.computeJointJacobians(space.model, data, q)
         pin.updateFramePlacements(space.model, data)
-        Jg = e._jacobian(q, data, e.T_frame_object)
+        Jg = e.compute_jacobian(q, data, e.T_frame_object)
         grp = pin.liegroups.R3() * pin.liegroups.SO3()
         eps = 1e-6
         for k in range(space.nv):

@@ -373,7 +373,7 @@ def test_stacked_jacobian_matches_the_functions(space):
     solver = Solver(space, constraints)
     for _ in range(20):
         q = space.random(rng)
-        e = solver._evaluate(q, solver._rhs, True).copy()
+        e = solver._evaluate(q, solver.right_hand_side, True).copy()
         J = solver._J.copy()
         rows = 0
         for c in constraints:
@@ -381,4 +381,4 @@ def test_stacked_jacobian_matches_the_functions(space):
             np.testing.assert_allclose(e[rows:rows + c.m], c.residual(q), atol=1e-12)
             np.testing.assert_allclose(J[rows:rows + c.m], Jc, atol=1e-12)
             rows += c.m
-        np.testing.assert_allclose(solver._evaluate(q, solver._rhs, False), e, atol=1e-12)
+        np.testing.assert_allclose(solver._evaluate(q, solver.right_hand_side, False), e, atol=1e-12)

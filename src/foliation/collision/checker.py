@@ -111,9 +111,12 @@ class CollisionChecker:
         """``None`` if ``q`` is collision free, else a report naming the first colliding pair."""
         if not self.in_collision(q):
             return None
-        return self._first_report()
+        return self.first_report()
 
-    def _first_report(self) -> CollisionReport:
+    def first_report(self) -> CollisionReport:
+        """The report of the first active colliding pair of the last check made by
+        :meth:`in_collision`, :meth:`check` or :meth:`distance_lower_bounds` (call it only
+        after one that found a collision)."""
         for k in np.nonzero(self._active)[0]:
             r = self._results[k]
             if r.isCollision():
@@ -142,7 +145,7 @@ class CollisionChecker:
         """
         self.calls += 1
         if pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True):
-            return self._first_report(), np.empty(0)
+            return self.first_report(), np.empty(0)
         # map over the kept wrappers: about twice as fast as indexing with numpy integers
         return None, np.array(list(map(_LOWER_BOUND, self._active_results)))
 

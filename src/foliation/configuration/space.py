@@ -33,13 +33,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from foliation.errors import BoundsError, ConfigurationError, UnknownNameError
 
-__all__ = ["JointInfo", "ConfigurationSpace", "JOINT_TYPES", "QUATERNION_SLACK"]
+__all__ = ["JointInfo", "ConfigurationSpace", "JOINT_TYPES", "QUATERNION_SLACK", "COORDINATE_SUFFIXES",
+           "TangentBlock", "joint_group", "tangent_blocks", "to_space_tangent"]
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "planar", "freeflyer", "spherical")
 
@@ -61,15 +63,26 @@ _SHORTNAMES = {
 
 
 # per joint type: (translation coordinates in q, translation coordinates in v, rotation
-# coordinates in v, unit-norm coordinates in q), each as (offset, count) within the joint
+# coordinates in v, unit-norm coordinates in q, vector coordinates in q and in v), each as
+# (offset, count) within the joint
 _STRUCTURE = {
-    "revolute": ((0, 0), (0, 0), (0, 1), (0, 0)),
-    "continuous": ((0, 0), (0, 0), (0, 1), (0, 2)),
-    "prismatic": ((0, 1), (0, 1), (0, 0), (0, 0)),
-    "planar": ((0, 2), (0, 2), (2, 1), (2, 2)),
-    "freeflyer": ((0, 3), (0, 3), (3, 3), (3, 4)),
-    "spherical": ((0, 0), (0, 0), (0, 3), (0, 4)),
+    "revolute": ((0, 0), (0, 0), (0, 1), (0, 0), (0, 1)),
+    "continuous": ((0, 0), (0, 0), (0, 1), (0, 2), (0, 0)),
+    "prismatic": ((0, 1), (0, 1), (0, 0), (0, 0), (0, 1)),
+    "planar": ((0, 2), (0, 2), (2, 1), (2, 2), (0, 2)),
+    "freeflyer": ((0, 3), (0, 3), (3, 3), (3, 4), (0, 3)),
+    "spherical": ((0, 0), (0, 0), (0, 3), (0, 4), (0, 0)),
 }
+
+COORDINATE_SUFFIXES: dict[str, tuple[list[str], list[str]]] = {
+    "revolute": ([""], [""]), "prismatic": ([""], [""]),
+    "continuous": (["cos", "sin"], [""]),
+    "planar": (["x", "y", "cos", "sin"], ["x", "y", "theta"]),
+    "freeflyer": (["x", "y", "z", "qx", "qy", "qz", "qw"], ["x", "y", "z", "wx", "wy", "wz"]),
+    "spherical": (["qx", "qy", "qz", "qw"], ["wx", "wy", "wz"]),
+}
+"""Per joint type, the suffixes naming its q and v coordinates in files (``""``: the joint
+name alone), e.g. ``pokeball/root_joint.qx``."""
 
 
 @dataclass(frozen=True)
@@ -85,10 +98,18 @@ class JointInfo:
         parent: index of the parent joint in the pinocchio model (0: the world).
 
     The structure properties (``q_translation``, ``v_translation``, ``v_rotation``,
-    ``q_unit``) are slices of the full ``q`` or ``v`` vectors, empty where the joint has
-    no such part. Along a straight path of the space, translation coordinates move on a
-    straight line (in the parent joint's frame) and unit-norm coordinates (a quaternion,
-    or the (cos, sin) of a continuous or planar joint) on a great circle.
+    ``q_unit``, ``q_vector``, ``v_vector``) are slices of the full ``q`` or ``v`` vectors,
+    empty where the joint has no such part. Along a straight path of the space,
+    translation coordinates move on a straight line (in the parent joint's frame) and
+    unit-norm coordinates (a quaternion, or the (cos, sin) of a continuous or planar
+    joint) on a great circle.
+
+    Example:
+        >>> ji = JointInfo("ball/root_joint", "freeflyer", 7, 6, 7, 6, 6)
+        >>> ji.q_translation, ji.q_unit, ji.v_rotation
+        (slice(6, 9, None), slice(9, 13, None), slice(9, 12, None))
+        >>> ji.is_root_freeflyer, ji.translation_in_world
+        (True, True)
     """
 
     name: str
@@ -136,9 +157,28 @@ class JointInfo:
         return self._part(3, self.q_offset)
 
     @property
+    def q_vector(self) -> slice:
+        """Vector coordinates in ``q``: those with joint bounds that clamping and uniform
+        sampling treat one by one (a revolute angle, a prismatic position, the translation
+        of a planar joint or free-flyer). The other coordinates are unit-norm."""
+        return self._part(4, self.q_offset)
+
+    @property
+    def v_vector(self) -> slice:
+        """Tangent coordinates of :attr:`q_vector`, in the same order (one per coordinate)."""
+        return self._part(4, self.v_offset)
+
+    @property
     def is_root(self) -> bool:
         """Whether the joint is attached to the world (its model's root)."""
         return self.parent == 0
+
+    @property
+    def is_root_freeflyer(self) -> bool:
+        """Whether the joint is a free-flyer attached to the world: a free object's pose,
+        its 7 coordinates ``x, y, z, qx, qy, qz, qw`` the world pose of the joint frame
+        (up to the joint placement)."""
+        return self.type == "freeflyer" and self.parent == 0
 
     @property
     def translates(self) -> bool:
@@ -148,16 +188,90 @@ class JointInfo:
     def rotates(self) -> bool:
         return self.v_rotation.stop > self.v_rotation.start
 
+    @property
+    def has_unit_coordinates(self) -> bool:
+        """Whether part of ``q`` is a unit quaternion or a (cos, sin) pair."""
+        return self.q_unit.stop > self.q_unit.start
 
-def _joint_group(kind: str):
+    @property
+    def has_quaternion(self) -> bool:
+        """Whether ``q_unit`` is a unit quaternion (a rotation in SO(3))."""
+        return self.q_unit.stop - self.q_unit.start == 4
+
+    @property
+    def translation_in_world(self) -> bool:
+        """Whether this space's translation velocity of the joint is world-aligned while
+        pinocchio's is in the joint frame (planar joints and free-flyers): model
+        Jacobian columns of ``v_translation`` then need :func:`to_space_tangent`."""
+        return self.type in ("freeflyer", "planar")
+
+    @property
+    def lie_group(self):
+        """The joint's pinocchio Lie group (a new object), see :func:`joint_group`."""
+        return joint_group(self.type)
+
+    @property
+    def suffixes(self) -> tuple[list[str], list[str]]:
+        """Names of the q and v coordinates within the joint (:data:`COORDINATE_SUFFIXES`)."""
+        return COORDINATE_SUFFIXES[self.type]
+
+
+def joint_group(kind: str):
+    """The pinocchio Lie group of a joint type (one of :data:`JOINT_TYPES`): R for revolute
+    and prismatic joints, SO(2) for continuous ones, R^2 x SO(2) (planar), R^3 x SO(3)
+    (free-flyer), SO(3) (spherical)."""
     lg = pin.liegroups
     return {
-        "revolute": None, "prismatic": None,
+        "revolute": lg.R1(), "prismatic": lg.R1(),
         "continuous": lg.SO2(),
         "planar": lg.R2() * lg.SO2(),
         "freeflyer": lg.R3() * lg.SO3(),
         "spherical": lg.SO3(),
     }[kind]
+
+
+class TangentBlock(NamedTuple):
+    """Translation columns of a planar joint or free-flyer whose pinocchio (model tangent)
+    Jacobian columns need a rotation to be in this space's tangent (see
+    :func:`to_space_tangent`)."""
+
+    v_slice: slice
+    """The joint's translation velocity columns (2 or 3)."""
+    q_offset: int
+    """The joint's first coordinate in ``q``."""
+    kind: str
+    """``"freeflyer"`` or ``"planar"``."""
+
+
+def tangent_blocks(space: ConfigurationSpace, joint_ids) -> list[TangentBlock]:
+    """The :class:`TangentBlock` of each joint of ``joint_ids`` (ids in the pinocchio model)
+    whose translation velocity is world-aligned in this space, in the order of the
+    joints."""
+    out = []
+    for ji in space.joints:
+        if ji.id in joint_ids and ji.translation_in_world:
+            out.append(TangentBlock(ji.v_translation, ji.q_offset, ji.type))
+    return out
+
+
+def to_space_tangent(jac: np.ndarray, q: np.ndarray, blocks: Sequence[TangentBlock]) -> None:
+    """In place: the columns of a Jacobian ``jac`` (``(m, nv)``) in pinocchio's model tangent
+    become columns in this space's tangent: ``jac[:, s] = jac[:, s] @ R^T`` on each block's
+    translation columns, ``R`` the joint's rotation at ``q`` (see
+    :meth:`ConfigurationSpace.tangent_to_model`)."""
+    for s, o, kind in blocks:
+        if kind == "freeflyer":
+            x, y, z, w = q[o + 3:o + 7].tolist()
+            # R^T of the unit quaternion (x, y, z, w)
+            RT = np.array([
+                [1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)],
+                [2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)],
+                [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)],
+            ])
+        else:
+            c, sn = q[o + 2:o + 4].tolist()
+            RT = np.array([[c, sn], [-sn, c]])
+        jac[:, s] = jac[:, s] @ RT
 
 
 class ConfigurationSpace:
@@ -201,10 +315,10 @@ class ConfigurationSpace:
             return r if g is None else g * r
 
         for ji in joints:
-            jg = _joint_group(ji.type)
-            if jg is None:
+            if not ji.has_unit_coordinates:  # R: merged with its neighbours into R^n
                 run += 1
                 continue
+            jg = ji.lie_group
             group = flush(group, run)
             run = 0
             group = jg if group is None else group * jg
@@ -564,10 +678,5 @@ def reach_weights(space: ConfigurationSpace, reach: np.ndarray, floor: float = 1
         r = max(float(reach[ji.id].max()) if reach.shape[1] else 0.0, floor)
         if not np.isfinite(r):
             r = 1.0
-        if ji.type in ("revolute", "continuous", "spherical"):
-            w[ji.v_slice] = r
-        elif ji.type == "freeflyer":
-            w[ji.v_offset + 3:ji.v_offset + 6] = r
-        elif ji.type == "planar":
-            w[ji.v_offset + 2] = r
+        w[ji.v_rotation] = r
     return w

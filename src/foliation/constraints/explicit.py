@@ -20,23 +20,21 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from foliation.configuration.space import ConfigurationSpace
+from foliation.configuration.space import ConfigurationSpace, to_space_tangent
 from foliation.constraints.functions import (
     ConstraintError,
     RelativeTransformation,
-    _free_joints_in_support,
     _se3,
-    _to_space_tangent,
     carrying_joints,
     frame_id,
     support_mask,
+    support_tangent_blocks,
 )
 from foliation.constraints.implicit import DEFAULT_TOLERANCE, ImplicitConstraint
 
 __all__ = ["ExplicitPose"]
 
 _LOCAL = pin.ReferenceFrame.LOCAL
-_FF_GROUP = pin.liegroups.R3() * pin.liegroups.SO3()
 
 
 class ExplicitPose:
@@ -60,30 +58,44 @@ class ExplicitPose:
         ConstraintError: the joint is not a root free-flyer, or the frame is carried by
             the object itself.
         UnknownNameError: unknown joint or frame name.
+
+    Attributes:
+        joint: the output joint (:class:`~foliation.configuration.JointInfo`).
+        frame: the frame's name (``None``: the world).
+        frame_id: the frame's pinocchio index (``None``: the world; the output is then
+            constant).
+        q_slice, v_slice: the output coordinates in ``q`` (7) and ``v`` (6).
+        input_mask: bool ``(nv,)``, the tangent coordinates the output depends on.
+        variables: bool ``(nq,)``, the coordinates of the output and of the inputs.
+
+    **Solver protocol.** A solver substitutes the constraint with the three hooks
+    :meth:`compute_output`, :meth:`compute_jacobian` and :meth:`compute_residual`, which
+    read the kinematics it computed.
     """
 
     def __init__(self, space: ConfigurationSpace, joint: str, frame: str | None,
                  T_frame_object=None, constant_rhs: bool = True, name: str | None = None):
         ji = space.joint(joint)
         model = space.model
-        if ji.type != "freeflyer" or int(model.parents[ji.id]) != 0:
+        if not ji.is_root_freeflyer:
             raise ConstraintError(f"explicit pose output {joint!r} must be a free-flyer joint attached "
                                   f"to the world, got a {ji.type} joint")
         self.space = space
         self.model = model
         self.joint = ji
-        self._fid = frame_id(model, frame)
-        self.frame = frame if self._fid is not None else None
+        self.frame_id: int | None = frame_id(model, frame)
+        self.frame = frame if self.frame_id is not None else None
         self.constant_rhs = bool(constant_rhs)
         self.name = name or f"{ji.name} = {self.frame or 'world'} * T"
         self._T = _se3(T_frame_object)
         self._P_inv = model.jointPlacements[ji.id].inverse()
         self.q_slice = ji.q_slice
         self.v_slice = ji.v_slice
-        frames = [self._fid] if self._fid is not None else []
+        self._group = ji.lie_group
+        frames = [self.frame_id] if self.frame_id is not None else []
         if ji.id in carrying_joints(model, frames):
             raise ConstraintError(f"frame {frame!r} is carried by the output joint {joint!r}")
-        self._blocks = _free_joints_in_support(space, frames)
+        self._blocks = support_tangent_blocks(space, frames)
         self.input_mask = support_mask(space, frames, tangent=True)
         """Tangent coordinates the output depends on, bool ``(nv,)``."""
         self.variables = support_mask(space, frames)
@@ -115,9 +127,9 @@ class ExplicitPose:
         data = self._own_data()
         pin.framesForwardKinematics(self.model, data, q)
         T_wo = data.oMi[self.joint.id]
-        if self._fid is None:
+        if self.frame_id is None:
             return pin.SE3(T_wo)
-        return data.oMf[self._fid].actInv(T_wo)
+        return data.oMf[self.frame_id].actInv(T_wo)
 
     def set_rhs_from_configuration(self, q: np.ndarray) -> None:
         if self.constant_rhs:
@@ -129,10 +141,10 @@ class ExplicitPose:
         """The object's joint configuration ``g(q_in)``, shape ``(7,)``."""
         q = self.space.check(q)
         data = self._own_data()
-        if self._fid is not None:
+        if self.frame_id is not None:
             pin.forwardKinematics(self.model, data, q)
-            pin.updateFramePlacement(self.model, data, self._fid)
-        return self._output(data, self._T if T_frame_object is None else T_frame_object)
+            pin.updateFramePlacement(self.model, data, self.frame_id)
+        return self.compute_output(data, self._T if T_frame_object is None else T_frame_object)
 
     def apply(self, q: np.ndarray) -> np.ndarray:
         """A copy of ``q`` with the output coordinates replaced by ``g(q_in)``."""
@@ -140,20 +152,24 @@ class ExplicitPose:
         out[self.q_slice] = self.output(out)
         return out
 
-    def _output(self, data: pin.Data, T: pin.SE3) -> np.ndarray:
-        """Needs the placement of ``frame`` in ``data``."""
-        if self._fid is None:
+    # -- solver hooks ---------------------------------------------------------------------
+    def compute_output(self, data: pin.Data, T: pin.SE3) -> np.ndarray:
+        """The output ``g(q_in)`` for the right-hand side ``T`` (``T_frame_object``), shape
+        ``(7,)``, from the placement of ``frame`` in ``data`` (``oMf``; unused when the frame
+        is the world)."""
+        if self.frame_id is None:
             return pin.SE3ToXYZQUAT(self._P_inv * T)
-        return pin.SE3ToXYZQUAT(self._P_inv * (data.oMf[self._fid] * T))
+        return pin.SE3ToXYZQUAT(self._P_inv * (data.oMf[self.frame_id] * T))
 
-    def _jacobian(self, q: np.ndarray, data: pin.Data, T: pin.SE3) -> np.ndarray | None:
-        """d q_out / dq in the space tangent, shape ``(6, nv)`` (``None``: constant output).
+    def compute_jacobian(self, q: np.ndarray, data: pin.Data, T: pin.SE3) -> np.ndarray | None:
+        """``d q_out / dq`` in the space's tangent, shape ``(6, nv)``; ``None`` when the
+        output is constant (the frame is the world).
 
-        Needs ``computeJointJacobians`` and frame placements in ``data``; ``q`` holds the
-        output already."""
-        if self._fid is None:
+        Needs ``computeJointJacobians`` and the frame placements in ``data``; ``q`` (shape
+        ``(nq,)``) holds the output already."""
+        if self.frame_id is None:
             return None
-        J = pin.getFrameJacobian(self.model, data, self._fid, _LOCAL)
+        J = pin.getFrameJacobian(self.model, data, self.frame_id, _LOCAL)
         V = T.inverse().action @ J  # body velocity of the object
         o = self.q_slice.start
         x, y, z, w = q[o + 3], q[o + 4], q[o + 5], q[o + 6]
@@ -162,17 +178,21 @@ class ExplicitPose:
         Jg[:3] = Rq @ V[:3]
         Jg[3:] = V[3:]
         if self._blocks:
-            _to_space_tangent(Jg, q, self._blocks)
+            to_space_tangent(Jg, q, self._blocks)
         return Jg
 
     def residual(self, q: np.ndarray, T_frame_object: pin.SE3 | None = None) -> np.ndarray:
         """``difference(g(q_in), q_out)``, shape ``(6,)``: 0 when satisfied."""
         q = self.space.check(q)
-        return _FF_GROUP.difference(self.output(q, T_frame_object), q[self.q_slice])
+        return self._group.difference(self.output(q, T_frame_object), q[self.q_slice])
 
-    def _residual(self, q: np.ndarray, data: pin.Data, T: pin.SE3) -> np.ndarray:
-        """:meth:`residual` with the frame placements of ``q`` already in ``data``."""
-        return _FF_GROUP.difference(self._output(data, T), q[self.q_slice])
+    def compute_residual(self, q: np.ndarray, data: pin.Data, T: pin.SE3) -> np.ndarray:
+        """:meth:`residual` for the right-hand side ``T``, shape ``(6,)``, with the frame
+        placements of ``q`` already in ``data``."""
+        return self._group.difference(self.compute_output(data, T), q[self.q_slice])
+
+    # former names
+    _fid = property(lambda self: self.frame_id)
 
     def error(self, q: np.ndarray, T_frame_object: pin.SE3 | None = None) -> float:
         return float(np.max(np.abs(self.residual(q, T_frame_object))))

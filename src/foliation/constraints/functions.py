@@ -22,8 +22,26 @@ with a right-hand side is wrapped into (-pi, pi] by
 **Kinematics.** Functions that read frame placements say so (``needs_kinematics``). When
 called through :meth:`~DifferentiableFunction.value` / :meth:`~DifferentiableFunction.jacobian`
 they compute the kinematics in their own pinocchio ``Data``; the solver instead computes
-the kinematics once per iteration for all its functions and calls the private hooks
-``_value`` / ``_value_jacobian``. Not thread-safe (each function owns one ``Data``).
+the kinematics once per iteration for all its functions and calls the public hooks
+:meth:`~DifferentiableFunction.compute_value` /
+:meth:`~DifferentiableFunction.compute_value_jacobian` with that ``Data``. Not thread-safe
+(the functions of a space share one ``Data``).
+
+**The protocol a solver uses** (:class:`~foliation.solver.Solver`), all public, so that a
+function written outside this package gets the same fast paths:
+
+* ``m``, ``nv``, ``name``, ``periodic`` (bool ``(m,)``), ``variables`` (bool ``(nq,)``:
+  coordinates the value depends on), ``needs_kinematics``;
+* ``compute_value(q, data, out)`` and ``compute_value_jacobian(q, data, out, jac)``: the
+  value ``(m,)`` and the Jacobian ``(m, nv)`` written into the given arrays;
+* optionally ``tangent_blocks`` (not ``None``) with
+  ``compute_value_jacobian_model(q, data, out, jac)``: the Jacobian in pinocchio's model
+  tangent, that a solver converts once for all its functions
+  (:func:`~foliation.configuration.to_space_tangent`);
+* optionally ``pose_key()`` (not ``None``) with ``relative_pose(data)``,
+  ``pose_rows(M, out, C)`` and ``body_jacobian(data, M)``: functions of one relative pose
+  ``M``, of which a solver computes ``M`` and its body Jacobian once for all the
+  functions that return the same key (:class:`RelativeTransformation`).
 """
 
 from __future__ import annotations
@@ -35,7 +53,12 @@ from math import atan2, hypot, pi
 import numpy as np
 import pinocchio as pin
 
-from foliation.configuration.space import ConfigurationSpace
+from foliation.configuration.space import (
+    ConfigurationSpace,
+    TangentBlock,
+    tangent_blocks,
+    to_space_tangent,
+)
 from foliation.errors import ConstraintError, UnknownNameError
 
 __all__ = [
@@ -50,6 +73,8 @@ __all__ = [
     "LockedJoint",
     "FunctionFromCallables",
     "frame_id",
+    "carrying_joints",
+    "support_mask",
 ]
 
 _LOCAL = pin.ReferenceFrame.LOCAL
@@ -99,16 +124,11 @@ def carrying_joints(model: pin.Model, frame_ids: Sequence[int]) -> set[int]:
     return joints
 
 
-def _free_joints_in_support(space: ConfigurationSpace, frame_ids: Sequence[int]) -> list[tuple[slice, int, str]]:
-    """Free-flyer and planar joints carrying one of the frames: ``(v_slice, q_offset, type)``."""
-    joints = carrying_joints(space.model, frame_ids)
-    out = []
-    for ji in space.joints:
-        if ji.id in joints and ji.type == "freeflyer":
-            out.append((slice(ji.v_offset, ji.v_offset + 3), ji.q_offset, "freeflyer"))
-        elif ji.id in joints and ji.type == "planar":
-            out.append((slice(ji.v_offset, ji.v_offset + 2), ji.q_offset, "planar"))
-    return out
+def support_tangent_blocks(space: ConfigurationSpace, frame_ids: Sequence[int]) -> list[TangentBlock]:
+    """Tangent blocks (:func:`~foliation.configuration.tangent_blocks`) of the joints
+    carrying one of the frames: the columns a model-tangent Jacobian of the frames needs
+    converted."""
+    return tangent_blocks(space, carrying_joints(space.model, frame_ids))
 
 
 def support_mask(space: ConfigurationSpace, frame_ids: Sequence[int], tangent: bool = False) -> np.ndarray:
@@ -122,28 +142,14 @@ def support_mask(space: ConfigurationSpace, frame_ids: Sequence[int], tangent: b
     return out
 
 
-def _to_space_tangent(jac: np.ndarray, q: np.ndarray, blocks) -> None:
-    """In place: pinocchio model-tangent columns -> this space's tangent (see module doc)."""
-    for s, o, kind in blocks:
-        if kind == "freeflyer":
-            x, y, z, w = q[o + 3:o + 7].tolist()
-            # R^T of the unit quaternion (x, y, z, w)
-            RT = np.array([
-                [1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)],
-                [2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)],
-                [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)],
-            ])
-        else:
-            c, sn = q[o + 2:o + 4].tolist()
-            RT = np.array([[c, sn], [-sn, c]])
-        jac[:, s] = jac[:, s] @ RT
-
-
 class DifferentiableFunction(abc.ABC):
     """A differentiable map ``f: C -> R^m`` with its Jacobian in the space's tangent.
 
-    Subclasses implement the two private hooks; the public methods check ``q`` and
-    compute the kinematics.
+    Subclasses implement the two hooks :meth:`compute_value` and
+    :meth:`compute_value_jacobian`, which a solver calls with the kinematics it computed;
+    the methods :meth:`value` and :meth:`jacobian` check ``q`` and compute the kinematics
+    first. (Subclasses written for the former private hooks ``_value`` and
+    ``_value_jacobian`` keep working: those names are the hooks' old names.)
 
     Attributes:
         space: the configuration space (its pinocchio model is ``space.model``).
@@ -151,18 +157,33 @@ class DifferentiableFunction(abc.ABC):
         nv: input tangent size (``space.nv``).
         name: a name for messages and reports.
         periodic: bool array ``(m,)``; rows whose value is an angle compared modulo 2 pi.
+        variables: bool array ``(nq,)``; the configuration coordinates the value may
+            depend on.
         needs_kinematics: whether the hooks read frame placements and Jacobians from
             the ``Data`` they are given.
+        tangent_blocks: ``None``, or (a list, maybe empty) the
+            :class:`~foliation.configuration.TangentBlock` of the joints whose model
+            Jacobian columns :meth:`compute_value_jacobian_model` leaves in pinocchio's
+            model tangent. A solver stacking several functions that all set it calls
+            :meth:`compute_value_jacobian_model` instead of
+            :meth:`compute_value_jacobian` and converts the stacked Jacobian once
+            (:func:`~foliation.configuration.to_space_tangent`). A subclass that changes
+            the Jacobian of a function that sets it must set it to ``None`` or implement
+            :meth:`compute_value_jacobian_model` too.
     """
 
     needs_kinematics: bool = True
 
-    _tangent_blocks: list | None = None
-    """Set (a list, maybe empty) by functions that also implement
-    ``_value_jacobian_model``: the Jacobian in pinocchio's model tangent, which the
-    columns of these free-flyer and planar joints turn into the space's tangent
-    (:func:`_to_space_tangent`). A solver stacking several such functions converts once
-    for all of them instead of once per function."""
+    tangent_blocks: list[TangentBlock] | None = None
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # hooks written under their former private names
+        own = cls.__dict__
+        if "_value" in own and "compute_value" not in own:
+            cls.compute_value = own["_value"]
+        if "_value_jacobian" in own and "compute_value_jacobian" not in own:
+            cls.compute_value_jacobian = own["_value_jacobian"]
 
     def __init__(self, space: ConfigurationSpace, m: int, name: str):
         self.space = space
@@ -185,7 +206,7 @@ class DifferentiableFunction(abc.ABC):
         if self.needs_kinematics:
             pin.framesForwardKinematics(self.model, data, q)
         out = np.empty(self.m)
-        self._value(q, data, out)
+        self.compute_value(q, data, out)
         return out
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -201,7 +222,7 @@ class DifferentiableFunction(abc.ABC):
             pin.updateFramePlacements(self.model, data)
         out = np.empty(self.m)
         jac = np.zeros((self.m, self.nv))
-        self._value_jacobian(q, data, out, jac)
+        self.compute_value_jacobian(q, data, out, jac)
         return out, jac
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
@@ -217,14 +238,39 @@ class DifferentiableFunction(abc.ABC):
 
     # -- hooks ----------------------------------------------------------------------------
     @abc.abstractmethod
-    def _value(self, q: np.ndarray, data: pin.Data, out: np.ndarray) -> None:
-        """Write ``f(q)`` into ``out`` (``(m,)``). ``data`` holds frame placements at ``q``
+    def compute_value(self, q: np.ndarray, data: pin.Data, out: np.ndarray) -> None:
+        """Write ``f(q)`` into ``out`` (shape ``(m,)``), ``q`` of shape ``(nq,)`` unchecked.
+
+        ``data`` (of ``space.model``) holds the frame placements at ``q``
         (``framesForwardKinematics``) if ``needs_kinematics``."""
 
     @abc.abstractmethod
-    def _value_jacobian(self, q: np.ndarray, data: pin.Data, out: np.ndarray, jac: np.ndarray) -> None:
-        """Write ``f(q)`` into ``out`` and the Jacobian into ``jac`` (``(m, nv)``, every entry).
+    def compute_value_jacobian(self, q: np.ndarray, data: pin.Data, out: np.ndarray,
+                               jac: np.ndarray) -> None:
+        """Write ``f(q)`` into ``out`` (``(m,)``) and the Jacobian in the space's tangent
+        into ``jac`` (``(m, nv)``, every entry).
+
         ``data`` holds ``computeJointJacobians`` and ``updateFramePlacements`` at ``q``."""
+
+    def compute_value_jacobian_model(self, q: np.ndarray, data: pin.Data, out: np.ndarray,
+                                     jac: np.ndarray) -> None:
+        """As :meth:`compute_value_jacobian`, the columns of :attr:`tangent_blocks` left in
+        pinocchio's model tangent. Implemented by the functions that set
+        ``tangent_blocks``."""
+        raise NotImplementedError(f"{type(self).__name__} has no model-tangent Jacobian")
+
+    def pose_key(self) -> tuple | None:
+        """``None``, or a key shared by functions of one relative pose (see
+        :meth:`RelativeTransformation.pose_key`): a solver then computes the pose and
+        its body Jacobian once for all of them."""
+        return None
+
+    # former names of the hooks
+    def _value(self, q, data, out):
+        self.compute_value(q, data, out)
+
+    def _value_jacobian(self, q, data, out, jac):
+        self.compute_value_jacobian(q, data, out, jac)
 
 
 _MASK_NAMES = ("x", "y", "z", "rx", "ry", "rz")
@@ -270,6 +316,19 @@ class RelativeTransformation(DifferentiableFunction):
 
     All three choices agree with ``log3`` to first order at the identity.
 
+    **Solver protocol.** Besides the hooks of :class:`DifferentiableFunction`, a relative
+    transformation implements the pose protocol: :meth:`relative_pose` (``M`` from a
+    ``Data``), :meth:`pose_rows` (the rows of ``M`` and their derivative with respect to
+    its body velocity), :meth:`body_jacobian` and :meth:`pose_key`. A solver evaluates
+    consecutive functions with the same key (a placement and its complement) from one
+    ``M``. Subclasses that change how rows are computed from anything but ``M`` return
+    ``None`` from :meth:`pose_key`.
+
+    Attributes:
+        frame1_id, frame2_id: pinocchio frame indices of ``frame1`` and ``frame2``
+            (``None``: the world).
+        mask: bool ``(6,)``, the selected rows.
+
     Args:
         space: configuration space of the model.
         frame1: name of the reference frame, or ``None`` / ``"world"``.
@@ -288,16 +347,16 @@ class RelativeTransformation(DifferentiableFunction):
                  offset1=None, offset2=None, mask: Sequence[bool] = (True,) * 6,
                  name: str | None = None):
         model = space.model
-        self._f1 = frame_id(model, frame1)
-        self._f2 = frame_id(model, frame2)
-        if self._f1 is None and self._f2 is None:
+        self.frame1_id: int | None = frame_id(model, frame1)
+        self.frame2_id: int | None = frame_id(model, frame2)
+        if self.frame1_id is None and self.frame2_id is None:
             raise ConstraintError("a relative transformation needs at least one frame that is not the world")
         mask = _check_mask(mask, 6)
         if not mask.any():
             raise ConstraintError("the mask selects no row")
         self.mask = mask
-        self.frame1 = frame1 if self._f1 is not None else None
-        self.frame2 = frame2 if self._f2 is not None else None
+        self.frame1 = frame1 if self.frame1_id is not None else None
+        self.frame2 = frame2 if self.frame2_id is not None else None
         self._o1 = _se3(offset1)
         self._o2 = _se3(offset2)
         self._A1 = None if _is_identity(self._o1) else self._o1.inverse().action
@@ -328,12 +387,10 @@ class RelativeTransformation(DifferentiableFunction):
         super().__init__(space, int(mask.sum()), name)
         if self._rot_mode == "twist":
             self.periodic[-1] = True
-        frames = [f for f in (self._f1, self._f2) if f is not None]
-        self._blocks = _free_joints_in_support(space, frames)
+        frames = [f for f in (self.frame1_id, self.frame2_id) if f is not None]
+        self._blocks = support_tangent_blocks(space, frames)
         self.variables = support_mask(space, frames)
-        if type(self)._value_jacobian is RelativeTransformation._value_jacobian:
-            # (a subclass with its own Jacobian keeps the per-function conversion)
-            self._tangent_blocks = self._blocks
+        self.tangent_blocks = self._blocks
         self._tsel_list = [int(x) for x in self._tsel]
         self._blockwise = self._nt in (0, 3) and self._rot_mode in (None, "log3")
         self._C = np.zeros((self.m, 6))
@@ -351,24 +408,28 @@ class RelativeTransformation(DifferentiableFunction):
         q = self.space.check(q)
         data = self._own_data()
         pin.framesForwardKinematics(self.model, data, q)
-        return self._M(data)
+        return self.relative_pose(data)
 
-    def _M(self, data) -> pin.SE3:
-        if self._f2 is None:
+    def relative_pose(self, data: pin.Data) -> pin.SE3:
+        """``M = T1^-1 T2`` from the frame placements in ``data`` (``oMf``). May be a
+        pose the function or ``data`` owns: do not modify it."""
+        f1, f2 = self.frame1_id, self.frame2_id
+        if f2 is None:
             T2 = self._o2
         elif self._A2 is None:
-            T2 = data.oMf[self._f2]
+            T2 = data.oMf[f2]
         else:
-            T2 = data.oMf[self._f2] * self._o2
-        if self._f1 is None:
+            T2 = data.oMf[f2] * self._o2
+        if f1 is None:
             return T2 if self._A1 is None else self._T1inv * T2
-        T1 = data.oMf[self._f1] if self._A1 is None else data.oMf[self._f1] * self._o1
+        T1 = data.oMf[f1] if self._A1 is None else data.oMf[f1] * self._o1
         return T1.actInv(T2)
 
-    def _rows(self, M: pin.SE3, out: np.ndarray, C: np.ndarray | None) -> None:
-        """Write the selected rows of ``M`` into ``out``; with ``C`` (``(m, 6)``), also the
-        derivative of those rows with respect to the body velocity of ``M`` (translation
-        velocity in ``T2``, angular velocity in ``T2``), so that ``jac = C @ J_M``.
+    def pose_rows(self, M: pin.SE3, out: np.ndarray, C: np.ndarray | None) -> None:
+        """Write the selected rows of ``M`` into ``out`` (``(m,)``); with ``C`` (``(m, 6)``),
+        also the derivative of those rows with respect to the body velocity of ``M``
+        (translation velocity in ``T2``, angular velocity in ``T2``), so that the model
+        Jacobian is ``C @ body_jacobian(data, M)``.
 
         Whole blocks (all translation rows, ``log3``) are numpy copies; the other cases go
         through Python floats: a few numpy calls per evaluation, not dozens."""
@@ -401,90 +462,102 @@ class RelativeTransformation(DifferentiableFunction):
             if rows is not None:
                 rows += [[0.0, 0.0, 0.0] + g for g in pin.Jlog3(R).tolist()]
         elif mode == "swing":
-            i, j, k = self._i, self._j, self._k
-            ai0, aj0, ak = r[i][k], r[j][k], r[k][k]  # a = R e_k
-            ai, rho = ai0, hypot(ai0, aj0)
-            if rho < 1e-6 and ak < 0:
-                # upside down: every axis gives a swing of angle pi; pick one (e_i) so that
-                # the value (norm pi) and the Jacobian stay finite
-                ai, rho = 1e-6, 1e-6
-            phi = atan2(rho, ak)
-            if phi < 1e-3:
-                p2 = phi * phi
-                c = 1.0 + p2 / 6.0
-                h = -2.0 / 3.0 - p2 / 5.0
-            else:
-                c = phi / rho
-                h = (ak * rho - phi) / (rho * rho * rho)
-            # s = c (-a_j, a_i): components i and j of the swing rotation vector
-            si, sj = -c * aj0, c * ai
-            if rows is not None:
-                # da = R (w x e_k) = R[:, i] w_j - R[:, j] w_i (w: angular velocity of T2,
-                # the k component does not move a); dc = h (a_i da_i + a_j da_j) - da_k;
-                # ds_i = -c da_j - a_j dc, ds_j = c da_i + a_i dc. Coefficients of w_j, w_i:
-                rii, rij, rji, rjj = r[i][i], r[i][j], r[j][i], r[j][j]
-                dcj = h * (ai0 * rii + aj0 * rji) - r[k][i]
-                dci = r[k][j] - h * (ai0 * rij + aj0 * rjj)
-                Ji = [0.0] * 6
-                Jj = [0.0] * 6
-                Ji[3 + j] = -c * rji - aj0 * dcj
-                Ji[3 + i] = c * rjj - aj0 * dci
-                Jj[3 + j] = c * rii + ai0 * dcj
-                Jj[3 + i] = -c * rij + ai0 * dci
-            if self._swing_i_first:
-                vals += [si, sj]
-                if rows is not None:
-                    rows += [Ji, Jj]
-            else:
-                vals += [sj, si]
-                if rows is not None:
-                    rows += [Jj, Ji]
+            self._swing_rows(r, vals, rows)
         elif mode == "twist":
-            i, j, k = self._i, self._j, self._k
-            v = xyzquat
-            w, vi, vj, vk = v[6], v[3 + i], v[3 + j], v[3 + k]
-            psi = 2.0 * atan2(vk, w)
-            if psi > pi:
-                psi -= 2 * pi
-            elif psi <= -pi:
-                psi += 2 * pi
-            vals.append(psi)
-            if rows is not None:
-                n2 = w * w + vk * vk
-                gx = [0.0, 0.0, 0.0]
-                gx[k] = 1.0
-                gx[j] = (w * vi + vk * vj) / n2
-                gx[i] = (vk * vi - w * vj) / n2
-                rows.append([0.0, 0.0, 0.0] + gx)
+            self._twist_rows(xyzquat, vals, rows)
         out[:] = vals
         if rows is not None:
             C[:] = rows
 
-    def _value(self, q, data, out):
-        self._rows(self._M(data), out, None)
+    def _swing_rows(self, r: list, vals: list, rows: list | None) -> None:
+        """Append the two swing rows (see the class doc) of the rotation ``r`` (nested
+        lists) to ``vals``, and their coefficient rows to ``rows`` unless it is ``None``."""
+        i, j, k = self._i, self._j, self._k
+        ai0, aj0, ak = r[i][k], r[j][k], r[k][k]  # a = R e_k
+        ai, rho = ai0, hypot(ai0, aj0)
+        if rho < 1e-6 and ak < 0:
+            # upside down: every axis gives a swing of angle pi; pick one (e_i) so that
+            # the value (norm pi) and the Jacobian stay finite
+            ai, rho = 1e-6, 1e-6
+        phi = atan2(rho, ak)
+        if phi < 1e-3:
+            p2 = phi * phi
+            c = 1.0 + p2 / 6.0
+            h = -2.0 / 3.0 - p2 / 5.0
+        else:
+            c = phi / rho
+            h = (ak * rho - phi) / (rho * rho * rho)
+        # s = c (-a_j, a_i): components i and j of the swing rotation vector
+        si, sj = -c * aj0, c * ai
+        if rows is not None:
+            # da = R (w x e_k) = R[:, i] w_j - R[:, j] w_i (w: angular velocity of T2,
+            # the k component does not move a); dc = h (a_i da_i + a_j da_j) - da_k;
+            # ds_i = -c da_j - a_j dc, ds_j = c da_i + a_i dc. Coefficients of w_j, w_i:
+            rii, rij, rji, rjj = r[i][i], r[i][j], r[j][i], r[j][j]
+            dcj = h * (ai0 * rii + aj0 * rji) - r[k][i]
+            dci = r[k][j] - h * (ai0 * rij + aj0 * rjj)
+            Ji = [0.0] * 6
+            Jj = [0.0] * 6
+            Ji[3 + j] = -c * rji - aj0 * dcj
+            Ji[3 + i] = c * rjj - aj0 * dci
+            Jj[3 + j] = c * rii + ai0 * dcj
+            Jj[3 + i] = -c * rij + ai0 * dci
+        if self._swing_i_first:
+            vals += [si, sj]
+            if rows is not None:
+                rows += [Ji, Jj]
+        else:
+            vals += [sj, si]
+            if rows is not None:
+                rows += [Jj, Ji]
 
-    def _value_jacobian(self, q, data, out, jac):
-        self._value_jacobian_model(q, data, out, jac)
+    def _twist_rows(self, v: list, vals: list, rows: list | None) -> None:
+        """Append the twist angle row of the pose ``v`` ([x, y, z, qx, qy, qz, qw]) to
+        ``vals``, and its coefficient row to ``rows`` unless it is ``None``."""
+        i, j, k = self._i, self._j, self._k
+        w, vi, vj, vk = v[6], v[3 + i], v[3 + j], v[3 + k]
+        psi = 2.0 * atan2(vk, w)
+        if psi > pi:
+            psi -= 2 * pi
+        elif psi <= -pi:
+            psi += 2 * pi
+        vals.append(psi)
+        if rows is not None:
+            n2 = w * w + vk * vk
+            gx = [0.0, 0.0, 0.0]
+            gx[k] = 1.0
+            gx[j] = (w * vi + vk * vj) / n2
+            gx[i] = (vk * vi - w * vj) / n2
+            rows.append([0.0, 0.0, 0.0] + gx)
+
+    def compute_value(self, q, data, out):
+        self.pose_rows(self.relative_pose(data), out, None)
+
+    def compute_value_jacobian(self, q, data, out, jac):
+        self.compute_value_jacobian_model(q, data, out, jac)
         if self._blocks:
-            _to_space_tangent(jac, q, self._blocks)
+            to_space_tangent(jac, q, self._blocks)
 
-    def _value_jacobian_model(self, q, data, out, jac):
-        """As ``_value_jacobian``, the Jacobian in pinocchio's model tangent."""
-        M = self._M(data)
-        self._rows(M, out, self._C)
-        np.matmul(self._C, self._body_jacobian(data, M), out=jac)
+    def compute_value_jacobian_model(self, q, data, out, jac):
+        M = self.relative_pose(data)
+        self.pose_rows(M, out, self._C)
+        np.matmul(self._C, self.body_jacobian(data, M), out=jac)
 
-    def _body_jacobian(self, data, M: pin.SE3) -> np.ndarray:
-        """Body velocity of ``M = T1^-1 T2`` (6 x nv, pinocchio model tangent): ``V_2 -
-        Ad(M^-1) V_1``, ``V_k`` the body velocity of ``T_k``. A new array."""
+    def body_jacobian(self, data: pin.Data, M: pin.SE3) -> np.ndarray:
+        """Body velocity of ``M = T1^-1 T2`` as a Jacobian, shape ``(6, nv)`` in pinocchio's
+        model tangent: ``V_2 - Ad(M^-1) V_1``, ``V_k`` the body velocity of ``T_k``.
+
+        ``data`` holds ``computeJointJacobians`` and the frame placements; ``M`` is
+        :meth:`relative_pose` of ``data``. Returns a new array."""
         model = self.model
+        f1, f2 = self.frame1_id, self.frame2_id
         J = None
-        if self._f2 is not None:
-            J = pin.getFrameJacobian(model, data, self._f2, _LOCAL)
+        if f2 is not None:
+            J = pin.getFrameJacobian(model, data, f2, _LOCAL)
             if self._A2 is not None:
                 J = self._A2 @ J
-        if self._f1 is not None:
-            J1 = pin.getFrameJacobian(model, data, self._f1, _LOCAL)
+        if f1 is not None:
+            J1 = pin.getFrameJacobian(model, data, f1, _LOCAL)
             # Ad(M^-1) Ad(offset1^-1) = Ad((offset1 M)^-1)
             A = (M.inverse() if self._A1 is None else (self._o1 * M).inverse()).action
             if J is None:
@@ -494,10 +567,17 @@ class RelativeTransformation(DifferentiableFunction):
                 J -= A @ J1
         return J
 
-    def _pose_key(self) -> tuple:
-        """Functions with the same key have the same ``M`` (and body Jacobian): a solver
-        evaluates them together."""
-        return (self._f1, self._f2, tuple(pin.SE3ToXYZQUAT(self._o1)), tuple(pin.SE3ToXYZQUAT(self._o2)))
+    def pose_key(self) -> tuple | None:
+        """Functions with the same key have the same ``M`` (:meth:`relative_pose`) and body
+        Jacobian (:meth:`body_jacobian`): a solver computes them once with the first of
+        consecutive functions that share the key and calls each one's :meth:`pose_rows`.
+        The key is the two frames and the two offsets."""
+        return (self.frame1_id, self.frame2_id, tuple(pin.SE3ToXYZQUAT(self._o1)),
+                tuple(pin.SE3ToXYZQUAT(self._o2)))
+
+    # former names of frame1_id and frame2_id
+    _f1 = property(lambda self: self.frame1_id)
+    _f2 = property(lambda self: self.frame2_id)
 
 
 class Transformation(RelativeTransformation):
@@ -549,24 +629,14 @@ class Orientation(RelativeOrientation):
         super().__init__(space, None, frame, offset1, offset2, mask, name)
 
 
-def _joint_group(kind: str):
-    lg = pin.liegroups
-    return {
-        "revolute": lg.R1(), "prismatic": lg.R1(),
-        "continuous": lg.SO2(),
-        "planar": lg.R2() * lg.SO2(),
-        "freeflyer": lg.R3() * lg.SO3(),
-        "spherical": lg.SO3(),
-    }[kind]
-
-
 class LockedJoint(DifferentiableFunction):
     """Configuration of one joint relative to a value, in the joint's Lie group.
 
     ``f(q) = difference(value, q_joint)`` (``q_joint (-) value``), shape ``(nv_joint,)``: zero
     when the joint is at ``value``. The Jacobian is the identity on the joint's tangent
-    slice for vector and SO(2) joints; for rotations in SO(3) it is the exact
-    ``Jlog3`` of the rotation difference (identity at the locked value).
+    slice for vector, SO(2) and planar joints; for rotations in SO(3) (free-flyers and
+    spherical joints) it is the exact ``Jlog3`` of the rotation difference (identity at the
+    locked value).
 
     Args:
         space: configuration space.
@@ -581,13 +651,13 @@ class LockedJoint(DifferentiableFunction):
                  name: str | None = None):
         ji = space.joint(joint)
         self.joint = ji
-        self._group = _joint_group(ji.type)
+        self._group = ji.lie_group
         super().__init__(space, ji.nv, name or f"locked {ji.name}")
         self.variables = np.zeros(space.nq, dtype=bool)
         self.variables[ji.q_slice] = True
         self._qs = ji.q_slice
         self._vs = ji.v_slice
-        self._exact = ji.type in ("freeflyer", "spherical", "planar")
+        self._exact = ji.has_quaternion
         self.set_value(space.neutral()[ji.q_slice] if value is None else value)
 
     @property
@@ -601,10 +671,9 @@ class LockedJoint(DifferentiableFunction):
             raise ConstraintError(f"locked value of joint {self.joint.name!r} must be {self.joint.nq} "
                                   f"finite numbers, got {list(v)}")
         v = v.copy()
-        kind = self.joint.type
-        unit = {"freeflyer": slice(3, 7), "spherical": slice(0, 4), "planar": slice(2, 4),
-                "continuous": slice(0, 2)}.get(kind)
-        if unit is not None:
+        ji = self.joint
+        if ji.has_unit_coordinates:
+            unit = slice(ji.q_unit.start - ji.q_offset, ji.q_unit.stop - ji.q_offset)
             n = np.linalg.norm(v[unit])
             if not n > 0:
                 raise ConstraintError(f"locked value of joint {self.joint.name!r} has a zero "
@@ -612,10 +681,10 @@ class LockedJoint(DifferentiableFunction):
             v[unit] /= n
         self._value0 = v
 
-    def _value(self, q, data, out):
+    def compute_value(self, q, data, out):
         out[:] = self._group.difference(self._value0, q[self._qs])
 
-    def _value_jacobian(self, q, data, out, jac):
+    def compute_value_jacobian(self, q, data, out, jac):
         qj = q[self._qs]
         out[:] = self._group.difference(self._value0, qj)
         jac[:] = 0.0
@@ -652,15 +721,15 @@ class FunctionFromCallables(DifferentiableFunction):
         if periodic is not None:
             self.periodic = _check_mask(periodic, self.m)
 
-    def _value(self, q, data, out):
+    def compute_value(self, q, data, out):
         v = np.asarray(self._f(q), dtype=float).reshape(-1)
         if v.shape != (self.m,):
             raise ConstraintError(f"function {self.name!r}: value(q) returned shape {v.shape}, "
                                   f"expected ({self.m},)")
         out[:] = v
 
-    def _value_jacobian(self, q, data, out, jac):
-        self._value(q, data, out)
+    def compute_value_jacobian(self, q, data, out, jac):
+        self.compute_value(q, data, out)
         J = np.asarray(self._df(q), dtype=float)
         if J.shape != (self.m, self.nv):
             raise ConstraintError(f"function {self.name!r}: jacobian(q) returned shape {J.shape}, "

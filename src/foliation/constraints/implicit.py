@@ -70,6 +70,16 @@ class ImplicitConstraint:
     Raises:
         ConstraintError: sizes or values that do not match.
 
+    Attributes:
+        function: the function ``f``.
+        comparison: the comparison type of each row, a tuple of ``m``.
+        constant_rhs: whether the right-hand side is constant.
+        equal_to_zero, equality, superior, inferior: bool arrays ``(m,)``, the rows of
+            each comparison type (what a solver stacks).
+        periodic: bool ``(m,)``, the angle rows (compared modulo 2 pi), a copy of the
+            function's.
+        has_inequality: whether any row is ``SUPERIOR`` or ``INFERIOR``.
+
     Example:
         >>> # ball on the ground: z = 0.025 and level (constant); x, y, yaw from q (parameterizable)
         >>> level = ImplicitConstraint(Transformation(space, "pokeball/base_link",
@@ -95,14 +105,17 @@ class ImplicitConstraint:
         self.comparison: tuple[ComparisonType, ...] = comp
         self.constant_rhs = bool(constant_rhs)
         self.name = name or function.name
-        self._zero = np.array([c is ComparisonType.EQUAL_TO_ZERO for c in comp])
-        self._sup = np.array([c is ComparisonType.SUPERIOR for c in comp])
-        self._inf = np.array([c is ComparisonType.INFERIOR for c in comp])
-        self._has_inequality = bool(self._sup.any() or self._inf.any())
-        self._periodic = function.periodic.copy()
+        self.equal_to_zero = np.array([c is ComparisonType.EQUAL_TO_ZERO for c in comp])
+        self.superior = np.array([c is ComparisonType.SUPERIOR for c in comp])
+        self.inferior = np.array([c is ComparisonType.INFERIOR for c in comp])
+        self.equality = ~(self.equal_to_zero | self.superior | self.inferior)
+        self.has_inequality = bool(self.superior.any() or self.inferior.any())
+        self.periodic = function.periodic.copy()
         self._rhs = np.zeros(m)
         if rhs is not None:
-            self._rhs = self._check_rhs(rhs)
+            self._rhs = self.check_rhs(rhs)
+
+    _has_inequality = property(lambda self: self.has_inequality)  # former name
 
     # -- right-hand side ------------------------------------------------------------------
     @property
@@ -114,21 +127,28 @@ class ImplicitConstraint:
         """Right-hand side, shape ``(m,)`` (a copy)."""
         return self._rhs.copy()
 
-    def _check_rhs(self, rhs) -> np.ndarray:
+    def check_rhs(self, rhs) -> np.ndarray:
+        """``rhs`` as a new float array ``(m,)`` after checking it (finite, 0 on
+        ``EQUAL_TO_ZERO`` rows); does not change the constraint.
+
+        Raises:
+            ConstraintError: wrong size, non-finite numbers or non-zero ``EQUAL_TO_ZERO``
+                rows.
+        """
         r = np.asarray(rhs, dtype=float).reshape(-1)
         if r.shape != (self.m,) or not np.all(np.isfinite(r)):
             raise ConstraintError(f"right-hand side of {self.name!r} must be {self.m} finite numbers, "
                                   f"got {list(np.asarray(rhs).reshape(-1))}")
-        if np.any(r[self._zero] != 0.0):
+        if np.any(r[self.equal_to_zero] != 0.0):
             raise ConstraintError(f"right-hand side of {self.name!r} must be 0 on EQUAL_TO_ZERO rows "
-                                  f"{list(np.nonzero(self._zero)[0])}, got {list(r)}")
+                                  f"{list(np.nonzero(self.equal_to_zero)[0])}, got {list(r)}")
         return r.copy()
 
     def set_rhs(self, rhs: Sequence[float]) -> None:
         """Set the right-hand side (parameterizable constraints only)."""
         if self.constant_rhs:
             raise ConstraintError(f"constraint {self.name!r} has a constant right-hand side")
-        self._rhs = self._check_rhs(rhs)
+        self._rhs = self.check_rhs(rhs)
 
     def rhs_from_configuration(self, q: np.ndarray) -> np.ndarray:
         """The right-hand side ``f(q)`` on ``EQUALITY`` rows (other rows keep theirs), ``(m,)``.
@@ -138,7 +158,7 @@ class ImplicitConstraint:
         if self.constant_rhs:
             return self._rhs.copy()
         r = self._rhs.copy()
-        eq = ~(self._zero | self._sup | self._inf)
+        eq = self.equality
         r[eq] = self.function.value(q)[eq]
         return r
 
@@ -153,11 +173,11 @@ class ImplicitConstraint:
         """Residual (see the module table) of a value ``f(q)``, shape ``(m,)``."""
         r = self._rhs if rhs is None else rhs
         e = value - r
-        if self._periodic.any():
-            e[self._periodic] = _wrap(e[self._periodic])
-        if self._has_inequality:
-            e[self._sup] = np.minimum(e[self._sup], 0.0)
-            e[self._inf] = np.maximum(e[self._inf], 0.0)
+        if self.periodic.any():
+            e[self.periodic] = _wrap(e[self.periodic])
+        if self.has_inequality:
+            e[self.superior] = np.minimum(e[self.superior], 0.0)
+            e[self.inferior] = np.maximum(e[self.inferior], 0.0)
         return e
 
     def residual(self, q: np.ndarray, rhs: np.ndarray | None = None) -> np.ndarray:

@@ -68,7 +68,7 @@ from typing import Any
 
 import numpy as np
 
-from foliation.configuration.space import ConfigurationSpace
+from foliation.configuration.space import COORDINATE_SUFFIXES, ConfigurationSpace
 from foliation.errors import MissingExtraError, PathFileError
 from foliation.fileio import write_text_atomic
 from foliation.paths.path import Path, PathVector
@@ -229,12 +229,7 @@ def _linear_mask(space: ConfigurationSpace) -> np.ndarray:
     """True for the tangent coordinates that are translations."""
     lin = np.zeros(space.nv, dtype=bool)
     for ji in space.joints:
-        if ji.type == "prismatic":
-            lin[ji.v_slice] = True
-        elif ji.type == "freeflyer":
-            lin[ji.v_offset:ji.v_offset + 3] = True
-        elif ji.type == "planar":
-            lin[ji.v_offset:ji.v_offset + 2] = True
+        lin[ji.v_translation] = True
     return lin
 
 
@@ -669,13 +664,7 @@ def _layout(space: ConfigurationSpace) -> list[dict[str, Any]]:
 
 # -- names --------------------------------------------------------------------------------
 
-_SUFFIXES = {
-    "revolute": ([""], [""]), "prismatic": ([""], [""]),
-    "continuous": (["cos", "sin"], [""]),
-    "planar": (["x", "y", "cos", "sin"], ["x", "y", "theta"]),
-    "freeflyer": (["x", "y", "z", "qx", "qy", "qz", "qw"], ["x", "y", "z", "wx", "wy", "wz"]),
-    "spherical": (["qx", "qy", "qz", "qw"], ["wx", "wy", "wz"]),
-}
+_SUFFIXES = COORDINATE_SUFFIXES
 
 
 def coordinate_names(layout: Sequence[dict]) -> tuple[list[str], list[str]]:

@@ -15,7 +15,7 @@ import logging
 import numpy as np
 
 from foliation.paths.path import Path
-from foliation.solver.newton import Solver, _Rhs
+from foliation.solver.newton import RightHandSide, Solver
 
 __all__ = ["ConstrainedPath"]
 
@@ -29,8 +29,9 @@ class ConstrainedPath(Path):
         inner: the path to project (straight path, path vector, ...).
         solver: the Newton solver holding the constraints (shared, not copied; the path
             keeps its own right-hand side).
-        rhs: flat right-hand side (see :class:`~foliation.solver.Solver`); default: the
-            leaf through ``inner.initial`` (``solver.rhs_from_configuration``).
+        rhs: right-hand side, flat or a :class:`~foliation.solver.RightHandSide` (see
+            :class:`~foliation.solver.Solver`); default: the leaf through
+            ``inner.initial`` (``solver.rhs_from_configuration``).
         knots: ``(t, q)`` checked interpolation points, shapes ``(n,)`` and ``(n, nq)``,
             ``t`` increasing from 0 to ``inner.length``; default: computed on demand every
             ``knot_step`` (projected, not checked for continuity).
@@ -52,7 +53,7 @@ class ConstrainedPath(Path):
         self.solver = solver
         if rhs is None:
             rhs = solver.rhs_from_configuration(inner.initial)
-        self._rhs: _Rhs = solver._parse_rhs(rhs)
+        self._rhs: RightHandSide = solver.parse_rhs(rhs)
         if not knot_step > 0:
             raise ValueError(f"knot_step must be positive, got {knot_step}")
         self.knot_step = float(knot_step)
@@ -73,10 +74,15 @@ class ConstrainedPath(Path):
     @property
     def rhs(self) -> np.ndarray:
         """Flat right-hand side of the leaf the path lies in (a copy)."""
-        return self.solver._flatten(self._rhs)
+        return self.solver.flatten_rhs(self._rhs)
+
+    @property
+    def right_hand_side(self) -> RightHandSide:
+        """The right-hand side of the leaf the path lies in."""
+        return self._rhs
 
     def _project(self, q: np.ndarray):
-        return self.solver._solve(np.array(q, dtype=float), self._rhs)
+        return self.solver.solve(q, self._rhs, checked=False)
 
     def _eval(self, t: float) -> np.ndarray:
         if self.exact:

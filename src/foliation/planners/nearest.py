@@ -33,30 +33,18 @@ class BatchDistance:
         w = space.weights
         vec_q, vec_w, so2, so3 = [], [], [], []
         for ji in space.joints:
-            o, v = ji.q_offset, ji.v_offset
-            if ji.type in ("revolute", "prismatic"):
-                vec_q.append(o)
-                vec_w.append(w[v])
-            elif ji.type == "continuous":
-                so2.append((o, w[v]))
-            elif ji.type == "planar":
-                vec_q += [o, o + 1]
-                vec_w += [w[v], w[v + 1]]
-                so2.append((o + 2, w[v + 2]))
-            elif ji.type == "freeflyer":
-                vec_q += [o, o + 1, o + 2]
-                vec_w += list(w[v:v + 3])
-                so3.append((o + 3, float(np.linalg.norm(w[v + 3:v + 6]) / np.sqrt(3))))
-            elif ji.type == "spherical":
-                so3.append((o, float(np.linalg.norm(w[v:v + 3]) / np.sqrt(3))))
+            vec_q += range(ji.q_vector.start, ji.q_vector.stop)
+            vec_w += list(w[ji.v_vector])
+            if ji.has_quaternion:
+                so3.append((ji.q_unit.start, float(np.linalg.norm(w[ji.v_rotation]) / np.sqrt(3))))
+            elif ji.has_unit_coordinates:  # (cos, sin): one rotation
+                so2.append((ji.q_unit.start, w[ji.v_rotation.start]))
         self._vec_q = np.array(vec_q, dtype=int)
         self._vec_w = np.array(vec_w, dtype=float)
         self._so2 = so2
         self._so3 = so3
         self._equal_rot_weights = all(
-            np.allclose(w[ji.v_offset + 3:ji.v_offset + 6], w[ji.v_offset + 3]) if ji.type == "freeflyer"
-            else np.allclose(w[ji.v_slice], w[ji.v_offset]) if ji.type == "spherical" else True
-            for ji in space.joints)
+            np.allclose(w[ji.v_rotation], w[ji.v_rotation.start]) for ji in space.joints if ji.has_quaternion)
         if not self._equal_rot_weights:
             raise ValueError("batched distances need equal weights on the 3 rotation axes of "
                              "a free-flyer or spherical joint")

@@ -119,7 +119,7 @@ def _is_root_freeflyer(space: ConfigurationSpace, frame: str | None) -> bool:
         ji = space.joint(frame)
     except FoliationError:
         return False
-    return ji.type == "freeflyer" and int(space.model.parents[ji.id]) == 0
+    return ji.is_root_freeflyer
 
 
 def build_constraints(space: ConfigurationSpace, specs: Mapping[str, dict], where: Where

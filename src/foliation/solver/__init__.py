@@ -6,9 +6,10 @@ from foliation.solver.newton import (
     ProjectionResult,
     ProjectionStatus,
     PseudoInverse,
+    RightHandSide,
     Solver,
     SolverOptions,
 )
 
 __all__ = ["Solver", "SolverOptions", "LineSearch", "PseudoInverse", "ProjectionStatus",
-           "ProjectionResult"]
+           "ProjectionResult", "RightHandSide"]

@@ -42,16 +42,20 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from foliation.configuration.space import ConfigurationSpace
+from foliation.configuration.space import ConfigurationSpace, to_space_tangent
 from foliation.constraints.explicit import ExplicitPose
-from foliation.constraints.functions import ConstraintError, RelativeTransformation, _to_space_tangent
+from foliation.constraints.functions import ConstraintError
 from foliation.constraints.implicit import ImplicitConstraint
 
 __all__ = ["LineSearch", "PseudoInverse", "SolverOptions", "ProjectionStatus", "ProjectionResult",
-           "Solver"]
+           "RightHandSide", "Solver"]
 
 _dposv = lapack.dposv
 _dgesdd = lapack.dgesdd
+
+
+def _cat(xs: list, dtype) -> np.ndarray:
+    return np.concatenate(xs).astype(dtype) if xs else np.zeros(0, dtype=dtype)
 
 
 class LineSearch(enum.Enum):
@@ -207,15 +211,53 @@ class ProjectionResult:
         return self.status is ProjectionStatus.SUCCESS
 
 
-class _Rhs:
-    """Parsed right-hand side: implicit rows and one SE3 per explicit constraint."""
+class RightHandSide:
+    """A parsed right-hand side of a :class:`Solver`: a frozen value.
+
+    It names a leaf of the solver's constraints: one value per implicit row and one pose
+    per explicit constraint. Made by :meth:`Solver.leaf` (the leaf through a
+    configuration), :meth:`Solver.parse_rhs` (from the flat layout) or
+    :attr:`Solver.right_hand_side`; every method of the solver that takes a right-hand side
+    takes one as it is, without parsing or checks (:meth:`Solver.flatten_rhs` gives the
+    flat layout back).
+
+    Attributes:
+        implicit: the implicit rows, read-only float array ``(m,)`` in priority order.
+        explicit: one :class:`pinocchio.SE3` (``T_frame_object``) per explicit constraint,
+            a tuple. Do not modify them.
+        zero: whether every implicit row is 0.
+    """
 
     __slots__ = ("implicit", "explicit", "zero")
 
-    def __init__(self, implicit: np.ndarray, explicit: list):
-        self.implicit = implicit
-        self.explicit = explicit
-        self.zero = not bool(np.any(implicit))
+    def __init__(self, implicit: np.ndarray, explicit: Sequence[pin.SE3]):
+        implicit = np.asarray(implicit, dtype=float)
+        if implicit.flags.writeable:
+            implicit = implicit.view()
+            implicit.flags.writeable = False
+        object.__setattr__(self, "implicit", implicit)
+        object.__setattr__(self, "explicit", tuple(explicit))
+        object.__setattr__(self, "zero", not bool(np.any(implicit)))
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"a RightHandSide is frozen (cannot set {name!r})")
+
+    def __repr__(self) -> str:
+        return f"RightHandSide({self.implicit.size} implicit rows, {len(self.explicit)} explicit poses)"
+
+
+_Rhs = RightHandSide  # former name
+
+
+class _Progress:
+    """What the stopping tests of one projection remember between iterations."""
+
+    __slots__ = ("prev", "prev_sq", "slow")
+
+    def __init__(self):
+        self.prev = None       # previous squared error (one level) or (squares, worst rows)
+        self.prev_sq = np.inf  # previous squared error, for the stall test
+        self.slow = 0          # consecutive slow iterations
 
 
 class Solver:
@@ -232,9 +274,15 @@ class Solver:
 
     The solver copies the right-hand sides of its constraints when built and owns them
     from then on (:attr:`rhs`, :meth:`set_rhs`, :meth:`set_rhs_from_configuration`); a
-    right-hand side can also be passed per call to :meth:`solve`. Its flat layout is the
-    implicit rows in order, then 7 numbers ([x, y, z, qx, qy, qz, qw] of
-    ``T_frame_object``) per explicit constraint.
+    right-hand side can also be passed per call to :meth:`solve`, flat or as a
+    :class:`RightHandSide`. Its flat layout is the implicit rows in order, then 7 numbers
+    ([x, y, z, qx, qy, qz, qw] of ``T_frame_object``) per explicit constraint
+    (:meth:`rhs_layout`, :meth:`rows`).
+
+    What the solver reads from its constraints is public: see the protocol in
+    :mod:`foliation.constraints.functions` (functions), the attributes of
+    :class:`~foliation.constraints.ImplicitConstraint` (comparison rows) and the hooks of
+    :class:`~foliation.constraints.ExplicitPose`.
 
     Example:
         >>> solver = Solver(space, [ImplicitConstraint(Transformation(space, "ur5/tool0",
@@ -249,8 +297,42 @@ class Solver:
         self.space = space
         self.model = space.model
         self.options = SolverOptions() if options is None else options
+        constraints, explicit, priorities = self._checked_arguments(constraints, explicit, priorities)
+        self.constraints: tuple[ImplicitConstraint, ...] = tuple(constraints)
+        self.explicit: tuple[ExplicitPose, ...] = tuple(explicit)
+        self.priorities = tuple(priorities)
+        items, rhs = self._stack_rows(constraints, priorities)
+        self._prepare_rhs(constraints, explicit, rhs)
+        self._kin = any(f.needs_kinematics for f, _ in items)
+        self._data = self.model.createData()
+        self._V = np.zeros(self.m)
+        self._J = np.zeros((self.m, space.nv))
+        # (function, value rows view, Jacobian rows view)
+        self._views = [(f, self._V[sl], self._J[sl]) for f, sl in items]
+        live, frozen = self._prepare_frozen(items, explicit)
+        self._prepare_tangent(items, live, frozen, explicit)
+        self._live_views = [(f, self._V[sl], self._J[sl]) for f, sl in live]
+        self._periodic_rows = [int(i) for i in np.nonzero(self._periodic)[0]]
+        self.variables = np.zeros(space.nq, dtype=bool)
+        """Configuration coordinates the constraints may depend on, bool ``(nq,)``: a path
+        along which they stay fixed satisfies the constraints wherever its start does."""
+        for f, _ in items:
+            self.variables |= f.variables
+        for e in explicit:
+            self.variables |= e.variables
+        self._out_mask = np.zeros(space.nv, dtype=bool)
+        for e in explicit:
+            self._out_mask[e.v_slice] = True
+        self._eye_m = np.eye(self.m)
+        self._prepare_bounds()
+        self._lam = {}
+
+    # -- construction ---------------------------------------------------------------------
+    def _checked_arguments(self, constraints, explicit, priorities) -> tuple[list, list, list[int]]:
+        """The arguments as lists after checking them; raise :class:`ConstraintError`."""
         if not isinstance(self.options, SolverOptions):
             raise ConstraintError(f"options must be SolverOptions, got {type(self.options).__name__}")
+        space = self.space
         constraints = list(constraints)
         explicit = list(explicit)
         for c in constraints:
@@ -270,12 +352,14 @@ class Solver:
         priorities = [int(p) for p in priorities]
         if len(priorities) != len(constraints):
             raise ConstraintError(f"{len(priorities)} priorities for {len(constraints)} constraints")
+        return constraints, explicit, priorities
+
+    def _stack_rows(self, constraints, priorities) -> tuple[list, list]:
+        """The stacked layout, in priority order: sets ``m``, the levels, the rows of each
+        constraint and the comparison rows; returns the ``(function, rows)`` items and the
+        right-hand sides in stacking order."""
         order = sorted(range(len(constraints)), key=lambda k: priorities[k])  # stable
         self._order = order
-        self.constraints: tuple[ImplicitConstraint, ...] = tuple(constraints)
-        self.explicit: tuple[ExplicitPose, ...] = tuple(explicit)
-        self.priorities = tuple(priorities)
-        # stacked layout, in priority order
         items, levels, rhs, per, sup, inf = [], [], [], [], [], []
         r = 0
         self._constraint_rows: list[slice] = [slice(0, 0)] * len(constraints)
@@ -289,49 +373,47 @@ class Solver:
                 self._constraint_rows[k] = sl
                 items.append((c.function, sl))
                 rhs.append(c.rhs)
-                per.append(c._periodic)
-                sup.append(c._sup)
-                inf.append(c._inf)
+                per.append(c.periodic)
+                sup.append(c.superior)
+                inf.append(c.inferior)
                 r += c.m
             levels.append(slice(start, r))
         self.m = r
         self._items = items
         self._levels = levels
-        cat = (lambda xs, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(0, dtype=dt))
-        self._periodic = cat(per, bool)
-        self._sup = cat(sup, bool)
-        self._inf = cat(inf, bool)
+        self._periodic = _cat(per, bool)
+        self._sup = _cat(sup, bool)
+        self._inf = _cat(inf, bool)
         self._any_periodic = bool(self._periodic.any())
         self._any_ineq = bool(self._sup.any() or self._inf.any())
-        # fixed parts of the rhs: which constraints are parameterizable
+        return items, rhs
+
+    def _prepare_rhs(self, constraints, explicit, rhs) -> None:
+        """The solver's right-hand side, and what a leaf's right-hand side reads from a
+        configuration: the parameterizable rows with their functions, and the
+        parameterizable explicit constraints."""
         self._param_rows = np.zeros(self.m, dtype=bool)
         for k, c in enumerate(constraints):
             if not c.constant_rhs:
-                eq = ~(c._zero | c._sup | c._inf)
-                self._param_rows[self._constraint_rows[k]] = eq
-        self._rhs = _Rhs(cat(rhs, float) if rhs else np.zeros(0),
-                         [e.T_frame_object for e in explicit])
-        # (function, rows, equality rows, buffer) of the parameterizable constraints, and
-        # the parameterizable explicit ones: what a leaf's right-hand side reads from q
+                self._param_rows[self._constraint_rows[k]] = c.equality
+        self._rhs = RightHandSide(_cat(rhs, float) if rhs else np.zeros(0),
+                                  [e.T_frame_object for e in explicit])
+        # (function, rows, equality rows, buffer) of the parameterizable constraints
         self._param_functions = []
         for k, c in enumerate(constraints):
             sl = self._constraint_rows[k]
             if not c.constant_rhs and self._param_rows[sl].any():
                 self._param_functions.append((c.function, sl, self._param_rows[sl].copy(), np.zeros(c.m)))
         self._param_explicit = [i for i, e in enumerate(explicit) if not e.constant_rhs]
-        self._kin = any(f.needs_kinematics for f, _ in items)
-        self._data = self.model.createData()
-        self._V = np.zeros(self.m)
-        self._J = np.zeros((self.m, space.nv))
-        # (function, value rows view, Jacobian rows view)
-        self._views = [(f, self._V[sl], self._J[sl]) for f, sl in items]
-        # constraints on objects whose pose a constant explicit constraint sets (an
-        # inequality keeping a placed object inside its support polygon): the iterations
-        # cannot change them, their residual is computed once per right-hand side and
-        # their Jacobian rows are zero
-        world_out = np.zeros(space.nq, dtype=bool)
+
+    def _prepare_frozen(self, items, explicit) -> tuple[list, list]:
+        """Constraints on objects whose pose a constant explicit constraint sets (an
+        inequality keeping a placed object inside its support polygon): the iterations
+        cannot change them, their residual is computed once per right-hand side and their
+        Jacobian rows are zero. Returns the live and the frozen ``(function, rows)``."""
+        world_out = np.zeros(self.space.nq, dtype=bool)
         for e in explicit:
-            if e._fid is None:
+            if e.frame_id is None:
                 world_out[e.q_slice] = True
         frozen = [(f, sl) for f, sl in items if not (f.variables & ~world_out).any()] if world_out.any() else []
         live = [(f, sl) for f, sl in items if all(f is not g for g, _ in frozen)]
@@ -343,50 +425,37 @@ class Solver:
         live_rows = np.ones(self.m, dtype=bool)
         live_rows[self._frozen_rows] = False
         self._live_ineq = bool((self._sup | self._inf)[live_rows].any())
-        # functions with a model-tangent Jacobian hook: one tangent conversion of the
-        # stacked Jacobian (over the union of their free joints) instead of one each; the
-        # frozen functions depend on fixed explicit outputs only, so the blocks of the
-        # live ones are those of all
-        self._stacked_tangent = bool(live) and all(f._tangent_blocks is not None for f, _ in live)
-        stacked_all = bool(items) and all(f._tangent_blocks is not None for f, _ in items)
+        return live, frozen
+
+    def _prepare_tangent(self, items, live, frozen, explicit) -> None:
+        """Functions with a model-tangent Jacobian (``tangent_blocks``): one tangent
+        conversion of the stacked Jacobian (over the union of their free joints) instead of
+        one each; the frozen functions depend on fixed explicit outputs only, so the blocks
+        of the live ones are those of all. Also the evaluation units (pose groups)."""
+        self._stacked_tangent = bool(live) and all(f.tangent_blocks is not None for f, _ in live)
+        stacked_all = bool(items) and all(f.tangent_blocks is not None for f, _ in items)
         blocks = {}
         # columns of a constant explicit output (an object at a fixed pose) are zeroed by
         # the substitution: no need to convert them
-        fixed = {e.q_slice.start for e in explicit if e._fid is None}
+        fixed = {e.q_slice.start for e in explicit if e.frame_id is None}
         if self._stacked_tangent:
             for f, _ in live:
-                for b in f._tangent_blocks:
+                for b in f.tangent_blocks:
                     if b[1] not in fixed:
                         blocks.setdefault(b[1], b)
         self._tangent_blocks = [blocks[k] for k in sorted(blocks)]
         self._units = self._evaluation_units(items) if stacked_all and self._stacked_tangent else None
         self._live_units = (self._units if not frozen else
                             self._evaluation_units(live) if self._stacked_tangent else None)
-        self._live_views = [(f, self._V[sl], self._J[sl]) for f, sl in live]
-        self._periodic_rows = [int(i) for i in np.nonzero(self._periodic)[0]]
-        self.variables = np.zeros(space.nq, dtype=bool)
-        """Configuration coordinates the constraints may depend on, bool ``(nq,)``: a path
-        along which they stay fixed satisfies the constraints wherever its start does."""
-        for f, _ in items:
-            self.variables |= f.variables
-        for e in explicit:
-            self.variables |= e.variables
-        self._out_mask = np.zeros(space.nv, dtype=bool)
-        for e in explicit:
-            self._out_mask[e.v_slice] = True
-        self._eye_m = np.eye(self.m)
-        # bounded coordinates with their tangent index (vector coordinates only)
+
+    def _prepare_bounds(self) -> None:
+        """Bounded vector coordinates (:attr:`JointInfo.q_vector
+        <foliation.configuration.JointInfo.q_vector>`) with their tangent index, outputs of
+        explicit constraints excepted."""
         bq, bv = [], []
-        for ji in space.joints:
-            if ji.type in ("revolute", "prismatic"):
-                bq.append(ji.q_offset)
-                bv.append(ji.v_offset)
-            elif ji.type == "freeflyer":
-                bq += [ji.q_offset + i for i in range(3)]
-                bv += [ji.v_offset + i for i in range(3)]
-            elif ji.type == "planar":
-                bq += [ji.q_offset, ji.q_offset + 1]
-                bv += [ji.v_offset, ji.v_offset + 1]
+        for ji in self.space.joints:
+            bq += range(ji.q_vector.start, ji.q_vector.stop)
+            bv += range(ji.v_vector.start, ji.v_vector.stop)
         bq = np.array(bq, dtype=int)
         bv = np.array(bv, dtype=int)
         keep = ~self._out_mask[bv] if bv.size else np.zeros(0, dtype=bool)
@@ -398,24 +467,18 @@ class Solver:
         else:
             self._bq = bq
         self._nb = int(bq.size)
-        self._lam = {}
 
     def _evaluation_units(self, items) -> list:
-        """``(function, value rows, Jacobian rows, group)``: consecutive relative
-        transformations between the same frames with the same offsets (a placement and its
-        complement) form a group that computes their relative pose and its body Jacobian
-        once; ``group`` is ``(members, C)``, the members' ``(function, value rows,
-        coefficient rows)`` and their stacked ``(rows, 6)`` coefficients, or ``None``."""
-        R = RelativeTransformation
-
-        def plain(f):  # not a subclass that changes how the rows are computed
-            t = type(f)
-            return isinstance(f, R) and all(getattr(t, k) is getattr(R, k) for k in
-                                            ("_M", "_rows", "_value", "_value_jacobian_model",
-                                             "_body_jacobian"))
+        """``(function, value rows, Jacobian rows, group)``: consecutive functions with the
+        same :meth:`pose_key <foliation.constraints.DifferentiableFunction.pose_key>` (not
+        ``None``: relative transformations between the same frames with the same offsets, a
+        placement and its complement) form a group that computes their relative pose and
+        its body Jacobian once; ``group`` is ``(members, C)``, the members' ``(function,
+        value rows, coefficient rows)`` and their stacked ``(rows, 6)`` coefficients, or
+        ``None``."""
         runs = []
         for f, sl in items:
-            key = f._pose_key() if plain(f) else None
+            key = f.pose_key()
             if key is not None and runs and runs[-1][0] == key:
                 runs[-1][1].append((f, sl))
             else:
@@ -435,19 +498,36 @@ class Solver:
     # -- right-hand sides -----------------------------------------------------------------
     @property
     def rhs_size(self) -> int:
+        """Size of the flat right-hand side: ``m`` implicit rows and 7 per explicit
+        constraint."""
         return self.m + 7 * len(self.explicit)
 
     @property
     def rhs(self) -> np.ndarray:
         """Flat right-hand side, shape ``(rhs_size,)`` (a copy)."""
-        return self._flatten(self._rhs)
+        return self.flatten_rhs(self._rhs)
 
-    def _flatten(self, rhs: _Rhs) -> np.ndarray:
+    @property
+    def right_hand_side(self) -> RightHandSide:
+        """The solver's own right-hand side, as a frozen :class:`RightHandSide`."""
+        return self._rhs
+
+    def flatten_rhs(self, rhs: RightHandSide) -> np.ndarray:
+        """The flat layout of a parsed right-hand side, shape ``(rhs_size,)`` (a new array):
+        the implicit rows, then [x, y, z, qx, qy, qz, qw] per explicit constraint."""
         parts = [rhs.implicit] + [pin.SE3ToXYZQUAT(T) for T in rhs.explicit]
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    def _parse_rhs(self, rhs) -> _Rhs:
-        if isinstance(rhs, _Rhs):
+    def parse_rhs(self, rhs) -> RightHandSide:
+        """A right-hand side of this solver as a :class:`RightHandSide`: a flat vector
+        (shape ``(rhs_size,)``) is checked and parsed, a :class:`RightHandSide` returned as
+        it is.
+
+        Raises:
+            ConstraintError: wrong size, non-finite numbers, a non-zero ``EQUAL_TO_ZERO``
+                row or a quaternion that is not normalized.
+        """
+        if isinstance(rhs, RightHandSide):
             return rhs
         r = np.asarray(rhs, dtype=float).reshape(-1)
         if r.shape != (self.rhs_size,) or not np.all(np.isfinite(r)):
@@ -456,7 +536,7 @@ class Solver:
         imp = r[:self.m].copy()
         for k, c in enumerate(self.constraints):
             sl = self._constraint_rows[k]
-            c._check_rhs(imp[sl])
+            c.check_rhs(imp[sl])
         Ts = []
         for i, e in enumerate(self.explicit):
             x = r[self.m + 7 * i:self.m + 7 * i + 7].copy()
@@ -464,15 +544,16 @@ class Solver:
             if abs(n - 1) > 1e-6:
                 raise ConstraintError(f"right-hand side of {e.name!r}: quaternion norm {n:.6g}, expected 1")
             Ts.append(pin.XYZQUATToSE3(x))
-        return _Rhs(imp, Ts)
+        return RightHandSide(imp, Ts)
 
-    def set_rhs(self, rhs: np.ndarray) -> None:
-        """Set every right-hand side from a flat vector (see the class doc for the layout).
+    def set_rhs(self, rhs) -> None:
+        """Set every right-hand side from a flat vector (see the class doc for the layout)
+        or a :class:`RightHandSide`.
 
         Raises:
             ConstraintError: wrong size, or a change of a constant right-hand side.
         """
-        new = self._parse_rhs(rhs)
+        new = self.parse_rhs(rhs)
         fixed = ~self._param_rows
         if np.any(np.abs(new.implicit[fixed] - self._rhs.implicit[fixed]) > 0):
             raise ConstraintError("set_rhs changes the right-hand side of a constraint that is constant")
@@ -480,6 +561,15 @@ class Solver:
             if e.constant_rhs and not T0.isApprox(T1, 1e-12):
                 raise ConstraintError(f"set_rhs changes the constant right-hand side of {e.name!r}")
         self._rhs = new
+
+    def rows(self, k: int) -> slice:
+        """The rows of implicit constraint ``k`` (its index in :attr:`constraints`) in the
+        stacked residual, the stacked Jacobian and the flat right-hand side.
+
+        Raises:
+            IndexError: no constraint ``k``.
+        """
+        return self._constraint_rows[k]
 
     def rhs_layout(self) -> list[tuple[str, slice, bool]]:
         """Where each constraint's right-hand side lies in the flat layout:
@@ -497,11 +587,24 @@ class Solver:
         constant ones keep theirs; the rotations of parameterizable explicit poses are
         re-normalized (a configuration carrying the rounding of many integrations reads
         as a pose only up to it). Does not change the solver."""
-        return self._flatten(self._leaf_rhs(self.space.check(q)))
+        return self.flatten_rhs(self.leaf(q))
 
-    def _leaf_rhs(self, q: np.ndarray) -> _Rhs:
-        """:meth:`rhs_from_configuration` as a parsed right-hand side (one forward
-        kinematics for every constraint). ``q`` is not checked."""
+    def leaf(self, q: np.ndarray, *, checked: bool = True) -> RightHandSide:
+        """The right-hand side of the leaf through ``q`` (see :meth:`rhs_from_configuration`)
+        as a :class:`RightHandSide`, one forward kinematics for every constraint; the
+        solver's own when no right-hand side is parameterizable. Does not change the
+        solver.
+
+        Args:
+            q: configuration, shape ``(nq,)``.
+            checked: ``False`` skips the checks of ``q`` (a float64 array known to be a
+                configuration), for hot loops.
+
+        Raises:
+            ConfigurationError: ``checked`` and ``q`` is not a configuration.
+        """
+        if checked:
+            q = self.space.check(q)
         base = self._rhs
         params = self._param_functions
         Ts = base.explicit
@@ -513,34 +616,44 @@ class Solver:
         if params:
             imp = imp.copy()
             for f, sl, eq, buf in params:
-                f._value(q, data, buf)
+                f.compute_value(q, data, buf)
                 imp[sl][eq] = buf[eq]
         if self._param_explicit:
             Ts = list(Ts)
             for i in self._param_explicit:
                 e = self.explicit[i]
                 T = data.oMi[e.joint.id]
-                if e._fid is not None:
-                    T = data.oMf[e._fid].actInv(T)
+                if e.frame_id is not None:
+                    T = data.oMf[e.frame_id].actInv(T)
                 x = pin.SE3ToXYZQUAT(T)
                 x[3:] /= np.linalg.norm(x[3:])
                 Ts[i] = pin.XYZQUATToSE3(x)
-        return _Rhs(imp, Ts)
+        return RightHandSide(imp, Ts)
 
     def set_rhs_from_configuration(self, q: np.ndarray) -> None:
         """Set the parameterizable right-hand sides from ``q`` (the leaf through ``q``)."""
-        self._rhs = self._leaf_rhs(self.space.check(q))
+        self._rhs = self.leaf(q)
+
+    # former names
+    def _leaf_rhs(self, q):
+        return self.leaf(q, checked=False)
+
+    def _parse_rhs(self, rhs):
+        return self.parse_rhs(rhs)
+
+    def _flatten(self, rhs):
+        return self.flatten_rhs(rhs)
 
     # -- evaluation -----------------------------------------------------------------------
-    def _apply_explicit(self, q: np.ndarray, rhs: _Rhs) -> None:
+    def _apply_explicit(self, q: np.ndarray, rhs: RightHandSide) -> None:
         model, data = self.model, self._data
         for e, T in zip(self.explicit, rhs.explicit):
-            if e._fid is not None:
+            if e.frame_id is not None:
                 pin.forwardKinematics(model, data, q)
-                pin.updateFramePlacement(model, data, e._fid)
-            q[e.q_slice] = e._output(data, T)
+                pin.updateFramePlacement(model, data, e.frame_id)
+            q[e.q_slice] = e.compute_output(data, T)
 
-    def _frozen_values(self, q: np.ndarray, rhs: _Rhs) -> np.ndarray:
+    def _frozen_values(self, q: np.ndarray, rhs: RightHandSide) -> np.ndarray:
         """Residual of the frozen rows (see ``__init__``) with the explicit outputs of
         ``rhs``, computed once per right-hand side."""
         c = self._frozen_cache
@@ -551,7 +664,7 @@ class Solver:
         if self._frozen_kin:
             pin.framesForwardKinematics(self.model, self._data, q)
         for f, v in self._frozen:
-            f._value(q, self._data, v)
+            f.compute_value(q, self._data, v)
         rows = self._frozen_rows
         vals = self._V[rows] - rhs.implicit[rows]
         for k, i in enumerate(rows.tolist()):
@@ -564,7 +677,7 @@ class Solver:
         self._frozen_cache = (rhs, vals)
         return vals
 
-    def _evaluate(self, q: np.ndarray, rhs: _Rhs, jacobian: bool, frozen: np.ndarray | None = None
+    def _evaluate(self, q: np.ndarray, rhs: RightHandSide, jacobian: bool, frozen: np.ndarray | None = None
                   ) -> np.ndarray:
         """Residual vector at ``q`` (outputs of explicit constraints already applied);
         with ``jacobian``, ``self._J`` holds the reduced Jacobian. Returns ``self._V``.
@@ -585,31 +698,31 @@ class Solver:
             if units is not None:
                 for f, v, jv, group in units:
                     if group is None:
-                        f._value_jacobian_model(q, data, v, jv)
+                        f.compute_value_jacobian_model(q, data, v, jv)
                     else:
-                        M = f._M(data)
+                        M = f.relative_pose(data)
                         for g, gv, gC in group[0]:
-                            g._rows(M, gv, gC)
-                        np.matmul(group[1], f._body_jacobian(data, M), out=jv)
+                            g.pose_rows(M, gv, gC)
+                        np.matmul(group[1], f.body_jacobian(data, M), out=jv)
                 if self._tangent_blocks:
-                    _to_space_tangent(J, q, self._tangent_blocks)
+                    to_space_tangent(J, q, self._tangent_blocks)
             else:
                 for f, v, jv in views:
-                    f._value_jacobian(q, data, v, jv)
+                    f.compute_value_jacobian(q, data, v, jv)
         else:
             if self._kin:
                 pin.framesForwardKinematics(model, data, q)
             if units is not None:
                 for f, v, _, group in units:
                     if group is None:
-                        f._value(q, data, v)
+                        f.compute_value(q, data, v)
                     else:
-                        M = f._M(data)
+                        M = f.relative_pose(data)
                         for g, gv, _ in group[0]:
-                            g._rows(M, gv, None)
+                            g.pose_rows(M, gv, None)
             else:
                 for f, v, _ in views:
-                    f._value(q, data, v)
+                    f.compute_value(q, data, v)
         if not rhs.zero:
             V -= rhs.implicit
         for i in self._periodic_rows:
@@ -625,7 +738,7 @@ class Solver:
             V[self._frozen_rows] = frozen
         if jacobian and self.explicit and self.m:
             for e, T in zip(reversed(self.explicit), reversed(rhs.explicit)):
-                Jg = e._jacobian(q, data, T)
+                Jg = e.compute_jacobian(q, data, T)
                 if Jg is None:
                     J[:, e.v_slice] = 0.0
                 else:
@@ -716,12 +829,16 @@ class Solver:
         return [float(V[sl] @ V[sl]) for sl in self._levels]
 
     # -- public API -----------------------------------------------------------------------
-    def solve(self, q0: np.ndarray, rhs: np.ndarray | None = None) -> ProjectionResult:
+    def solve(self, q0: np.ndarray, rhs=None, *, checked: bool = True) -> ProjectionResult:
         """Project ``q0`` onto the constraints.
 
         Args:
-            q0: start configuration, shape ``(nq,)``.
-            rhs: flat right-hand side for this call only (default: the solver's).
+            q0: start configuration, shape ``(nq,)`` (not modified).
+            rhs: right-hand side for this call only, flat (shape ``(rhs_size,)``) or a
+                :class:`RightHandSide` (default: the solver's).
+            checked: ``False`` skips the checks of ``q0`` (shape, finite numbers, unit
+                quaternions), for hot loops on float64 arrays known to be
+                configurations; a flat ``rhs`` is checked whatever ``checked``.
 
         Returns:
             A :class:`ProjectionResult` (never raises on non-convergence).
@@ -730,8 +847,8 @@ class Solver:
             ConfigurationError: ``q0`` has the wrong shape, NaN or unnormalized quaternions.
             ConstraintError: ``rhs`` has the wrong size.
         """
-        q = np.array(self.space.check(q0, "start configuration"), dtype=float)
-        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+        q = np.array(self.space.check(q0, "start configuration") if checked else q0, dtype=float)
+        r = self._rhs if rhs is None else self.parse_rhs(rhs)
         return self._solve(q, r)
 
     def _bounds(self):
@@ -763,130 +880,160 @@ class Solver:
             q[bq] = x
         return sat
 
-    def _solve(self, q: np.ndarray, rhs: _Rhs) -> ProjectionResult:
+    def _solve(self, q: np.ndarray, rhs: RightHandSide) -> ProjectionResult:
+        """The Newton iterations from ``q`` (modified in place), ``rhs`` parsed; former
+        name of ``solve(q, rhs, checked=False)`` but for the copy of ``q``."""
         opts = self.options
-        integrate = self.space.integrate
         bounds = self._bounds()
-        bounded = bounds is not None
-        clamp = self._clamp
-        sat = clamp(q, bounds) if bounded else None
-        thr = opts.error_threshold
+        sat = self._clamp(q, bounds) if bounds is not None else None
+        if not self.m:
+            # explicit constraints only: substitution is the projection
+            if self.explicit:
+                self._apply_explicit(q, rhs)
+            return self._final(q, 0.0, 0)
         ls = opts.line_search
         armijo = ls is LineSearch.ARMIJO
         alpha = opts.alpha_start if ls is LineSearch.INCREASING else opts.alpha
-        multi = len(self._levels) > 1
         check_increase = opts.stop_on_error_increase and not armijo
-        prev = None
-        explicit = self.explicit
-        has_rows = self.m > 0
-        thr2 = thr * thr
-        m_thr2 = self.m * thr2
-        stall_limit = opts.stall_iterations
-        min_decrease = opts.min_predicted_decrease
-        stall_ratio2 = opts.stall_ratio ** 2
-        prev_sq = np.inf
-        slow = 0
+        progress = _Progress()
         evaluated = False  # the Armijo trial point was evaluated with its Jacobian
         it = 0
-        if not has_rows:
-            # explicit constraints only: substitution is the projection
-            if explicit:
-                self._apply_explicit(q, rhs)
-            return self._final(q, 0.0, 0)
         fz = self._frozen_values(q, rhs) if self._frozen else None
         while True:
             if not evaluated:
-                if explicit:
+                if self.explicit:
                     self._apply_explicit(q, rhs)
                 e = self._evaluate(q, rhs, True, fz)
             evaluated = False
-            # ||e||_2 bounds ||e||_inf: one dot product decides most of the time
-            sq = float(e @ e) if has_rows else 0.0
-            if sq <= thr2:
-                return self._final(q, float(np.abs(e).max()) if has_rows else 0.0, it)
-            err = float(np.abs(e).max()) if sq <= m_thr2 else sqrt(sq / self.m)
-            if err <= thr:
-                return self._final(q, err, it)
-            if stall_limit:
-                if sq > stall_ratio2 * prev_sq:
-                    slow += 1
-                    if slow >= stall_limit:
-                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q,
-                                                float(np.abs(e).max()), it)
-                else:
-                    slow = 0
-                prev_sq = sq
-            if it >= opts.max_iterations:
-                return ProjectionResult(ProjectionStatus.MAX_ITERATIONS, q, float(np.abs(e).max()), it)
-            if multi:
-                sq = self._level_sq(e)
-                if check_increase and prev is not None:
-                    for k in range(len(self._levels)):
-                        if prev[1][k] > thr:
-                            if sq[k] > prev[0][k]:
-                                return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q,
-                                                        float(np.abs(e).max()), it)
-                            break
-                prev = (sq, [float(np.abs(e[sl]).max(initial=0.0)) for sl in self._levels])
-                sq = sum(sq)
-            else:
-                if check_increase and prev is not None and sq > prev:
-                    return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, float(np.abs(e).max()), it)
-                prev = sq
+            stop, sq = self._stopping_test(q, e, it, progress, check_increase)
+            if stop is not None:
+                return stop
             dq, r2 = self._saturated_direction(self._J, e, sat)
-            if not float(dq @ dq) > 1e-28:
-                return ProjectionResult(ProjectionStatus.INFEASIBLE, q, float(np.abs(e).max()), it)
-            if min_decrease:
-                # predicted decrease ||e||^2 - ||e - J dq||^2 (J: saturated columns zeroed,
-                # as in dq); the residual of the linear model comes with dq on one level
-                if r2 is None:
-                    Jd = self._J @ dq
-                    pred = 2.0 * float(e @ Jd) - float(Jd @ Jd)
-                else:
-                    pred = sq - r2
-                if pred < min_decrease * sq:
-                    return ProjectionResult(ProjectionStatus.LOCAL_MINIMUM, q, float(np.abs(e).max()), it)
+            stop = self._descent_test(q, e, dq, r2, sq, it)
+            if stop is not None:
+                return stop
             it += 1
             if armijo:
-                a = 1.0
-                while True:
-                    qt = integrate(q, dq * -a)
-                    sat_t = clamp(qt, bounds) if bounded else None
-                    if explicit:
-                        self._apply_explicit(qt, rhs)
-                    # the full step is evaluated with its Jacobian (reused by the next
-                    # iteration when accepted, the common case near a solution);
-                    # backtracked steps with values only
-                    full = a == 1.0
-                    et = self._evaluate(qt, rhs, full, fz)
-                    if float(et @ et) <= (1.0 - 2.0 * opts.armijo_c * a) * sq:
-                        break
-                    a *= 0.5
-                    if a < opts.armijo_min_alpha:
-                        # q has its explicit outputs applied: the residual is the rows'
-                        e = self._evaluate(q, rhs, False, fz)
-                        return ProjectionResult(ProjectionStatus.INFEASIBLE, q,
-                                                float(np.abs(e).max()) if has_rows else 0.0, it - 1)
-                q, sat, e, evaluated = qt, sat_t, et, full
+                step = self._armijo_step(q, dq, sq, rhs, bounds, fz, it)
+                if isinstance(step, ProjectionResult):
+                    return step
+                q, sat, e, evaluated = step
             else:
-                q = integrate(q, dq * -alpha)
-                sat = clamp(q, bounds) if bounded else None
+                q = self.space.integrate(q, dq * -alpha)
+                sat = self._clamp(q, bounds) if bounds is not None else None
                 if ls is LineSearch.INCREASING:
                     alpha = opts.alpha - opts.alpha_rate * (opts.alpha - alpha)
+
+    def _stopping_test(self, q: np.ndarray, e: np.ndarray, it: int, progress: _Progress,
+                       check_increase: bool) -> tuple[ProjectionResult | None, float]:
+        """Convergence, stall, iteration budget and error increase at iterate ``it`` with
+        residual ``e``: ``(result, squared error)``, ``result`` ``None`` to go on. The
+        squared error of several priority levels is the sum of theirs."""
+        opts = self.options
+        thr = opts.error_threshold
+        # ||e||_2 bounds ||e||_inf: one dot product decides most of the time
+        sq = float(e @ e)
+        if sq <= thr * thr:
+            return self._final(q, float(np.abs(e).max()), it), sq
+        err = float(np.abs(e).max()) if sq <= self.m * (thr * thr) else sqrt(sq / self.m)
+        if err <= thr:
+            return self._final(q, err, it), sq
+        if opts.stall_iterations:
+            if sq > opts.stall_ratio ** 2 * progress.prev_sq:
+                progress.slow += 1
+                if progress.slow >= opts.stall_iterations:
+                    return ProjectionResult(ProjectionStatus.INFEASIBLE, q, float(np.abs(e).max()), it), sq
+            else:
+                progress.slow = 0
+            progress.prev_sq = sq
+        if it >= opts.max_iterations:
+            return ProjectionResult(ProjectionStatus.MAX_ITERATIONS, q, float(np.abs(e).max()), it), sq
+        prev = progress.prev
+        if len(self._levels) > 1:
+            level_sq = self._level_sq(e)
+            if check_increase and prev is not None:
+                for k in range(len(self._levels)):
+                    if prev[1][k] > thr:
+                        if level_sq[k] > prev[0][k]:
+                            return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q,
+                                                    float(np.abs(e).max()), it), sq
+                        break
+            progress.prev = (level_sq, [float(np.abs(e[sl]).max(initial=0.0)) for sl in self._levels])
+            return None, sum(level_sq)
+        if check_increase and prev is not None and sq > prev:
+            return ProjectionResult(ProjectionStatus.ERROR_INCREASED, q, float(np.abs(e).max()), it), sq
+        progress.prev = sq
+        return None, sq
+
+    def _descent_test(self, q: np.ndarray, e: np.ndarray, dq: np.ndarray, r2: float | None, sq: float,
+                      it: int) -> ProjectionResult | None:
+        """``None`` if the direction ``dq`` is worth a step, else the result: a vanishing
+        step (``INFEASIBLE``) or a predicted decrease below ``min_predicted_decrease``
+        (``LOCAL_MINIMUM``)."""
+        if not float(dq @ dq) > 1e-28:
+            return ProjectionResult(ProjectionStatus.INFEASIBLE, q, float(np.abs(e).max()), it)
+        min_decrease = self.options.min_predicted_decrease
+        if min_decrease:
+            # predicted decrease ||e||^2 - ||e - J dq||^2 (J: saturated columns zeroed,
+            # as in dq); the residual of the linear model comes with dq on one level
+            if r2 is None:
+                Jd = self._J @ dq
+                pred = 2.0 * float(e @ Jd) - float(Jd @ Jd)
+            else:
+                pred = sq - r2
+            if pred < min_decrease * sq:
+                return ProjectionResult(ProjectionStatus.LOCAL_MINIMUM, q, float(np.abs(e).max()), it)
+        return None
+
+    def _armijo_step(self, q: np.ndarray, dq: np.ndarray, sq: float, rhs: RightHandSide, bounds,
+                     fz: np.ndarray | None, it: int):
+        """Backtracking from the full step ``-dq``: ``(q, saturated, residual, evaluated
+        with its Jacobian)`` at the accepted point, or the ``INFEASIBLE`` result."""
+        opts = self.options
+        a = 1.0
+        while True:
+            qt = self.space.integrate(q, dq * -a)
+            sat_t = self._clamp(qt, bounds) if bounds is not None else None
+            if self.explicit:
+                self._apply_explicit(qt, rhs)
+            # the full step is evaluated with its Jacobian (reused by the next iteration
+            # when accepted, the common case near a solution); backtracked steps with
+            # values only
+            full = a == 1.0
+            et = self._evaluate(qt, rhs, full, fz)
+            if float(et @ et) <= (1.0 - 2.0 * opts.armijo_c * a) * sq:
+                return qt, sat_t, et, full
+            a *= 0.5
+            if a < opts.armijo_min_alpha:
+                # q has its explicit outputs applied: the residual is the rows'
+                e = self._evaluate(q, rhs, False, fz)
+                return ProjectionResult(ProjectionStatus.INFEASIBLE, q, float(np.abs(e).max()), it - 1)
 
     def _final(self, q: np.ndarray, err: float, it: int) -> ProjectionResult:
         if self.explicit and self.options.check_bounds and not self.space.within_bounds(q):
             return ProjectionResult(ProjectionStatus.INFEASIBLE, q, err, it)
         return ProjectionResult(ProjectionStatus.SUCCESS, q, err, it)
 
-    def newton_step(self, q: np.ndarray, rhs=None, alpha: float | None = None) -> tuple[np.ndarray, float]:
-        """One Newton step from ``q``: ``(q_next, error_at_q)`` (``q_next`` has explicit
-        outputs applied and is clamped to the bounds). Used by the global path projector."""
-        q = np.array(self.space.check(q), dtype=float)
-        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+    def newton_step(self, q: np.ndarray, rhs=None, alpha: float | None = None, *,
+                    checked: bool = True) -> tuple[np.ndarray, float]:
+        """One Newton step from ``q`` (not modified): ``(q_next, error_at_q)``, ``q_next``
+        with explicit outputs applied and clamped to the bounds (``q`` clamped, with its
+        outputs applied, when it satisfies the constraints already). Used by the global
+        path projector.
+
+        Args:
+            q: configuration, shape ``(nq,)``.
+            rhs: flat or :class:`RightHandSide` (default: the solver's).
+            alpha: step length (default: ``options.alpha``).
+            checked: ``False`` skips the checks of ``q``, as in :meth:`solve`.
+        """
+        q = np.array(self.space.check(q) if checked else q, dtype=float)
+        r = self._rhs if rhs is None else self.parse_rhs(rhs)
         return self._newton_step(q, r, self.options.alpha if alpha is None else alpha)
 
-    def _newton_step(self, q: np.ndarray, rhs: _Rhs, alpha: float) -> tuple[np.ndarray, float]:
+    def _newton_step(self, q: np.ndarray, rhs: RightHandSide, alpha: float) -> tuple[np.ndarray, float]:
+        """:meth:`newton_step` from ``q`` (modified in place), ``rhs`` parsed (former name of
+        ``newton_step(q, rhs, alpha, checked=False)`` but for the copy of ``q``)."""
         bounds = self._bounds()
         sat = self._clamp(q, bounds) if bounds is not None else None
         if self.explicit:
@@ -907,7 +1054,7 @@ class Solver:
         """Stacked residual of the implicit constraints at ``q`` (explicit outputs taken
         from ``q`` as they are), shape ``(m,)`` in priority order."""
         q = self.space.check(q)
-        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+        r = self._rhs if rhs is None else self.parse_rhs(rhs)
         return self._evaluate(np.array(q, dtype=float), r, False).copy()
 
     def error(self, q: np.ndarray, rhs=None, *, checked: bool = True) -> float:
@@ -918,7 +1065,7 @@ class Solver:
         interpolation of checked configurations along a path."""
         if checked:
             q = self.space.check(q)
-        r = self._rhs if rhs is None else self._parse_rhs(rhs)
+        r = self._rhs if rhs is None else self.parse_rhs(rhs)
         q = np.array(q, dtype=float)
         v = self._evaluate(q, r, False)
         err = float(np.max(np.abs(v), initial=0.0))
@@ -927,7 +1074,7 @@ class Solver:
             if not self._kin:  # else _evaluate placed the frames
                 pin.framesForwardKinematics(self.model, data, q)
             for e, T in zip(self.explicit, r.explicit):
-                err = max(err, float(np.abs(e._residual(q, data, T)).max()))
+                err = max(err, float(np.abs(e.compute_residual(q, data, T)).max()))
         return err
 
     def is_satisfied(self, q: np.ndarray, tol: float | None = None, rhs=None) -> bool:

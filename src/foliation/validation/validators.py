@@ -147,7 +147,7 @@ class DiscretizedValidator(PathValidator):
         for i in range(n + 1):
             q = q0 if i == 0 else interpolate(q0, q1, i / n)
             if collides(q):
-                rep = self.checker._first_report()
+                rep = self.checker.first_report()
                 t = L * i / n
                 return (L * (i - 1) / n if i > 0 else 0.0), ValidationFailure(
                     FailureReason.COLLISION, t, q, rep, str(rep))

@@ -255,12 +255,10 @@ class Viewer:
         with gui.add_folder("Configuration", expand_by_default=False):
             lo, hi = self.space.lower, self.space.upper
             for ji in self.space.joints:
-                coords: list[tuple[int, str]] = []
-                if ji.type in ("revolute", "prismatic"):
-                    coords = [(ji.q_offset, ji.name)]
-                elif ji.type in ("freeflyer", "planar"):
-                    k = 3 if ji.type == "freeflyer" else 2
-                    coords = [(ji.q_offset + c, f"{ji.name}.{'xyz'[c]}") for c in range(k)]
+                # one slider per bounded vector coordinate: an angle or a position
+                coords: list[tuple[int, str]] = [
+                    (k, ji.name if ji.nq == 1 else f"{ji.name}.{'xyz'[k - ji.q_offset]}")
+                    for k in range(ji.q_vector.start, ji.q_vector.stop)]
                 for idx, label in coords:
                     a, b = lo[idx], hi[idx]
                     if not (math.isfinite(a) and math.isfinite(b)) or b <= a:
