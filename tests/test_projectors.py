@@ -203,3 +203,67 @@ def test_constrained_path_ends_are_its_knots_up_to_rounding(plane):
     assert solver.is_satisfied(p(0.1)) and not solver.is_satisfied(inner(0.1))  # inside: projected
     v = PathVector(plane, [StraightPath(plane, np.array([1.0 + 5e-7, -0.3]), q0), p])
     np.testing.assert_array_equal(v.extract(0.1, v.length).end, q1)
+
+
+@pytest.mark.parametrize("step", [0.05, 0.5])
+def test_progressive_check_is_interleaved_with_the_march(plane, step):
+    """A check sees, in order, the straight pieces between the verified projected points
+    (split where a coarse step leaves the chords off the circle), and the path is the one
+    projected without a check; refusing a piece stops the march there."""
+    solver = circle(plane)
+    q0, q1 = np.array([1.0, 0.0]), np.array([-0.6, 0.8])
+    pj = ProgressiveProjector(solver, step=step)
+    plain = pj.project_between(q0, q1)
+    assert plain.complete
+    seen = []
+    checked = pj.project_between(q0, q1, check=lambda piece, t0: seen.append((t0, piece)))
+    assert checked.complete and checked.rejection is None
+    tk, qk = plain.path.knots()
+    tc, qc = checked.path.knots()
+    np.testing.assert_array_equal(tk, tc)
+    np.testing.assert_array_equal(qk, qc)
+    if step == 0.5:  # the chords of the march needed splitting
+        assert len(tk) > int(np.ceil(checked.path.length / step)) + 1
+    assert [t0 for t0, _ in seen] == list(tk[:-1])
+    for (t0, piece), a, b, t1 in zip(seen, qk[:-1], qk[1:], tk[1:]):
+        np.testing.assert_array_equal(piece.q0, a)
+        np.testing.assert_array_equal(piece.q1, b)
+        assert piece.length == pytest.approx(t1 - t0, abs=1e-12)
+    calls = []
+
+    def refuse_third(piece, t0):
+        calls.append(t0)
+        return "refused" if len(calls) == 3 else None
+
+    res = pj.project_between(q0, q1, check=refuse_third)
+    assert res.status is PathProjectionStatus.REJECTED and res.rejection == "refused"
+    tr, qr = res.path.knots()
+    np.testing.assert_array_equal(tr, tk[:4])
+    np.testing.assert_array_equal(qr, qk[:4])
+    assert res.path.length == pytest.approx(tk[3])
+    assert res.projections < plain.projections
+
+
+@pytest.mark.parametrize("projector", PROJECTORS)
+def test_project_with_a_check_sees_the_pieces_of_the_projected_path(plane, projector):
+    """Every projector gives the check the straight pieces between the points of the
+    path it returns, parameters in the projected path (a path vector: offsets add up)."""
+    solver = circle(plane)
+    a, b, c = np.array([1.0, 0.0]), np.array([0.6, 0.8]), np.array([-0.6, 0.8])
+    path = PathVector(plane, [StraightPath(plane, a, b), StraightPath(plane, b, c)])
+    pj = projector(solver, step=0.1)
+    plain = pj.project(path)
+    seen = []
+    checked = pj.project(path, check=lambda piece, t0: seen.append((t0, piece)))
+    assert plain.complete and checked.complete
+    starts = []
+    offset = 0.0
+    for p in plain.path.paths:
+        tk, qk = p.knots()
+        starts += [offset + t for t in tk[:-1]]
+        offset += p.length
+    assert [t0 for t0, _ in seen] == pytest.approx(starts, abs=1e-12)
+    assert seen[-1][0] + seen[-1][1].length == pytest.approx(plain.path.length, abs=1e-9)
+    res = pj.project(path, check=lambda piece, t0: "far" if t0 > 0.5 * plain.path.length else None)
+    assert res.status is PathProjectionStatus.REJECTED and res.rejection == "far"
+    assert res.path.length < plain.path.length

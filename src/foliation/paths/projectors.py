@@ -143,8 +143,11 @@ class PathProjector(abc.ABC):
                 checking, say): the projection stops at the first piece it refuses. The
                 progressive projector interleaves it with its march, so that a path
                 refused early is not projected to its end; the others call it after
-                projecting each piece of ``path``. The result is the same as checking the
-                pieces of the whole projected path in order.
+                projecting each piece of ``path``. The projected points are those of the
+                projection without a check, up to where the check refuses a piece (the
+                progressive march's inner path is then parameterized by the measured
+                length of each segment, as a check sees it, which moves points between
+                the projected ones by rounding errors).
         """
         if path.space.nq != self.space.nq:
             raise ValueError(f"path configurations have {path.space.nq} coordinates, "
@@ -396,15 +399,19 @@ class ProgressiveProjector(PathProjector):
                offset: float) -> tuple[PathProjectionStatus, ConstrainedPath, float, int, Any]:
         """March from ``q0`` towards ``q_end``: ``(status, prefix, fraction, projections,
         rejection)``. With ``check``, each accepted segment is verified
-        (:meth:`_verify_chord`) and its verified pieces checked at once; without, the
-        prefix is not verified (:meth:`_verified` does it)."""
+        (:meth:`_verify_chord`) and its verified pieces checked at once (the fraction is
+        then the progress at the start of the segment where the march stops); without,
+        the prefix is not verified (:meth:`_verified` does it)."""
         space = self.space
         step = self.step
         d_total = space.distance(q0, q_end)
         qi = q0
         d = d_total
         ts, qs = [0.0], [q0]
-        segs = PathVector(space)  # the march's segments, when checked
+        # when checked: the march's segments with their measured lengths (the prefix's
+        # inner path), and as the unchecked march parameterizes them (knot differences:
+        # the middles of split pieces, so that the points match the unchecked march's)
+        segs, probe = PathVector(space), PathVector(space)
         count = 0
         status = PathProjectionStatus.COMPLETE
         rejection = None
@@ -433,8 +440,9 @@ class ProgressiveProjector(PathProjector):
             else:
                 seg = StraightPath(space, qi, qn, delta)
                 segs.append(seg)
-                ok, rejection, n, _ = self._verify_chord(segs, rhs, ts, qs, ts[-1] + delta, qn, check,
-                                                         offset, seg)
+                t_n = ts[-1] + delta
+                probe.append(StraightPath(space, qi, qn, t_n - ts[-1]))
+                ok, rejection, n, _ = self._verify_chord(probe, rhs, ts, qs, t_n, qn, check, offset, seg)
                 count += n
                 if not ok:
                     status = (PathProjectionStatus.DISCONTINUITY if rejection is None
