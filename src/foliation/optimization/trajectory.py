@@ -575,11 +575,7 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
         raise ValueError(f"got {len(transitions)} transitions for {len(pieces)} pieces")
     vmax = velocity_limits(space, opts)
     amax = acceleration_limits(space, opts)
-    method = opts.method
-    if method == "auto":
-        method = "toppra" if toppra_available() else "trapezoid"
-    elif method == "toppra" and not toppra_available():
-        raise MissingExtraError("toppra", "trajectory")
+    method = _method(opts.method)
     cpu0 = time.process_time()
     dt = opts.dt
     ts, ss, qs, vs, accs = [], [], [], [], []
@@ -593,42 +589,10 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
         if L <= 0:
             segments.append(TrajectorySegment(k0 * dt, k0 * dt, s_off, s_off, label))
             continue
-        if len(run) > 1:
-            geom = _Chain(space, run, amax, dt)
-            prof = _chain_profile(space, geom, vmax, amax, opts)
-        else:
-            geom = _Piece(space, run[0], opts.derivative_step)
-            curved = method == "toppra" and not _is_straight(run[0])
-            try:  # on a straight piece the trapezoid is exactly time optimal
-                prof = (_toppra if curved else _trapezoid)(space, run[0], vmax, amax, opts)
-            except ArithmeticError as exc:
-                if method != "toppra":
-                    raise
-                log.warning("segment %d: %s; using the trapezoidal profile", i, exc)
-                fallbacks += 1
-                prof = _trapezoid(space, run[0], vmax, amax, opts)
-        scale = 1.0
-        for _ in range(8):  # slow down uniformly until every sample is within the limits
-            n = max(int(math.ceil(scale * prof.duration / dt - 1e-9)), 1)
-            k = prof.duration / (n * dt)  # time scale <= 1/scale: slower by less than dt
-            samples = []
-            for j in range(n + 1):
-                s, sd, sdd = prof.at(j * dt * k)
-                sd, sdd = sd * k, sdd * k * k
-                if j == n:
-                    s, sd = L, 0.0
-                elif j == 0:
-                    s, sd = 0.0, 0.0
-                d1, d2 = geom.derivatives(s)
-                samples.append((s, d1 * sd, d1 * sdd + d2 * sd * sd))
-            s0, _, sdd0 = prof.at(0.0)
-            a_first = geom.derivatives(0.0)[0] * sdd0 * k * k
-            worst = max(max(float(np.max(np.abs(v) / vmax)), math.sqrt(float(np.max(np.abs(a) / amax))))
-                        for _, v, a in samples + [(0.0, 0 * vmax, a_first)])
-            if worst <= 1 + 1e-9:
-                break
-            scale *= worst * (1 + 1e-6)
-            slowed += 1
+        geom, prof, fell_back = _segment_profile(space, run, method, vmax, amax, opts, i)
+        fallbacks += fell_back
+        n, samples, a_first, slow = _segment_samples(geom, prof, L, vmax, amax, dt)
+        slowed += slow
         first = 0 if not ts else 1   # the shared boundary sample is written once
         for j in range(first, n + 1):
             s, v, a = samples[j]
@@ -655,6 +619,63 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
         stats={"cpu_time_s": cpu, "pieces": len(pieces), "segments": len(segments),
                "toppra_fallbacks": fallbacks, "slowed_down": slowed,
                "path_length": float(path.length)})
+
+
+def _method(method: str) -> str:
+    """The retiming method used for ``method`` (``auto``: toppra if installed)."""
+    if method == "auto":
+        return "toppra" if toppra_available() else "trapezoid"
+    if method == "toppra" and not toppra_available():
+        raise MissingExtraError("toppra", "trajectory")
+    return method
+
+
+def _segment_profile(space: ConfigurationSpace, run: list[Path], method: str, vmax: np.ndarray,
+                     amax: np.ndarray, opts: RetimingOptions, i: int):
+    """The geometry of segment ``i`` (its pieces ``run``) and its velocity profile:
+    ``(geometry, profile, 1 if toppra failed and the trapezoid replaced it else 0)``."""
+    if len(run) > 1:
+        geom = _Chain(space, run, amax, opts.dt)
+        return geom, _chain_profile(space, geom, vmax, amax, opts), 0
+    geom = _Piece(space, run[0], opts.derivative_step)
+    curved = method == "toppra" and not _is_straight(run[0])
+    try:  # on a straight piece the trapezoid is exactly time optimal
+        return geom, (_toppra if curved else _trapezoid)(space, run[0], vmax, amax, opts), 0
+    except ArithmeticError as exc:
+        if method != "toppra":
+            raise
+        log.warning("segment %d: %s; using the trapezoidal profile", i, exc)
+        return geom, _trapezoid(space, run[0], vmax, amax, opts), 1
+
+
+def _segment_samples(geom, prof: _Profile, L: float, vmax: np.ndarray, amax: np.ndarray, dt: float):
+    """Samples ``(s, v, a)`` of a segment of length ``L`` every ``dt``, its duration rounded
+    up to a multiple of ``dt`` and slowed down uniformly until every sample is within the
+    limits: ``(n intervals, samples, acceleration at the start, slow-downs)``."""
+    scale = 1.0
+    slowed = 0
+    for _ in range(8):  # slow down uniformly until every sample is within the limits
+        n = max(int(math.ceil(scale * prof.duration / dt - 1e-9)), 1)
+        k = prof.duration / (n * dt)  # time scale <= 1/scale: slower by less than dt
+        samples = []
+        for j in range(n + 1):
+            s, sd, sdd = prof.at(j * dt * k)
+            sd, sdd = sd * k, sdd * k * k
+            if j == n:
+                s, sd = L, 0.0
+            elif j == 0:
+                s, sd = 0.0, 0.0
+            d1, d2 = geom.derivatives(s)
+            samples.append((s, d1 * sd, d1 * sdd + d2 * sd * sd))
+        s0, _, sdd0 = prof.at(0.0)
+        a_first = geom.derivatives(0.0)[0] * sdd0 * k * k
+        worst = max(max(float(np.max(np.abs(v) / vmax)), math.sqrt(float(np.max(np.abs(a) / amax))))
+                    for _, v, a in samples + [(0.0, 0 * vmax, a_first)])
+        if worst <= 1 + 1e-9:
+            break
+        scale *= worst * (1 + 1e-6)
+        slowed += 1
+    return n, samples, a_first, slowed
 
 
 def _layout(space: ConfigurationSpace) -> list[dict[str, Any]]:
