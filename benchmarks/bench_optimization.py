@@ -31,7 +31,6 @@ from foliation.optimization.shortcut import (  # noqa: E402
     PartialShortcutOptions, ShortcutOptions, partial_shortcut, random_shortcut)
 from foliation.optimization.trajectory import RetimingOptions, retime  # noqa: E402
 from foliation.paths.path import PathVector  # noqa: E402
-from foliation.planners import make_planner  # noqa: E402
 from foliation.problems import load_problem, resolve_problem  # noqa: E402
 
 PROBLEMS = ("ur5-obstacles", "grasp-ball")
@@ -52,25 +51,25 @@ def run_one(name: str, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     out = {"seed": seed, "solved": False}
     if spec.is_manipulation:
-        from foliation.manipulation.planner import ManipulationRRT, solution_segments
+        from foliation.manipulation.planner import solution_segments
         from foliation.optimization.transition_shortcut import (
             partial_shortcut_along_transitions, shortcut_along_transitions)
-        res = ManipulationRRT(problem, spec.planner.options).solve(rng)
+        res = problem.make_planner(None, spec.planner.options).solve(rng)
         if not res.solved:
             return out
         edges = res.edges
         lengths = [sum(e.path.length for e in edges)]
         t0 = time.process_time()
-        edges = shortcut_along_transitions(problem.graph, edges, rng, ShortcutOptions(50))
+        edges = shortcut_along_transitions(problem.motions, edges, rng, ShortcutOptions(50))
         t1 = time.process_time()
         lengths.append(sum(e.path.length for e in edges))
-        edges = partial_shortcut_along_transitions(problem.graph, edges, rng, PartialShortcutOptions(30))
+        edges = partial_shortcut_along_transitions(problem.motions, edges, rng, PartialShortcutOptions(30))
         t2 = time.process_time()
         lengths.append(sum(e.path.length for e in edges))
-        segs = solution_segments(problem.graph, res, edges=edges)
+        segs = solution_segments(problem.motions, res, edges=edges)
         pieces, labels = _pieces_and_labels([s.path for s in segs], [s.transition for s in segs])
     else:
-        res = make_planner(spec.planner.name, problem, spec.planner.options).solve(rng)
+        res = problem.make_planner(spec.planner.name, spec.planner.options).solve(rng)
         if not res.solved:
             return out
         path = res.path

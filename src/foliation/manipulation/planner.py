@@ -42,6 +42,7 @@ from foliation.manipulation.graph import (
 )
 from foliation.manipulation.motions import GraphMotions
 from foliation.paths.path import PathVector
+from foliation.planners.motion import straight_pieces
 from foliation.planners.planner import MIN_EXTENSION, Planner
 from foliation.planners.problem import Problem
 from foliation.planners.result import PlannerOptions, PlanningResult, Progress
@@ -470,39 +471,13 @@ def solution_segments(motions: GraphMotions, result: ManipulationResult,
     to a second-order error in ``knot_step``. ``edges`` replaces the result's edges (for
     an optimized path).
     """
-    from foliation.paths.constrained import ConstrainedPath
-    from foliation.paths.path import StraightPath
-
-    graph, space = motions.graph, motions.space
+    graph = motions.graph
     out = []
     for e in (edges if edges is not None else result.edges) or []:
         t = graph.transition(e.label) if e.label else None
-
-        def straight(qs):
-            return PathVector(space, [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])
-                                      if space.distance(a, b) > 0] or [StraightPath(space, qs[0], qs[-1])])
-
         pieces = e.path.paths if isinstance(e.path, PathVector) else [e.path]
         pieces = [p for p in pieces if p.length > 0] or pieces[:1]
-        coarse, fine = [], []
-        for p in pieces:
-            if isinstance(p, ConstrainedPath):
-                _, qk = p.knots()
-                L = p.length
-                n = max(int(np.ceil(L / knot_step)), 1)
-                qf = [p(L * i / n) for i in range(n + 1)]
-                qf[0], qf[-1] = qk[0], qk[-1]
-            else:
-                qk = [p.initial, p.end]
-                qf = qk
-            coarse.extend(qk if not coarse else qk[1:])
-            fine.extend(qf if not fine else qf[1:])
-        path = straight(fine)
-        if t is not None:
-            v = motions.motion(t).validator
-            if not v.validate(path).valid:
-                log.debug("refined path of %s not valid; keeping its interpolation points", t.name)
-                path = straight(coarse)
+        path = straight_pieces(motions.space, motions.motion(t).validator if t else None, pieces, knot_step)
         rev = bool(t is not None and not graph.in_state(e.path.initial, t.source)
                    and graph.in_state(e.path.initial, t.target))
         out.append(SolutionSegment(path, e.label, t.containing.name if t else None, rev))

@@ -27,9 +27,9 @@ from foliation.constraints.explicit import ExplicitPose
 from foliation.constraints.implicit import ImplicitConstraint
 from foliation.errors import PlanningError
 from foliation.paths.constrained import ConstrainedPath
-from foliation.paths.path import PathVector, StraightPath
+from foliation.paths.path import PathVector
 from foliation.paths.projectors import ProgressiveProjector
-from foliation.planners.motion import Motion
+from foliation.planners.motion import Motion, straight_pieces
 from foliation.planners.problem import PlanningProblem
 from foliation.solver.newton import Solver, SolverOptions
 
@@ -64,14 +64,9 @@ class ConstrainedPlanningProblem(PlanningProblem):
 
     def straighten(self, path, knot_step: float = 0.01) -> PathVector:
         """``path`` as straight pieces, the form path files store and ``foliation check``
-        certifies.
-
-        Each constrained piece is re-projected every ``knot_step`` of parameter; its
-        straight pieces between those configurations are certified again and, if that
-        fails, its own (coarser, already certified) interpolation points are kept. The
-        pieces satisfy the constraints at their ends and, in between, up to a second-order
-        error in the spacing.
-        """
+        certifies: each constrained piece re-projected every ``knot_step`` of parameter,
+        or its own interpolation points where that is not valid
+        (:func:`~foliation.planners.motion.straight_pieces`)."""
         space = self.space
         out = PathVector(space)
 
@@ -82,23 +77,9 @@ class ConstrainedPlanningProblem(PlanningProblem):
             else:
                 yield p
 
-        def straight(qs):
-            segs = [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])
-                    if space.distance(a, b) > 0]
-            return segs or [StraightPath(space, qs[0], qs[-1])]
-
         for p in flat(path):
-            if isinstance(p, ConstrainedPath):
-                _, qk = p.knots()
-                L = p.length
-                n = max(int(np.ceil(L / knot_step)), 1)
-                qf = [p(L * i / n) for i in range(n + 1)]
-                qf[0], qf[-1] = qk[0], qk[-1]
-                segs = straight(qf)
-                if not self.validator.validate(PathVector(space, segs)).valid:
-                    segs = straight(list(qk))
-            else:
-                segs = [p]
+            segs = straight_pieces(space, self.validator, [p], knot_step).paths \
+                if isinstance(p, ConstrainedPath) else [p]
             for sg in segs:
                 out.append(sg)
         return out

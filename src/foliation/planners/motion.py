@@ -33,7 +33,7 @@ from foliation.solver.newton import ProjectionResult, Solver
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
 from foliation.validation.validators import CertifiedValidator, PathValidator, validate_configuration
 
-__all__ = ["Motion", "DirectPathResult"]
+__all__ = ["Motion", "DirectPathResult", "straight_pieces"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,44 @@ class DirectPathResult:
     path: Path
     prefix: Path
     failure: ValidationFailure | None
+
+
+def straight_pieces(space: ConfigurationSpace, validator: PathValidator | None, pieces,
+                    knot_step: float = 0.01) -> PathVector:
+    """``pieces`` (consecutive paths) as straight pieces, the form path files store and
+    ``foliation check`` certifies.
+
+    A constrained piece is re-projected every ``knot_step`` of its parameter (its ends kept);
+    the straight pieces between those configurations are validated again with
+    ``validator`` and, if that fails for any of ``pieces``, the pieces' own (coarser,
+    already validated) interpolation points are kept for all of them (``validator`` None:
+    the re-projected pieces are kept unvalidated). Other pieces become
+    the straight piece between their ends. The result satisfies the constraints at its
+    knots, and is verified between them by the path projectors
+    (:mod:`foliation.paths.sampling`).
+    """
+    coarse, fine = [], []
+    for p in pieces:
+        if isinstance(p, ConstrainedPath):
+            _, qk = p.knots()
+            L = p.length
+            n = max(int(np.ceil(L / knot_step)), 1)
+            qf = [p(L * i / n) for i in range(n + 1)]
+            qf[0], qf[-1] = qk[0], qk[-1]
+        else:
+            qk = [p.initial, p.end]
+            qf = qk
+        coarse.extend(qk if not coarse else qk[1:])
+        fine.extend(qf if not fine else qf[1:])
+
+    def straight(qs):
+        return PathVector(space, [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])
+                                  if space.distance(a, b) > 0] or [StraightPath(space, qs[0], qs[-1])])
+
+    path = straight(fine)
+    if validator is not None and not validator.validate(path).valid:
+        path = straight(coarse)
+    return path
 
 
 class Motion:

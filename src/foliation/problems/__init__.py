@@ -1,5 +1,6 @@
 """Problem files (strict, versioned YAML), path files (JSON) and bundled examples."""
 
+from foliation.planners.problem import Problem
 from foliation.problems.check import CheckResult, check_path
 from foliation.problems.pathfile import (
     PATH_SCHEMA,
@@ -21,7 +22,7 @@ from foliation.problems.problem import (
 )
 
 __all__ = [
-    "ProblemSpec", "PlannerSettings", "ValidationSettings", "SCHEMA_VERSION", "PATH_SCHEMA",
+    "Problem", "ProblemSpec", "PlannerSettings", "ValidationSettings", "SCHEMA_VERSION", "PATH_SCHEMA",
     "load_problem", "dump_problem", "parse_problem", "resolve_problem", "bundled_examples",
     "path_document", "write_path_file", "read_path_file", "path_from_document", "check_path",
     "CheckResult",

@@ -397,6 +397,36 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
     if not isinstance(models_doc, list) or not models_doc:
         raise (where / "models").error("expected a non-empty list of models")
     models = tuple(_parse_model(m, where / "models" / i, base) for i, m in enumerate(models_doc))
+    initial, goals = _parse_queries(doc, where)
+    planner = _parse_planner(doc.get("planner", {}) or {}, where / "planner")
+    validation = _parse_validation(doc.get("validation", {}) or {}, where / "validation")
+    shortcut, partial = _parse_optimization(doc.get("optimization", {}) or {}, where / "optimization")
+    name = doc.get("name") or (source.stem if source is not None else "problem")
+    pdirs = doc.get("package_dirs", []) or []
+    if not isinstance(pdirs, list) or not all(isinstance(x, str) for x in pdirs):
+        raise (where / "package_dirs").error("expected a list of folder paths")
+    constraints, pc, graph, factory = _parse_constraint_sections(doc, where)
+    if planner.settings and graph is None and factory is None:
+        key = next(iter(planner.settings))
+        raise (where / "planner" / key).error("is a setting of the Manipulation RRT: the problem "
+                                              "needs a graph or a factory section")
+    solver = doc.get("solver", {}) or {}
+    check_keys(solver, where / "solver", _SOLVER_KEYS)
+    return ProblemSpec(
+        constraints=constraints, path_constraints=tuple(pc), graph=graph,
+        project_initial=doc.get("project_initial"), project_goals=doc.get("project_goals"),
+        goal_state=doc.get("goal_state"), solver=dict(solver), factory=factory,
+        name=str(name), models=models, initial=initial, goals=goals,
+        bounds=_parse_joint_lists(doc.get("bounds", {}) or {}, where / "bounds"),
+        weights=_parse_joint_lists(doc.get("weights", {}) or {}, where / "weights"),
+        planner=planner, validation=validation, shortcut_iterations=shortcut,
+        partial_shortcut_iterations=partial,
+        description=str(doc.get("description", "") or ""), source=source,
+        package_dirs=tuple(pdirs))
+
+
+def _parse_queries(doc, where: Where):
+    """``(initial, goals)`` as written (vectors or joint-name mappings)."""
     goals_doc = doc["goals"]
     if goals_doc == [] and doc.get("goal_state"):
         pass
@@ -406,14 +436,15 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
         raise (where / "goals").error("expected a list of configurations (a list of lists); "
                                       "wrap a single goal in brackets")
     goals = tuple(_parse_configuration(g, where / "goals" / i) for i, g in enumerate(goals_doc))
-    initial = _parse_configuration(doc["initial"], where / "initial")
-    # planner
-    pd = doc.get("planner", {}) or {}
-    w = where / "planner"
+    return _parse_configuration(doc["initial"], where / "initial"), goals
+
+
+def _parse_planner(pd, w: Where) -> PlannerSettings:
     check_keys(pd, w, _PLANNER_KEYS)
     pname = pd.get("name")
     if pname is not None and pname not in PLANNERS and pname != "manipulation-rrt":
-        raise (w / "name").error(f"unknown planner {pname!r}; expected one of {', '.join([*PLANNERS, 'manipulation-rrt'])}")
+        raise (w / "name").error(f"unknown planner {pname!r}; expected one of "
+                                 f"{', '.join([*PLANNERS, 'manipulation-rrt'])}")
     kw = {}
     for key in ("time_limit", "max_extension"):
         if key in pd:
@@ -433,12 +464,12 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
                 raise (w / key).error(f"expected a probability in [0, 1], got {x:g}")
             probabilities[key] = x
     try:
-        planner = PlannerSettings(pname, PlannerOptions(**kw), **probabilities)
+        return PlannerSettings(pname, PlannerOptions(**kw), **probabilities)
     except ValueError as exc:
         raise w.error(str(exc)) from None
-    # validation
-    vd = doc.get("validation", {}) or {}
-    w = where / "validation"
+
+
+def _parse_validation(vd, w: Where) -> ValidationSettings:
     check_keys(vd, w, _VALIDATION_KEYS)
     vkw = {}
     if "method" in vd:
@@ -447,22 +478,24 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
         if key in vd:
             vkw[key] = _number(vd[key], w / key)
     try:
-        validation = ValidationSettings(**vkw)
+        return ValidationSettings(**vkw)
     except ValueError as exc:
         raise w.error(str(exc)) from None
-    od = doc.get("optimization", {}) or {}
-    check_keys(od, where / "optimization", _OPTIMIZATION_KEYS)
-    shortcut = int(expect(od.get("shortcut_iterations", 50), int,
-                          where / "optimization" / "shortcut_iterations", "an integer"))
+
+
+def _parse_optimization(od, w: Where) -> tuple[int, int]:
+    check_keys(od, w, _OPTIMIZATION_KEYS)
+    shortcut = int(expect(od.get("shortcut_iterations", 50), int, w / "shortcut_iterations", "an integer"))
     partial = int(expect(od.get("partial_shortcut_iterations", 30), int,
-                         where / "optimization" / "partial_shortcut_iterations", "an integer"))
+                         w / "partial_shortcut_iterations", "an integer"))
     for key, n in (("shortcut_iterations", shortcut), ("partial_shortcut_iterations", partial)):
         if n < 0:
-            raise (where / "optimization" / key).error(f"expected an integer >= 0, got {n}")
-    name = doc.get("name") or (source.stem if source is not None else "problem")
-    pdirs = doc.get("package_dirs", []) or []
-    if not isinstance(pdirs, list) or not all(isinstance(x, str) for x in pdirs):
-        raise (where / "package_dirs").error("expected a list of folder paths")
+            raise (w / key).error(f"expected an integer >= 0, got {n}")
+    return shortcut, partial
+
+
+def _parse_constraint_sections(doc, where: Where):
+    """``(constraints, path_constraints, graph, factory)`` and the keys that need states."""
     from foliation.problems.constraints_spec import parse_constraints_doc, parse_graph_doc
 
     constraints = parse_constraints_doc(doc.get("constraints", {}) or {}, where / "constraints")
@@ -485,23 +518,7 @@ def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
             if graph is None and factory is None:
                 raise (where / key).error("only a problem with a `graph` or a `factory` has states")
             expect(doc[key], str, where / key, "a state name")
-    solver = doc.get("solver", {}) or {}
-    check_keys(solver, where / "solver", _SOLVER_KEYS)
-    if probabilities and graph is None and factory is None:
-        key = next(iter(probabilities))
-        raise (w / key).error("is a setting of the Manipulation RRT: the problem needs a "
-                              "graph or a factory section")
-    return ProblemSpec(
-        constraints=constraints, path_constraints=tuple(pc), graph=graph,
-        project_initial=doc.get("project_initial"), project_goals=doc.get("project_goals"),
-        goal_state=doc.get("goal_state"), solver=dict(solver), factory=factory,
-        name=str(name), models=models, initial=initial, goals=goals,
-        bounds=_parse_joint_lists(doc.get("bounds", {}) or {}, where / "bounds"),
-        weights=_parse_joint_lists(doc.get("weights", {}) or {}, where / "weights"),
-        planner=planner, validation=validation, shortcut_iterations=shortcut,
-        partial_shortcut_iterations=partial,
-        description=str(doc.get("description", "") or ""), source=source,
-        package_dirs=tuple(pdirs))
+    return constraints, pc, graph, factory
 
 
 def load_problem(path: str | Path) -> ProblemSpec:
