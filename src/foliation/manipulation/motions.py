@@ -254,7 +254,8 @@ class GraphMotions:
         The result carries the continuous prefix (a :class:`ConstrainedPath` with checked
         knots) and whether it is complete.
         """
-        return self.motion(transition).project(StraightPath(self.space, q0, q1))
+        m = self.motion(transition)
+        return m.project(StraightPath(self.space, q0, q1), m.leaf(q0))
 
     def validate_transition_path(self, transition: Transition | str, q0: np.ndarray,
                                  q1: np.ndarray) -> DirectPathResult:

@@ -200,7 +200,7 @@ class Motion:
             inner = inner.extract(0.0, max_length)
         if self.interleave:
             return self._project_and_validate(inner.q0, inner.q1)
-        proj = self.project(inner)
+        proj = self.project(inner, self.leaf(q0))
         if proj.path is None:
             f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
                                   f"the start does not satisfy the constraints ({proj.status.value})")
