@@ -48,6 +48,7 @@ def test_check_agrees_with_pinocchio(scene, request):
             continue
         n_colliding += 1
         assert isinstance(report, CollisionReport)
+        assert checker.first_report() == report  # the report of the last check
         k = report.pair.index
         # the reported pair really collides, checked on its own in fresh data
         fresh, fresh_g = reference(robot)

@@ -335,3 +335,59 @@ def test_tangent_to_model_blocks(pokeball_space, rng):
     s, M = blocks[0]
     assert s == slice(6, 9)
     np.testing.assert_allclose(M, rotation(q).T, atol=1e-12)
+
+
+def every_joint_type_space() -> ConfigurationSpace:
+    """One joint of each type, all children of the world but the last (nested)."""
+    m = pin.Model()
+    j = 0
+    for k, jm in enumerate([pin.JointModelRZ(), pin.JointModelFreeFlyer(), pin.JointModelRUBX(),
+                            pin.JointModelPlanar(), pin.JointModelPX(), pin.JointModelSpherical()]):
+        j = m.addJoint(0, jm, pin.SE3.Identity(), f"j{k}")
+    m.addJoint(j, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "nested")
+    return ConfigurationSpace(m)
+
+
+def test_joint_structure_covers_every_coordinate():
+    """Each joint's vector and unit-norm coordinates partition its q; its translation and
+    rotation velocities partition its v; its Lie group is the space's on its slice; the
+    root free-flyer flag holds for root free-flyers only."""
+    from foliation.configuration import joint_group, tangent_blocks
+
+    space = every_joint_type_space()
+    rng = np.random.default_rng(5)
+    q0 = space.normalize(rng.normal(size=space.nq))
+    q1 = space.normalize(rng.normal(size=space.nq))
+    for ji in space.joints:
+        q_idx = sorted(list(range(ji.q_vector.start, ji.q_vector.stop))
+                       + list(range(ji.q_unit.start, ji.q_unit.stop)))
+        assert q_idx == list(range(ji.q_offset, ji.q_offset + ji.nq)), ji.name
+        v_idx = sorted(list(range(ji.v_translation.start, ji.v_translation.stop))
+                       + list(range(ji.v_rotation.start, ji.v_rotation.stop)))
+        assert v_idx == list(range(ji.v_offset, ji.v_offset + ji.nv)), ji.name
+        assert ji.v_vector.stop - ji.v_vector.start == ji.q_vector.stop - ji.q_vector.start
+        assert ji.has_quaternion == (ji.q_unit.stop - ji.q_unit.start == 4)
+        assert ji.is_root_freeflyer == (ji.type == "freeflyer" and ji.name != "nested")
+        g = ji.lie_group
+        assert g.nq == ji.nq and g.nv == ji.nv and joint_group(ji.type).name == g.name
+        np.testing.assert_allclose(g.difference(q0[ji.q_slice], q1[ji.q_slice]),
+                                   space.difference(q0, q1)[ji.v_slice], atol=1e-12)
+        assert len(ji.suffixes[0]) == ji.nq and len(ji.suffixes[1]) == ji.nv
+    blocks = tangent_blocks(space, {ji.id for ji in space.joints})
+    assert [b.kind for b in blocks] == ["freeflyer", "planar", "freeflyer"]
+    model_blocks = space.tangent_to_model(q0)
+    assert [b.v_slice for b in blocks] == [s for s, _ in model_blocks]
+
+
+def test_to_space_tangent_is_the_transpose_of_tangent_to_model():
+    from foliation.configuration import tangent_blocks, to_space_tangent
+
+    space = every_joint_type_space()
+    rng = np.random.default_rng(6)
+    q = space.normalize(rng.normal(size=space.nq))
+    J = rng.normal(size=(4, space.nv))
+    expected = J.copy()
+    for s, RT in space.tangent_to_model(q):
+        expected[:, s] = J[:, s] @ RT
+    to_space_tangent(J, q, tangent_blocks(space, {ji.id for ji in space.joints}))
+    np.testing.assert_allclose(J, expected, atol=1e-12)

@@ -196,6 +196,14 @@ def test_implicit_comparisons_and_rhs(space):
     with pytest.raises(ConstraintError):
         const.set_rhs_from_configuration(q)
     np.testing.assert_allclose(const.rhs_from_configuration(space.random(rng)), p)
+    # the comparison rows a solver stacks are public
+    assert c.equality.tolist() == [True, False, False] and c.superior.tolist() == [False, True, False]
+    assert c.inferior.tolist() == [False, False, True] and not c.equal_to_zero.any()
+    assert c.has_inequality and not const.has_inequality
+    zero = ImplicitConstraint(f)
+    np.testing.assert_array_equal(zero.check_rhs([0, 0, 0]), [0, 0, 0])
+    with pytest.raises(ConstraintError):
+        zero.check_rhs([0, 1, 0])
 
 
 def test_explicit_pose_output_and_jacobian(space):
@@ -211,6 +219,8 @@ def test_explicit_pose_output_and_jacobian(space):
         pin.computeJointJacobians(space.model, data, q)
         pin.updateFramePlacements(space.model, data)
         Jg = e.compute_jacobian(q, data, e.T_frame_object)
+        np.testing.assert_allclose(e.compute_residual(q, data, e.T_frame_object), e.residual(q), atol=1e-12)
+        assert e.frame_id == space.model.getFrameId(WRIST)
         grp = pin.liegroups.R3() * pin.liegroups.SO3()
         eps = 1e-6
         for k in range(space.nv):

@@ -382,3 +382,89 @@ def test_stacked_jacobian_matches_the_functions(space):
             np.testing.assert_allclose(J[rows:rows + c.m], Jc, atol=1e-12)
             rows += c.m
         np.testing.assert_allclose(solver._evaluate(q, solver.right_hand_side, False), e, atol=1e-12)
+
+
+def test_right_hand_side_is_a_frozen_public_value(space):
+    """The leaf through q is a frozen RightHandSide that every method takes as it is:
+    flattened it is rhs_from_configuration(q), parsed back it is equal, and solving or
+    stepping with it gives what the flat vector gives."""
+    from foliation.solver import RightHandSide
+
+    rng = np.random.default_rng(31)
+    grasp = ExplicitPose(space, BALL, WRIST, GRASP)
+    level, leaf = placement_constraints(space)
+    free = ExplicitPose(space, BALL, None, constant_rhs=False)
+    solver = Solver(space, [level, leaf])
+    q = space.random(rng)
+    r = solver.leaf(q)
+    assert isinstance(r, RightHandSide)
+    with pytest.raises(AttributeError):
+        r.zero = True
+    with pytest.raises(ValueError):
+        r.implicit[0] = 1.0
+    flat = solver.rhs_from_configuration(q)
+    np.testing.assert_array_equal(solver.flatten_rhs(r), flat)
+    np.testing.assert_array_equal(solver.parse_rhs(flat).implicit, r.implicit)
+    assert solver.parse_rhs(r) is r and solver.leaf(q, checked=False).implicit.tolist() == r.implicit.tolist()
+    for k, (name, sl, param) in enumerate(solver.rhs_layout()[:len(solver.constraints)]):
+        assert solver.rows(k) == sl and name == solver.constraints[k].name
+    q0 = space.random(rng)
+    a, b = solver.solve(q0, flat), solver.solve(q0, r, checked=False)
+    assert a.status is b.status and a.iterations == b.iterations
+    np.testing.assert_array_equal(a.q, b.q)
+    s1, s2 = solver.newton_step(q0, flat), solver.newton_step(q0, r, checked=False)
+    np.testing.assert_array_equal(s1[0], s2[0])
+    assert s1[1] == s2[1]
+    assert solver.right_hand_side is solver.parse_rhs(solver.right_hand_side)
+    # explicit poses: one SE3 each, a tuple
+    s = Solver(space, [], explicit=[free])
+    r = s.leaf(grasp.apply(q))
+    assert isinstance(r.explicit, tuple) and len(r.explicit) == 1
+    np.testing.assert_allclose(s.flatten_rhs(r), s.rhs_from_configuration(grasp.apply(q)))
+
+
+def test_a_function_written_outside_gets_the_fast_paths(space):
+    """A user-written function implementing the public hooks (compute_value /
+    compute_value_jacobian, tangent_blocks with compute_value_jacobian_model, pose_key)
+    is stacked and grouped like the library's own, with the same rows and Jacobian; one
+    written for the former private hooks still works."""
+    from foliation.constraints import DifferentiableFunction, RelativeTransformation
+
+    class Height(RelativeTransformation):
+        """The ball's height: a subclass that keeps the pose protocol."""
+
+        def __init__(self, space):
+            super().__init__(space, None, BALL_FRAME, mask=[0, 0, 1, 0, 0, 0])
+
+    class Legacy(DifferentiableFunction):
+        """Written for the former hooks."""
+
+        needs_kinematics = False
+
+        def __init__(self, space):
+            super().__init__(space, 1, "legacy")
+
+        def _value(self, q, data, out):
+            out[0] = q[0] ** 2
+
+        def _value_jacobian(self, q, data, out, jac):
+            out[0] = q[0] ** 2
+            jac[:] = 0.0
+            jac[0, 0] = 2 * q[0]
+
+    rng = np.random.default_rng(32)
+    level, leaf = placement_constraints(space)
+    h = ImplicitConstraint(Height(space), ComparisonType.EQUALITY, rhs=[0.025])
+    assert Height(space).pose_key() == level.function.pose_key()
+    assert Height(space).tangent_blocks is not None
+    solver = Solver(space, [h, level, leaf])
+    assert solver._units is not None and len(solver._units) == 1  # one pose group
+    legacy = Legacy(space)
+    q = space.random(rng)
+    assert legacy.value(q)[0] == q[0] ** 2 and legacy.jacobian(q)[0, 0] == 2 * q[0]
+    mixed = Solver(space, [h, ImplicitConstraint(legacy, ComparisonType.EQUALITY, rhs=[0.25])])
+    for s, cs in ((solver, [h, level, leaf]), (mixed, mixed.constraints)):
+        e = s.residual(q)
+        np.testing.assert_allclose(e, np.concatenate([c.residual(q) for c in cs]), atol=1e-12)
+    res = mixed.solve(q)
+    assert res.success and abs(res.q[0] ** 2 - 0.25) < 1e-4
