@@ -141,7 +141,7 @@ def root_freeflyer(space: ConfigurationSpace, frame: str):
     if jid == 0 or int(model.parents[jid]) != 0:
         return None
     ji = next((j for j in space.joints if j.id == jid), None)
-    return ji if ji is not None and ji.type == "freeflyer" else None
+    return ji if ji is not None and ji.is_root_freeflyer else None
 
 
 def _check_frame(space, name: str, what: str):

@@ -42,7 +42,7 @@ from foliation.manipulation.graph import (
 from foliation.paths.path import Path, StraightPath
 from foliation.paths.projectors import PathProjectionResult
 from foliation.planners.motion import DirectPathResult, Motion
-from foliation.solver.newton import ProjectionResult, Solver, _Rhs
+from foliation.solver.newton import ProjectionResult, RightHandSide, Solver
 from foliation.validation.validators import CertifiedValidator, DiscretizedValidator
 
 __all__ = ["GraphMotions"]
@@ -111,21 +111,21 @@ class GraphMotions:
         groups: dict[tuple[int, int | None], list[ImplicitConstraint]] = {}
         explicit_out = {c.joint.id for c in constraints if isinstance(c, ExplicitPose)}
         roots = {j.id: j for j in self.space.joints
-                 if j.type == "freeflyer" and int(model.parents[j.id]) == 0}
+                 if j.is_root_freeflyer}
         for c in constraints:
             if not (isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation)):
                 continue
             if allowed is not None and id(c) not in allowed:
                 continue
             f = c.function
-            if f._f2 is None or c._has_inequality:
+            if f.frame2_id is None or c.has_inequality:
                 continue
-            jid = int(model.frames[f._f2].parentJoint)
+            jid = int(model.frames[f.frame2_id].parentJoint)
             if jid not in roots or jid in explicit_out:
                 continue
-            if f._f1 is not None and jid in carrying_joints(model, [f._f1]):
+            if f.frame1_id is not None and jid in carrying_joints(model, [f.frame1_id]):
                 continue
-            groups.setdefault((jid, f._f1), []).append(c)
+            groups.setdefault((jid, f.frame1_id), []).append(c)
         out = list(constraints)
         merged_joints = set()
         for (jid, f1), cs in groups.items():
@@ -180,13 +180,13 @@ class GraphMotions:
 
         for c in constraints:
             if isinstance(c, ExplicitPose):
-                key = tuple(sorted((c.joint.id, joint_of_frame(c._fid))))
+                key = tuple(sorted((c.joint.id, joint_of_frame(c.frame_id))))
                 masks[key] = np.ones(6, dtype=bool)
             elif isinstance(c, ImplicitConstraint) and isinstance(c.function, RelativeTransformation):
                 f = c.function
-                if c._has_inequality:
+                if c.has_inequality:
                     continue
-                key = tuple(sorted((joint_of_frame(f._f1), joint_of_frame(f._f2))))
+                key = tuple(sorted((joint_of_frame(f.frame1_id), joint_of_frame(f.frame2_id))))
                 masks[key] = masks.get(key, np.zeros(6, dtype=bool)) | f.mask
         linked = {k for k, m in masks.items() if m.all() and k[0] != k[1]}
         active = np.ones(len(self.robot.collision_pairs), dtype=bool)
@@ -305,7 +305,7 @@ class GraphMotions:
             for i in range(len(c.transitions) - 1):
                 solver, rows = self.chain_solver(c, i)
                 for k, con in enumerate(solver.constraints):
-                    if rows[solver._constraint_rows[k]].any() and all(con is not x for x in out):
+                    if rows[solver.rows(k)].any() and all(con is not x for x in out):
                         out.append(con)
             cache[c.name] = out
         return cache[c.name]
@@ -370,12 +370,12 @@ class GraphMotions:
         right-hand side of ``q_from``, except the rows that take ``q_leaf``'s (the leaf the
         chain moves to); Newton from ``q_from``, then from ``q_retry``; None on failure."""
         solver, extra_rows = self.chain_solver(c, i)
-        rhs = solver._leaf_rhs(self.space.check(q_from))
+        rhs = solver.leaf(q_from)
         if extra_rows.any():
             rows = extra_rows[:solver.m]  # implicit constraints only
             imp = rhs.implicit.copy()
-            imp[rows] = solver._leaf_rhs(self.space.check(q_leaf)).implicit[rows]
-            rhs = _Rhs(imp, rhs.explicit)
+            imp[rows] = solver.leaf(q_leaf).implicit[rows]
+            rhs = RightHandSide(imp, rhs.explicit)
         res = solver.solve(q_from, rhs)
         if not res.success:
             res = solver.solve(q_retry, rhs)
@@ -408,7 +408,7 @@ class GraphMotions:
             rows = np.zeros(solver.rhs_size, dtype=bool)
             for k, con in enumerate(solver.constraints):
                 if any(con is x for x in extra):
-                    rows[solver._constraint_rows[k]] = True
+                    rows[solver.rows(k)] = True
             cache[key] = (solver, rows)
         return cache[key]
 

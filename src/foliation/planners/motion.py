@@ -27,8 +27,7 @@ from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace
 from foliation.paths.constrained import ConstrainedPath
 from foliation.paths.path import Path, PathVector, StraightPath
-from foliation.paths.projectors import PathProjectionResult, PathProjectionStatus, PathProjector, \
-    ProgressiveProjector
+from foliation.paths.projectors import PathProjectionResult, PathProjector, ProgressiveProjector
 from foliation.solver.newton import ProjectionResult, Solver
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
 from foliation.validation.validators import CertifiedValidator, PathValidator, validate_configuration
@@ -139,7 +138,7 @@ class Motion:
         on), parsed for the solver; ``None`` without constraints."""
         if self.solver is None:
             return None
-        return self.solver._leaf_rhs(self.space.check(q))
+        return self.solver.leaf(q)
 
     def generate_target(self, q_near: np.ndarray, q_rand: np.ndarray) -> ProjectionResult:
         """A configuration near ``q_rand`` that satisfies the target constraints on
@@ -147,7 +146,7 @@ class Motion:
         ts = self.target_solver
         if ts is None:
             raise ValueError(f"motion {self.name!r} has no constraints to generate targets with")
-        return ts.solve(q_rand, ts._leaf_rhs(self.space.check(q_near)))
+        return ts.solve(q_rand, ts.leaf(q_near))
 
     def same_leaf(self, q0: np.ndarray, q1: np.ndarray, tol: float | None = None) -> bool:
         """Whether ``q0`` and ``q1`` lie on the same leaf: both satisfy the path
@@ -237,55 +236,27 @@ class Motion:
     def _project_and_validate(self, q0, q1) -> DirectPathResult:
         """The progressive projector's march from ``q0`` towards ``q1``, certifying each
         accepted straight piece at once (see ``interleave``)."""
-        pj, solver, space = self.projector, self.solver, self.space
-        step = pj.step
-        rhs = solver._leaf_rhs(q0)
-        if solver.error(q0, rhs) > solver.options.error_threshold:
+        space = self.space
+
+        def check(piece, t0):
+            v = self.validator.validate(piece)
+            if v.valid:
+                return None
+            f = v.failure
+            return ValidationFailure(f.reason, t0 + f.t, f.q, f.collision, f.message), t0 + v.prefix.length
+
+        proj = self.projector.project_between(q0, q1, self.leaf(q0), check)
+        if proj.path is None:
             f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
                                   "the start does not satisfy the constraints")
             empty = StraightPath(space, q0, q0)
             return DirectPathResult(False, empty, empty, f)
-        qi = np.array(q0, dtype=float)
-        d = space.distance(qi, q1)
-        ts, qs, segs = [0.0], [qi], []
-        status = PathProjectionStatus.COMPLETE
-        failure, valid_until = None, None
-        while d > 1e-12:
-            last = d <= step
-            target = q1 if last else space.interpolate(qi, q1, step / d)
-            res = solver._solve(np.array(target, dtype=float), rhs)
-            if not res.success:
-                status = PathProjectionStatus.PROJECTION_FAILED
-                break
-            qn = res.q
-            delta = space.distance(qi, qn)
-            if delta > pj.max_ratio * step:
-                status = PathProjectionStatus.DISCONTINUITY
-                break
-            dn = space.distance(qn, q1)
-            if not last and d - dn < pj.collapse_ratio * step:
-                status = PathProjectionStatus.DISCONTINUITY
-                break
-            seg = StraightPath(space, qi, qn, delta)
-            v = self.validator.validate(seg)
-            t0 = ts[-1]
-            segs.append(seg)
-            ts.append(t0 + delta)
-            qs.append(qn)
-            if not v.valid:
-                f = v.failure
-                failure = ValidationFailure(f.reason, t0 + f.t, f.q, f.collision, f.message)
-                valid_until = t0 + v.prefix.length
-                break
-            qi, d = qn, dn
-            if last:
-                break
-        inner = PathVector(space, segs) if segs else StraightPath(space, q0, q0, 0.0)
-        path = ConstrainedPath(inner, solver, rhs, (np.array(ts), np.array(qs)), step)
-        if failure is not None:
+        path = proj.path
+        if proj.rejection is not None:
+            failure, valid_until = proj.rejection
             return DirectPathResult(False, path, path.extract(0.0, valid_until), failure)
-        if status is not PathProjectionStatus.COMPLETE:
+        if not proj.complete:
             f = ValidationFailure(FailureReason.PROJECTION, path.length, path.end, None,
-                                  f"path projection stopped ({status.value})")
+                                  f"path projection stopped ({proj.status.value})")
             return DirectPathResult(False, path, path, f)
         return DirectPathResult(True, path, path, None)
