@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from foliation.configuration.space import JOINT_TYPES, JointInfo
 from foliation.errors import FoliationError, MissingExtraError
 from foliation.optimization.trajectory import Trajectory, read_trajectory
 
@@ -33,13 +34,9 @@ def _joint_rows(traj: Trajectory) -> list[tuple[str, list[int], list[int]]]:
     v_off = 0
     for j in traj.layout:
         q0, nq, nv = j["q_offset"], j["nq"], j["nv"]
-        kind = j.get("type")
-        if kind == "freeflyer":
-            qi = list(range(q0, q0 + 3))
-        elif kind == "planar":
-            qi = list(range(q0, q0 + 2))
-        elif kind in ("continuous", "spherical"):
-            qi = []
+        if j.get("type") in JOINT_TYPES:
+            vec = JointInfo(j["name"], j["type"], 0, q0, nq, v_off, nv).q_vector
+            qi = list(range(vec.start, vec.stop))
         else:
             qi = list(range(q0, q0 + nq))
         rows.append((j["name"], qi, list(range(v_off, v_off + nv))))
