@@ -14,7 +14,10 @@ from foliation.constraints.functions import (
     RelativePosition,
     RelativeTransformation,
     Transformation,
+    carrying_joints,
     frame_id,
+    support_mask,
+    support_tangent_blocks,
 )
 from foliation.constraints.implicit import DEFAULT_TOLERANCE, ComparisonType, ImplicitConstraint
 
@@ -30,6 +33,9 @@ __all__ = [
     "LockedJoint",
     "FunctionFromCallables",
     "frame_id",
+    "carrying_joints",
+    "support_mask",
+    "support_tangent_blocks",
     "ComparisonType",
     "ImplicitConstraint",
     "DEFAULT_TOLERANCE",

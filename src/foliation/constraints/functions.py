@@ -75,6 +75,7 @@ __all__ = [
     "frame_id",
     "carrying_joints",
     "support_mask",
+    "support_tangent_blocks",
 ]
 
 _LOCAL = pin.ReferenceFrame.LOCAL
