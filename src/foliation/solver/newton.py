@@ -28,6 +28,11 @@ until the worst residual row (inf norm) is below ``error_threshold``. Here:
 A projection that does not converge is an outcome (:class:`ProjectionResult` with a
 :class:`ProjectionStatus`), not an error; wrong shapes raise.
 
+**Right-hand sides.** A leaf of the constraints is a :class:`RightHandSide`, a frozen value
+(:meth:`Solver.leaf` through a configuration, :meth:`Solver.parse_rhs` from the flat
+layout); hot loops pass it with ``checked=False`` to :meth:`Solver.solve` and
+:meth:`Solver.newton_step`, which then check nothing.
+
 The solver owns a pinocchio ``Data`` and work buffers: it is not thread-safe.
 """
 
