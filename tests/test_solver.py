@@ -416,6 +416,11 @@ def test_right_hand_side_is_a_frozen_public_value(space):
     np.testing.assert_array_equal(s1[0], s2[0])
     assert s1[1] == s2[1]
     assert solver.right_hand_side is solver.parse_rhs(solver.right_hand_side)
+    import copy
+    import pickle
+    for c in (copy.deepcopy(r), pickle.loads(pickle.dumps(r))):
+        np.testing.assert_array_equal(c.implicit, r.implicit)
+        assert c.zero == r.zero and not c.implicit.flags.writeable
     # explicit poses: one SE3 each, a tuple
     s = Solver(space, [], explicit=[free])
     r = s.leaf(grasp.apply(q))

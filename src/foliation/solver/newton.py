@@ -247,6 +247,9 @@ class RightHandSide:
     def __setattr__(self, name, value):
         raise AttributeError(f"a RightHandSide is frozen (cannot set {name!r})")
 
+    def __reduce__(self):  # copy and pickle through the constructor
+        return (RightHandSide, (np.array(self.implicit), [pin.SE3(T) for T in self.explicit]))
+
     def __repr__(self) -> str:
         return f"RightHandSide({self.implicit.size} implicit rows, {len(self.explicit)} explicit poses)"
 
