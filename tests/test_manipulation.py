@@ -174,7 +174,6 @@ def test_state_membership_error_names_closest(problem):
 
 
 def test_collision_semantics_per_transition(problem):
-    g = problem.graph
     pairs = problem.robot.collision_pairs
     off = lambda t: {str(pairs[k]) for k in np.nonzero(~problem.motions.collision_checker(t).active)[0]}
     transfer = off("transfer")

@@ -432,7 +432,7 @@ def test_a_function_written_outside_gets_the_fast_paths(space):
     """A user-written function implementing the public hooks (compute_value /
     compute_value_jacobian, tangent_blocks with compute_value_jacobian_model, pose_key)
     is stacked and grouped like the library's own, with the same rows and Jacobian; one
-    written for the former private hooks still works."""
+    written with the public hooks only works beside it."""
     from foliation.constraints import DifferentiableFunction, RelativeTransformation
 
     class Height(RelativeTransformation):
@@ -442,17 +442,17 @@ def test_a_function_written_outside_gets_the_fast_paths(space):
             super().__init__(space, None, BALL_FRAME, mask=[0, 0, 1, 0, 0, 0])
 
     class Legacy(DifferentiableFunction):
-        """Written for the former hooks."""
+        """A user's function: the two public hooks only."""
 
         needs_kinematics = False
 
         def __init__(self, space):
             super().__init__(space, 1, "legacy")
 
-        def _value(self, q, data, out):
+        def compute_value(self, q, data, out):
             out[0] = q[0] ** 2
 
-        def _value_jacobian(self, q, data, out, jac):
+        def compute_value_jacobian(self, q, data, out, jac):
             out[0] = q[0] ** 2
             jac[:] = 0.0
             jac[0, 0] = 2 * q[0]

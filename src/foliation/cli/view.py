@@ -93,8 +93,8 @@ def run(args) -> int:
             viewer.play(item, start=not args.paused)
         if roadmap is not None:
             viewer.show_roadmap(*roadmap, visible=False)
-        print(f"foliation: viewer of {spec.name} at {viewer.url} (Ctrl-C to stop)", flush=True)
-        try:
+        try:  # a Ctrl-C right after the address is printed also stops cleanly
+            print(f"foliation: viewer of {spec.name} at {viewer.url} (Ctrl-C to stop)", flush=True)
             viewer.wait()
         except KeyboardInterrupt:
             pass

@@ -191,9 +191,6 @@ class ExplicitPose:
         placements of ``q`` already in ``data``."""
         return self._group.difference(self.compute_output(data, T), q[self.q_slice])
 
-    # former names
-    _fid = property(lambda self: self.frame_id)
-
     def error(self, q: np.ndarray, T_frame_object: pin.SE3 | None = None) -> float:
         return float(np.max(np.abs(self.residual(q, T_frame_object))))
 

@@ -177,15 +177,6 @@ class DifferentiableFunction(abc.ABC):
 
     tangent_blocks: list[TangentBlock] | None = None
 
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        # hooks written under their former private names
-        own = cls.__dict__
-        if "_value" in own and "compute_value" not in own:
-            cls.compute_value = own["_value"]
-        if "_value_jacobian" in own and "compute_value_jacobian" not in own:
-            cls.compute_value_jacobian = own["_value_jacobian"]
-
     def __init__(self, space: ConfigurationSpace, m: int, name: str):
         self.space = space
         self.model = space.model
@@ -265,13 +256,6 @@ class DifferentiableFunction(abc.ABC):
         :meth:`RelativeTransformation.pose_key`): a solver then computes the pose and
         its body Jacobian once for all of them."""
         return None
-
-    # former names of the hooks
-    def _value(self, q, data, out):
-        self.compute_value(q, data, out)
-
-    def _value_jacobian(self, q, data, out, jac):
-        self.compute_value_jacobian(q, data, out, jac)
 
 
 _MASK_NAMES = ("x", "y", "z", "rx", "ry", "rz")
@@ -576,9 +560,6 @@ class RelativeTransformation(DifferentiableFunction):
         return (self.frame1_id, self.frame2_id, tuple(pin.SE3ToXYZQUAT(self._o1)),
                 tuple(pin.SE3ToXYZQUAT(self._o2)))
 
-    # former names of frame1_id and frame2_id
-    _f1 = property(lambda self: self.frame1_id)
-    _f2 = property(lambda self: self.frame2_id)
 
 
 class Transformation(RelativeTransformation):

@@ -115,7 +115,6 @@ class ImplicitConstraint:
         if rhs is not None:
             self._rhs = self.check_rhs(rhs)
 
-    _has_inequality = property(lambda self: self.has_inequality)  # former name
 
     # -- right-hand side ------------------------------------------------------------------
     @property

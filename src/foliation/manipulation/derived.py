@@ -238,12 +238,12 @@ class PolygonInclusion(DifferentiableFunction):
         self._p = np.empty(2)
         self._J = np.zeros((2, space.nv))
 
-    def _value(self, q, data, out):
-        self._xy._value(q, data, self._p)
+    def compute_value(self, q, data, out):
+        self._xy.compute_value(q, data, self._p)
         np.subtract(self.normals @ self._p, self.offsets, out=out)
 
-    def _value_jacobian(self, q, data, out, jac):
-        self._xy._value_jacobian(q, data, self._p, self._J)
+    def compute_value_jacobian(self, q, data, out, jac):
+        self._xy.compute_value_jacobian(q, data, self._p, self._J)
         np.subtract(self.normals @ self._p, self.offsets, out=out)
         np.matmul(self.normals, self._J, out=jac)
 

@@ -254,9 +254,6 @@ class RightHandSide:
         return f"RightHandSide({self.implicit.size} implicit rows, {len(self.explicit)} explicit poses)"
 
 
-_Rhs = RightHandSide  # former name
-
-
 class _Progress:
     """What the stopping tests of one projection remember between iterations."""
 
@@ -641,16 +638,6 @@ class Solver:
     def set_rhs_from_configuration(self, q: np.ndarray) -> None:
         """Set the parameterizable right-hand sides from ``q`` (the leaf through ``q``)."""
         self._rhs = self.leaf(q)
-
-    # former names
-    def _leaf_rhs(self, q):
-        return self.leaf(q, checked=False)
-
-    def _parse_rhs(self, rhs):
-        return self.parse_rhs(rhs)
-
-    def _flatten(self, rhs):
-        return self.flatten_rhs(rhs)
 
     # -- evaluation -----------------------------------------------------------------------
     def _apply_explicit(self, q: np.ndarray, rhs: RightHandSide) -> None:
