@@ -1,4 +1,5 @@
-"""Atomic file writes: a file is either absent, the old one, or the complete new one."""
+"""Reading input files with clear errors, and atomic writes: a file is either absent,
+the old one, or the complete new one."""
 
 from __future__ import annotations
 
@@ -6,7 +7,21 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["write_text_atomic"]
+__all__ = ["write_text_atomic", "read_text"]
+
+
+def read_text(path: str | Path, what: str, error: type[Exception]) -> str:
+    """The text of the input file ``path`` (UTF-8), or ``error`` with a message naming the
+    file and ``what`` it is (``"problem file"``): missing, unreadable or not text."""
+    p = Path(path)
+    try:
+        return p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{p}: {what} not found") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{p}: not a text {what} (UTF-8): {exc}") from None
+    except OSError as exc:
+        raise error(f"{p}: cannot read {what}: {exc}") from None
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

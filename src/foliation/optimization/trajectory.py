@@ -70,7 +70,7 @@ import numpy as np
 
 from foliation.configuration.space import COORDINATE_SUFFIXES, ConfigurationSpace
 from foliation.errors import MissingExtraError, PathFileError
-from foliation.fileio import write_text_atomic
+from foliation.fileio import read_text, write_text_atomic
 from foliation.paths.path import Path, PathVector
 
 __all__ = [
@@ -895,12 +895,7 @@ def read_trajectory(path: str | os.PathLike) -> Trajectory:
         PathFileError: missing or malformed file.
     """
     p = FsPath(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise PathFileError(f"{p}: trajectory file not found") from None
-    except OSError as exc:
-        raise PathFileError(f"{p}: cannot read trajectory file: {exc}") from None
+    text = read_text(p, "trajectory file", PathFileError)
     if p.suffix.lower() == ".csv":
         return trajectory_from_csv(text, str(p))
     try:

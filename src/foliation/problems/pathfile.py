@@ -39,6 +39,7 @@ import numpy as np
 
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import PathFileError
+from foliation.fileio import read_text
 from foliation.paths.path import Path as GeoPath
 from foliation.paths.path import PathVector, StraightPath
 from foliation.planners.result import PlanningResult
@@ -142,11 +143,10 @@ def read_path_file(path: str | Path) -> dict[str, Any]:
         PathFileError: missing file, invalid JSON, unknown schema, missing keys.
     """
     p = Path(path)
+    text = read_text(p, "path file", PathFileError)
     try:
-        doc = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise PathFileError(f"{p}: path file not found") from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        doc = json.loads(text)
+    except ValueError as exc:
         raise PathFileError(f"{p}: not a readable JSON path file: {exc}") from None
     except RecursionError:
         raise PathFileError(f"{p}: not a readable JSON path file: nested too deep") from None

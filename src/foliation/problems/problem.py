@@ -37,6 +37,7 @@ import yaml
 from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace, reach_weights
 from foliation.errors import FoliationError, ModelError, ProblemFileError
+from foliation.fileio import read_text
 from foliation.model.composite import MODEL_KINDS, ROOT_JOINTS, CompositeRobot, ModelSpec
 from foliation.model.reach import geometry_reach
 from foliation.planners.problem import PlanningProblem
@@ -529,12 +530,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
             message names the file and the key.
     """
     p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise ProblemFileError(f"{p}: problem file not found") from None
-    except OSError as exc:
-        raise ProblemFileError(f"{p}: cannot read problem file: {exc}") from None
+    text = read_text(p, "problem file", ProblemFileError)
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
