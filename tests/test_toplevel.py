@@ -1,0 +1,34 @@
+"""The flat top level: ``import foliation as fo`` gives the names a user needs, lazily."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+import foliation as fo
+
+
+def test_import_loads_no_heavy_module():
+    code = ("import sys, foliation; heavy = [m for m in ('pinocchio', 'coal', 'numpy', 'yaml', 'viser') "
+            "if m in sys.modules]; print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_every_listed_name_resolves_to_its_definition():
+    import foliation.manipulation.planner as mp
+    import foliation.problems.problem as pp
+
+    missing = [n for n in fo.__all__ if not hasattr(fo, n)]
+    assert not missing
+    assert fo.ManipulationRRT is mp.ManipulationRRT and fo.load_problem is pp.load_problem
+    with pytest.raises(AttributeError, match="no attribute 'ManipulationRTT'"):
+        fo.ManipulationRTT  # noqa: B018
+
+
+def test_a_problem_solves_from_the_top_level():
+    problem = fo.load_problem(fo.resolve_problem("grasp-ball-factory")).build()
+    result = problem.make_planner(None, fo.PlannerOptions(time_limit=30)).solve(fo.rng(1))
+    assert result.solved and isinstance(problem, fo.Problem)
