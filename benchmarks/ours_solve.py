@@ -3,6 +3,11 @@
 successful run the path is optimized as ``foliation solve`` does (``--no-optimize``
 skips it): ``path_length`` is the planned length, ``path_length_optimized`` the
 optimized one, ``optimization_cpu_s`` the optimization's CPU time (not in ``cpu_time_s``).
+Then the final path is sampled at ``--samples`` evenly spaced parameters: ``arm_length_rad``
+(the arm's joint-space length, computed as ``hpp/hpp_solve.py`` does) and
+``bound_excursion``; that measurement's CPU is ``measurement_cpu_s`` (``compare.py`` takes
+it out of the process's whole CPU). ``--projector-step`` replaces the graph's path
+projector step.
 
     python benchmarks/ours_solve.py --problem grasp-ball --seed 3 --validation certified --cpu-budget 30
 """

@@ -36,7 +36,7 @@ FOOTNOTES = {
                "is made (`hpp_solve.py --drop-gripper-object-pairs`). UNSOUND: the gripper "
                "may then pass through the ball in every state, not only while holding it. "
                "It brackets what per-transition pairs would save HPP; not a like-for-like "
-               "row.",
+               "row. Its re-check (second table) runs without those pairs too.",
     "factory": "HPP's graph is made by pyhpp's ConstraintGraphFactory from the same gripper, "
                "handle and contact surfaces (placement complement kept from "
                "grasp-while-placed to preplacement, as ours; loops of weight 0 on both "
@@ -105,6 +105,14 @@ def _excursions(row):
     return len(past), len(exc), (min(past) if past else None), (max(past) if past else None), coords
 
 
+def _coordinate(name):
+    """``pokeball/root_joint[1]`` -> ``pokeball y`` (translation of a free-flyer)."""
+    for i, axis in enumerate("xyz"):
+        if name.endswith(f"/root_joint[{i}]"):
+            return name.split("/")[0] + " " + axis
+    return name
+
+
 def _row_name(row):
     v = row["hpp_validation"] + (f" {row['step']:g}" if row["step"] else "")
     return f"{row['problem']} {v}"
@@ -150,8 +158,9 @@ def _fill(key, rows, samples):
                 continue
             k, n, lo, hi, coords = _excursions(r)
             if k:
-                figs.append(f"{_row_name(r)}: {k} of {n} solved raw paths, by "
-                            f"{100 * lo:.2g} to {100 * hi:.2g} cm ({', '.join(coords)})")
+                by = f"{100 * hi:.2g} cm" if k == 1 else f"{100 * lo:.2g} to {100 * hi:.2g} cm"
+                figs.append(f"{_row_name(r)}: {k} of {n} solved raw paths, by {by} "
+                            f"({', '.join(_coordinate(c) for c in coords)})")
             else:
                 figs.append(f"{_row_name(r)}: none of {n} solved raw paths past 0.1 mm")
         return text.format(excursions="; ".join(figs) or "no factory row", samples=samples)
@@ -176,7 +185,8 @@ DETAIL_HEADER = ("| problem | planner | HPP validation | our validation | projec
                  "HPP CPU max | our CPU max | HPP wall median | our wall median | "
                  "HPP process CPU max | our process CPU max | HPP setup CPU | our setup CPU | "
                  "HPP length / optimized (HPP metric) | our length / optimized (our metric) | "
-                 "arm length from every other sample, HPP / ours (rad) |")
+                 "arm length from every other sample, HPP / ours (rad) | "
+                 "HPP final paths refused by HPP's re-check |")
 
 
 def render_rows(rows, marks):
@@ -202,8 +212,25 @@ def render_rows(rows, marks):
             f"{g(h, 'setup_cpu_median_s')} | {g(u, 'setup_cpu_median_s')} | "
             f"{g(h, 'length_median')} / {g(h, 'length_optimized_median')} | "
             f"{g(u, 'length_median')} / {g(u, 'length_optimized_median')} | "
-            f"{g(h, 'arm_length_half_samples_median_rad')} / {g(u, 'arm_length_half_samples_median_rad')} |")
+            f"{g(h, 'arm_length_half_samples_median_rad')} / {g(u, 'arm_length_half_samples_median_rad')} | "
+            f"{_refused(r)} |")
     return main, detail
+
+
+def _refused(row):
+    """HPP's solved runs whose final path has samples its own re-check refuses
+    (``isConfigValid``: collision or joint bound), of the solved runs, and how many of
+    them for a joint bound only."""
+    runs = [r for r in row.get("hpp_runs") or [] if r.get("solved")]
+    if not runs:
+        return "-"
+    bad, bounds = 0, 0
+    for r in runs:
+        c = r.get("path_check_optimized") or r.get("path_check") or {}
+        if c.get("invalid"):
+            bad += 1
+            bounds += c.get("out_of_bounds") == c.get("invalid")
+    return f"{bad}/{len(runs)}" + (f" ({bounds} bounds only)" if bad else "")
 
 
 def _convergence(rows):
@@ -268,8 +295,10 @@ def render_tables(named_payloads) -> str:
              MAIN_HEADER, "|" + "---|" * MAIN_HEADER.count(" | ") + "---|", *main, "",
              "Maximum CPU, wall-clock median (planning), maximum process CPU, the CPU of loading "
              "and building the problem, each side's own path length before and after its "
-             "optimizer (medians over the solved runs), and the arm length from every other "
-             "sample:", "",
+             "optimizer (medians over the solved runs), the arm length from every other "
+             "sample, and HPP's final (optimized) paths with samples that HPP's own "
+             "`isConfigValid` refuses, of the " + str(samples or "?") + " re-checked (ours are "
+             "not re-checked here: `check_solutions.py` runs `foliation check` on them):", "",
              DETAIL_HEADER, "|" + "---|" * DETAIL_HEADER.count(" | ") + "---|", *detail, ""]
     lines += [f"({n}) {_fill(k, rows, samples)}" for k, n in marks.items()]
     return "\n".join(lines) + "\n"

@@ -29,7 +29,12 @@ def test_compare_runner_one_seed(tmp_path):
         assert run["path_length_optimized"] <= run["path_length"] + 1e-9
         assert run["optimization_cpu_s"] >= 0 and "shortcut" in run["optimizer"]
         assert r["ours"]["length_optimized_median"] == run["path_length_optimized"]
-    assert "our optimized" in table
+        # whole-process CPU (measured by the parent) covers the planning; the common metric
+        assert run["process_cpu_net_s"] > run["cpu_time_s"] and run["arm_length_rad"] > 0
+        assert r["ours"]["process_cpu_median_s"] == run["process_cpu_net_s"]
+    assert data["foliation_source"]["path"] and "compare.py" in data["command"]
+    assert "our process CPU (s)" in table and "our arm length (rad)" in table
+    assert "our length / optimized" in table
 
 
 def _load(name, path):
@@ -45,19 +50,62 @@ def test_compare_settings_pair_the_closest_validations():
     compare = _load("bench_compare", ROOT / "benchmarks" / "compare.py")
     from foliation.problems import resolve_problem
 
-    for problem, planner, hval, step, ours, budget, quick in compare.SETTINGS:
-        resolve_problem(problem)  # each row names a bundled problem
-        assert (hval, ours) in {("dichotomy", "certified"), ("discretized", "discretized"),
-                                ("discretized", "certified")}, problem
-        assert (step is None) == (hval == "dichotomy"), problem
-        assert 0 < quick <= budget
-    rows = {(p, v): (s, b) for p, _, v, s, _, b, _ in compare.SETTINGS}
-    assert rows[("grasp-ball-factory", "discretized")] == (0.05, 30)
-    assert rows[("grasp-ball-in-box-factory", "discretized")] == (0.01, 60)
-    assert rows[("ur3-spheres", "dichotomy")] == (None, 60)
+    for st in compare.SETTINGS:
+        resolve_problem(st.problem)  # each row names a bundled problem
+        assert (st.hpp_validation, st.our_validation) in {("dichotomy", "certified"),
+                                                          ("discretized", "discretized")}, st
+        assert (st.step is None) == (st.hpp_validation == "dichotomy"), st
+        assert 0 < st.quick_budget <= st.budget
+    rows = {(s.problem, s.hpp_validation, s.hpp_variant, s.projector_step): (s.step, s.budget)
+            for s in compare.SETTINGS}
+    assert rows[("grasp-ball-factory", "discretized", None, None)] == (0.05, 30)
+    assert rows[("grasp-ball-in-box-factory", "discretized", None, None)] == (0.01, 60)
+    # both sides at each projector step on ur3-spheres
+    assert rows[("ur3-spheres", "dichotomy", None, 0.01)] == rows[("ur3-spheres", "dichotomy", None, 0.1)] == (None, 60)
+    # one grasp-ball-in-box variant, run by both sides
+    assert [(s.hpp_validation, s.our_validation) for s in compare.SETTINGS
+            if s.problem == "grasp-ball-in-box"] == [("discretized", "discretized")]
+    assert ("grasp-ball", "dichotomy", "drop-pairs", None) in rows
     assert compare.footnotes("ur3-spheres", "manipulation", "dichotomy") == ["pairs", "ur3"]
     assert compare.footnotes("grasp-ball-factory", "manipulation", "discretized") == ["factory"]
     assert compare.footnotes("ur5-obstacles", "birrt", "dichotomy") == []
+    assert "bracket" in compare.footnotes("grasp-ball", "manipulation", "dichotomy")
+    assert compare.footnotes("grasp-ball", "manipulation", "dichotomy", "drop-pairs") == ["dropped"]
+
+
+def test_path_metrics_are_the_same_function_on_both_sides():
+    import numpy as np
+
+    ours = _load("bench_ours_solve", ROOT / "benchmarks" / "ours_solve.py")
+    solver = _load("bench_hpp_solve2", ROOT / "benchmarks" / "hpp" / "hpp_solve.py")
+    qs = np.array([[0.0, 0.0, 0.5], [0.1, -0.2, 0.7], [0.3, -0.1, 0.2]])
+    lo, hi = np.array([-1.0, -1.0, -0.4]), np.array([1.0, 1.0, 0.4])
+    names = ["a", "b", "ball"]
+    m = ours.path_metrics(qs, [0, 1], lo, hi, names)
+    assert m == solver.path_metrics(qs, [0, 1], lo, hi, names)
+    assert abs(m["arm_length_rad"] - (0.1 + 0.2 + 0.2 + 0.1)) < 1e-12
+    assert abs(m["bound_excursion"] - 0.3) < 1e-12 and m["bound_excursion_coordinate"] == "ball"
+
+
+def test_summary_is_rendered_from_the_results(tmp_path):
+    summary = _load("bench_summary", ROOT / "benchmarks" / "summary.py")
+    run = {"solved": True, "cpu_time_s": 1.0, "process_cpu_net_s": 2.0, "arm_length_rad": 3.0,
+           "arm_length_rad_half_samples": 3.0, "raw_bound_excursion": 0.25,
+           "raw_bound_excursion_coordinate": "pokeball/root_joint[0]", "projector": {"step": 0.1},
+           "projector_step": 0.1, "measurement_cpu_s": 0.1, "bound_excursion": 0.0, "hpp_version": "9.0.2"}
+    side = {"runs": 1, "solved": 1, "cpu_median_s": 1.0, "process_cpu_median_s": 2.0,
+            "arm_length_median_rad": 3.0, "nodes_median": 5}
+    row = {"problem": "grasp-ball-factory", "planner": "manipulation", "hpp_validation": "dichotomy",
+           "hpp_variant": None, "footnotes": ["pairs", "factory"], "our_validation": "certified",
+           "step": None, "projector_step": None, "budget_cpu_s": 30, "hpp": side, "ours": side,
+           "ratio": 1.0, "process_ratio": 1.0, "hpp_runs": [run], "our_runs": [run]}
+    payload = {"machine": {"commit": "abc", "date": "d", "cpus": 2, "machine": "x", "python": "3"},
+               "foliation_source": {"commit": "def", "dirty": False, "path": "/tmp/t"},
+               "command": "python benchmarks/compare.py", "seeds": 1, "samples": 4001, "rows": [row]}
+    text = summary.render_summary([("t", payload)], "python benchmarks/summary.py")
+    assert "commit **def**" in text and "`python benchmarks/compare.py`" in text
+    assert "| grasp-ball-factory | manipulation | dichotomy (1) (2) | certified | 0.1 | 30 |" in text
+    assert "1 of 1 solved raw paths, by 25 cm (pokeball x)" in text
 
 
 def test_hpp_driver_knows_the_problems_of_the_hpp_solver():

@@ -17,8 +17,12 @@ clock. A run stopped by the budget reports ``solved: false`` and ``cpu_time_s`` 
 budget (the CPU time really used is in ``cpu_time_used_s``). ``path_length`` is the
 planner's raw path; after a solve, HPP's random shortcut (``--optimizer``, default
 parameters) is run on it, timed apart (``optimization_cpu_s``, not in ``cpu_time_s``), and
-gives ``path_length_optimized`` (``--no-optimize`` skips it). Everything HPP prints goes to
-stderr; stdout only carries the JSON line.
+gives ``path_length_optimized`` (``--no-optimize`` skips it). Then (``measurement_cpu_s``,
+which callers take out of the whole process's CPU) the raw and optimized paths are
+re-checked at ``--check-samples`` evenly spaced parameters, which also give the arm's
+joint-space length (``arm_length_rad``, the metric ``ours_solve.py`` computes the same way)
+and the raw path's largest excursion past a joint bound (``raw_bound_excursion``).
+Everything HPP prints goes to stderr; stdout only carries the JSON line.
 """
 
 from __future__ import annotations
