@@ -44,7 +44,9 @@ def test_core_never_imports_cli_or_viewer():
         if rel.parts[0] in ("cli", "viewer", "__main__.py"):
             continue
         text = f.read_text()
-        assert "foliation.cli" not in text and "foliation.viewer" not in text, rel
+        assert "foliation.cli" not in text, rel
+        # the top level names the viewer, imported only when a user asks for fo.Viewer
+        assert "foliation.viewer" not in text or rel == Path("__init__.py"), rel
 
 
 def _package(rel: Path) -> str:
