@@ -59,7 +59,7 @@ import numpy as np
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
-from common import machine, write  # noqa: E402
+from common import fmt, machine, write  # noqa: E402
 from summary import render_tables  # noqa: E402
 
 VENV = Path(os.environ.get("FOLIATION_HPP_VENV", Path.home() / ".cache/foliation/hpp-venv"))
@@ -119,14 +119,14 @@ def _cpu_children() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def run(cmd, budget) -> dict:
+def run(cmd, budget, env=None) -> dict:
     """One child process; its JSON line, with its whole-process CPU (``process_cpu_s``:
     user + system from start to exit, by getrusage(RUSAGE_CHILDREN) around it; the runs
     are sequential so the difference is this child's) and ``process_cpu_net_s`` (less
     the CPU it reports for measuring its paths)."""
     c0, w0 = _cpu_children(), time.perf_counter()
     try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget * 4 + 60)
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget * 4 + 60, env=env)
         pcpu, pwall = _cpu_children() - c0, time.perf_counter() - w0
         line = [x for x in out.stdout.strip().splitlines() if x.startswith("{")]
         if out.returncode == 0 and line:
@@ -171,11 +171,11 @@ def summary(runs, budget):
             "errors": [r["error"] for r in runs if r.get("error")][:3]}
 
 
-def source_of_foliation() -> dict:
-    """The foliation tree the children import (this interpreter, this PYTHONPATH) and
-    its git commit (with ``dirty`` if it has changes under src/)."""
+def source_of_foliation(env=None) -> dict:
+    """The foliation tree the children import (this interpreter, this PYTHONPATH or that
+    of ``env``) and its git commit (with ``dirty`` if it has changes under src/)."""
     out = subprocess.run([sys.executable, "-c", "import foliation; print(foliation.__file__)"],
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, env=env)
     path = Path(out.stdout.strip()).parent if out.returncode == 0 else None
     info = {"path": str(path) if path else None, "commit": None, "dirty": None}
     if path is None:
@@ -189,6 +189,28 @@ def source_of_foliation() -> dict:
     return info
 
 
+def baseline_table(payload) -> str:
+    """Our side against the baseline tree, row by row (planning CPU medians, failures at
+    the budget; the same seeds, interleaved)."""
+    src, base = payload["foliation_source"], payload.get("baseline_source", {})
+    lines = [f"Our side at {src.get('commit', '?')} against the baseline tree at {base.get('commit', '?')} "
+             f"({base.get('path', '?')}), the same seeds interleaved:", "",
+             "| problem | planner | our validation | projector step | solved baseline / new | "
+             "planning CPU median baseline / new (s) | new / baseline | nodes median baseline / new |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in payload["rows"]:
+        if "baseline" not in r:
+            continue
+        b, u = r["baseline"], r["ours"]
+        ratio = r.get("baseline_ratio")
+        lines.append(f"| {r['problem']} | {r['planner']} | {r['our_validation']} | {r['projector_step'] or '-'} | "
+                     f"{b['solved']}/{b['runs']} / {u['solved']}/{u['runs']} | "
+                     f"{fmt(b['cpu_median_s'])} / {fmt(u['cpu_median_s'])} | "
+                     f"{fmt(ratio) if ratio is not None else '-'} | "
+                     f"{fmt(b.get('nodes_median'))} / {fmt(u.get('nodes_median'))} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
@@ -196,6 +218,9 @@ def main(argv=None):
     ap.add_argument("--problems", nargs="*")
     ap.add_argument("--no-hpp", action="store_true", help="our side only")
     ap.add_argument("--out", help="results name (default compare or compare-quick)")
+    ap.add_argument("--baseline-src", metavar="DIR",
+                    help="also run our side from this foliation source tree (its src folder), "
+                    "interleaved with the measured one seed by seed: the old commit of a change")
     args = ap.parse_args(argv)
     seeds = args.seeds or (5 if args.quick else 20)
     hpp_py = VENV / "bin" / "python"
@@ -208,12 +233,16 @@ def main(argv=None):
         cmdline = f"PYTHONPATH={os.environ['PYTHONPATH']} " + cmdline
     payload = {"machine": machine(), "foliation_source": source_of_foliation(), "command": cmdline,
                "seeds": seeds, "samples": SAMPLES, "rows": []}
+    base_env = None
+    if args.baseline_src:
+        base_env = dict(os.environ, PYTHONPATH=str(Path(args.baseline_src).resolve()))
+        payload["baseline_source"] = source_of_foliation(base_env)
     name = args.out or ("compare-quick" if args.quick else "compare")
     for st in SETTINGS:
         if args.problems and st.problem not in args.problems:
             continue
         b = st.quick_budget if args.quick else st.budget
-        hpp_runs, our_runs = [], []
+        hpp_runs, our_runs, base_runs = [], [], []
         for seed in range(1, seeds + 1):
             if use_hpp:
                 cmd = [str(hpp_py), str(HERE / "hpp" / "hpp_solve.py"), "--problem", st.problem,
@@ -234,7 +263,11 @@ def main(argv=None):
                 cmd += ["--step", str(st.step)]
             if st.projector_step is not None:
                 cmd += ["--projector-step", str(st.projector_step)]
+            if base_env is not None and seed % 2 == 0:  # which tree goes first alternates
+                base_runs.append(run(cmd, b, base_env))
             our_runs.append(run(cmd, b))
+            if base_env is not None and seed % 2 == 1:
+                base_runs.append(run(cmd, b, base_env))
             print(st.problem, st.planner, st.hpp_validation, st.hpp_variant or "", st.projector_step or "", seed,
                   "hpp", hpp_runs[-1]["solved"] if hpp_runs else "-",
                   round(hpp_runs[-1]["cpu_time_s"], 3) if hpp_runs else "-",
@@ -252,9 +285,16 @@ def main(argv=None):
                                 "projector_step": st.projector_step, "budget_cpu_s": b,
                                 "hpp": hs, "ours": us, "ratio": ratio, "process_ratio": pratio,
                                 "hpp_runs": hpp_runs, "our_runs": our_runs})
+        if base_runs:
+            bs = summary(base_runs, b)
+            payload["rows"][-1].update(
+                baseline=bs, baseline_runs=base_runs,
+                baseline_ratio=us["cpu_median_s"] / bs["cpu_median_s"] if bs["cpu_median_s"] > 0 else None)
         # results so far, at each row (a long run can be read, or summarized, before it ends)
         write(name, payload, render_tables([(name, payload)]))
     table = render_tables([(name, payload)])
+    if base_env is not None:
+        table += "\n" + baseline_table(payload)
     out = write(name, payload, table)
     print(table)
     print(f"written {out}")

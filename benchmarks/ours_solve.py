@@ -151,10 +151,12 @@ def optimize(spec, problem, res, rng) -> dict:
         from foliation.optimization.transition_shortcut import (
             partial_shortcut_along_transitions, shortcut_along_transitions)
         edges = res.edges
+        # the transitions' motions (GraphMotions) in current trees; the graph in older ones
+        motions = getattr(problem, "motions", None) or problem.graph
         if n:
-            edges = shortcut_along_transitions(problem.graph, edges, rng, ShortcutOptions(n))
+            edges = shortcut_along_transitions(motions, edges, rng, ShortcutOptions(n))
         if m:
-            edges = partial_shortcut_along_transitions(problem.graph, edges, rng, PartialShortcutOptions(m))
+            edges = partial_shortcut_along_transitions(motions, edges, rng, PartialShortcutOptions(m))
         length = sum(e.path.length for e in edges)
         from foliation.paths import PathVector
         path = PathVector(problem.space, [e.path for e in edges])
