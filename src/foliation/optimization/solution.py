@@ -6,28 +6,22 @@ path (plain or constrained) is shortened by the random and partial shortcuts of
 :mod:`foliation.optimization.shortcut`, and a constrained one is then re-projected into
 certified straight pieces; a manipulation path is shortened run by run along its
 transitions (:mod:`foliation.optimization.transition_shortcut`), and each of its roadmap
-edges becomes a labelled segment. Which of the two happens depends on the problem's class
-(:func:`functools.singledispatch`), so that callers such as the command line never ask.
+edges becomes a labelled segment. Which of the two happens depends on the problem's class,
+so that callers such as the command line never ask.
 """
 
 from __future__ import annotations
 
-import functools
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from foliation.manipulation.planner import ManipulationProblem, ManipulationResult, solution_segments
 from foliation.optimization.shortcut import (
     PartialShortcutOptions,
     ShortcutOptions,
     partial_shortcut,
     random_shortcut,
-)
-from foliation.optimization.transition_shortcut import (
-    partial_shortcut_along_transitions,
-    shortcut_along_transitions,
 )
 from foliation.paths.path import PathVector
 from foliation.planners.problem import PlanningProblem, Problem
@@ -85,17 +79,23 @@ class Solution:
                 for _ in (sp.paths if isinstance(sp, PathVector) else [sp])]
 
 
-@functools.singledispatch
 def solution(problem: Problem, result: PlanningResult, rng: np.random.Generator,
              options: OptimizationOptions | None = None) -> Solution:
     """The solution of a solved ``result`` of ``problem``, shortened with ``options``
-    (``None``: not shortened), drawing from ``rng``."""
+    (``None``: not shortened), drawing from ``rng``: the motion planning or the
+    manipulation builder, by the problem's class (the manipulation one is loaded only for
+    manipulation problems)."""
+    if isinstance(problem, PlanningProblem):
+        return _planning_solution(problem, result, rng, options)
+    from foliation.manipulation.planner import ManipulationProblem
+
+    if isinstance(problem, ManipulationProblem):
+        return _manipulation_solution(problem, result, rng, options)
     raise TypeError(f"no solution builder for problems of type {type(problem).__name__}")
 
 
-@solution.register
-def _(problem: PlanningProblem, result: PlanningResult, rng: np.random.Generator,
-      options: OptimizationOptions | None = None) -> Solution:
+def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np.random.Generator,
+                       options: OptimizationOptions | None) -> Solution:
     path = result.path
     before = path.length
     cpu = None
@@ -109,9 +109,14 @@ def _(problem: PlanningProblem, result: PlanningResult, rng: np.random.Generator
     return Solution(problem.straighten(path), None, None, before, cpu)
 
 
-@solution.register
-def _(problem: ManipulationProblem, result: ManipulationResult, rng: np.random.Generator,
-      options: OptimizationOptions | None = None) -> Solution:
+def _manipulation_solution(problem, result, rng: np.random.Generator,
+                           options: OptimizationOptions | None) -> Solution:
+    from foliation.manipulation.planner import solution_segments
+    from foliation.optimization.transition_shortcut import (
+        partial_shortcut_along_transitions,
+        shortcut_along_transitions,
+    )
+
     edges = result.edges
     before = sum(e.path.length for e in edges)
     cpu = None

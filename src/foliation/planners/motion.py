@@ -20,17 +20,19 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace
-from foliation.paths.constrained import ConstrainedPath
 from foliation.paths.path import Path, PathVector, StraightPath
-from foliation.paths.projectors import PathProjectionResult, PathProjector, ProgressiveProjector
-from foliation.solver.newton import ProjectionResult, Solver
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
 from foliation.validation.validators import CertifiedValidator, PathValidator, validate_configuration
+
+if TYPE_CHECKING:  # constraints, solver and projectors load with the first constrained motion
+    from foliation.paths.projectors import PathProjectionResult, PathProjector
+    from foliation.solver.newton import ProjectionResult, Solver
 
 __all__ = ["Motion", "DirectPathResult", "straight_pieces"]
 
@@ -66,6 +68,8 @@ def straight_pieces(space: ConfigurationSpace, validator: PathValidator | None, 
     knots, and is verified between them by the path projectors
     (:mod:`foliation.paths.sampling`).
     """
+    from foliation.paths.constrained import ConstrainedPath
+
     coarse, fine = [], []
     for p in pieces:
         if isinstance(p, ConstrainedPath):
@@ -121,12 +125,16 @@ class Motion:
         self.validator = validator
         self.solver = solver
         self.target_solver = target_solver if target_solver is not None else solver
-        if solver is not None and projector is None:
-            projector = ProgressiveProjector(solver, 0.05)
+        self.interleave = False
+        if solver is not None:
+            from foliation.paths.projectors import ProgressiveProjector
+
+            if projector is None:
+                projector = ProgressiveProjector(solver, 0.05)
+            self.interleave = bool(interleave) and type(projector) is ProgressiveProjector and isinstance(
+                validator, CertifiedValidator)
         self.projector = projector
         self._steer = steer
-        self.interleave = bool(interleave) and type(projector) is ProgressiveProjector and isinstance(
-            validator, CertifiedValidator)
         self.name = name
 
     def __repr__(self) -> str:
