@@ -38,6 +38,8 @@ import time
 import traceback
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+from metrics import path_metrics  # noqa: E402  (the same metric on both sides)
 REPO_ROOT = os.path.dirname(os.path.dirname(HERE))
 SCENES = os.path.join(REPO_ROOT, "src", "foliation", "problems", "data", "scenes")
 # The same scene files ship with the course data kept in shared/ (used as a fallback).
@@ -636,26 +638,6 @@ def coordinate_names(robot) -> list:
         for i in range(nq):
             names[iq + i] = model.names[j] + (f"[{i}]" if nq > 1 else "")
     return names
-
-
-def path_metrics(qs, arm, lower, upper, names) -> dict:
-    """From dense samples of a path (one configuration per row): the robot's joint-space
-    length (radians: summed |difference| of the arm coordinates between consecutive
-    samples; also from every other sample, which shows whether the sampling has
-    converged) and the largest excursion past a joint bound (amount and coordinate).
-    The same function is in ``benchmarks/ours_solve.py``."""
-    import numpy as np
-
-    qs = np.asarray(qs, dtype=float)
-    a = qs[:, arm]
-    length = float(np.abs(np.diff(a, axis=0)).sum())
-    half = float(np.abs(np.diff(a[::2], axis=0)).sum())
-    over = np.maximum(qs - np.asarray(upper)[None, :], np.asarray(lower)[None, :] - qs)
-    k = int(np.argmax(over.max(axis=0)))
-    exc = float(max(over[:, k].max(), 0.0))
-    return {"arm_length_rad": round(length, 6), "arm_length_rad_half_samples": round(half, 6),
-            "bound_excursion": round(exc, 6),
-            "bound_excursion_coordinate": names[k] if exc > 0 else None}
 
 
 def check_path(problem, path, samples: int, robot=None) -> dict:
