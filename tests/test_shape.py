@@ -100,3 +100,31 @@ def test_solutions_of_both_families(grasp_ball, obstacles):
             assert len(sol.piece_transitions()) == len(sol.path.paths)
         else:
             assert sol.labels is None and sol.piece_transitions() is None
+
+
+def test_verification_along_a_piece_agrees_with_the_residual_at_each_sample(grasp_ball):
+    """Solver.satisfied_along (constraints whose variables do not move are skipped) says
+    what the worst residual at each sample says, for pieces between projected points."""
+    from foliation.paths.sampling import straight_fractions
+
+    rng = np.random.default_rng(5)
+    space, m = grasp_ball.space, grasp_ball.motions
+    agree = {True: 0, False: 0}
+    for name in ("transfer", "transit", "grasp-ball"):
+        solver = m.path_solver(name)
+        for _ in range(30):
+            q0 = m.project_onto_state(space.random(rng), "placement" if name != "transfer" else "grasp")
+            if not q0.success:
+                continue
+            rhs = solver.leaf(q0.q)
+            q1 = solver.solve(space.random(rng), rhs)
+            if not q1.success:
+                continue
+            a = q0.q.copy()
+            b = space.interpolate(a, q1.q, float(rng.uniform(0.02, 1.0)))  # off the leaf in general
+            us = straight_fractions(space, a, b)[1:-1]
+            for tol in (1e-3, 1e-1):
+                want = all(solver.error(space.interpolate(a, b, u), rhs) <= tol for u in us)
+                assert solver.satisfied_along(a, b, us, rhs, tol) == want
+                agree[want] += 1
+    assert agree[True] > 5 and agree[False] > 5   # both outcomes exercised

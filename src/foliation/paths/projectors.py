@@ -216,11 +216,8 @@ class PathProjector(abc.ABC):
         verification samples inside the straight piece ``qa -> qb``
         (:func:`~foliation.paths.sampling.straight_fractions`; its ends are projected
         points)."""
-        error, interpolate = self.solver.error, self.space.interpolate
-        for u in straight_fractions(self.space, qa, qb)[1:-1]:
-            if not error(interpolate(qa, qb, u), rhs, checked=False) <= CONSTRAINT_TOLERANCE:
-                return False
-        return True
+        fractions = straight_fractions(self.space, qa, qb)[1:-1]
+        return self.solver.satisfied_along(qa, qb, fractions, rhs, CONSTRAINT_TOLERANCE)
 
     def _verified(self, status: PathProjectionStatus, proj: ConstrainedPath, frac: float, rhs: RightHandSide,
                   check: PieceCheck | None = None, offset: float = 0.0

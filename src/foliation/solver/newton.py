@@ -321,8 +321,10 @@ class Solver:
         self.variables = np.zeros(space.nq, dtype=bool)
         """Configuration coordinates the constraints may depend on, bool ``(nq,)``: a path
         along which they stay fixed satisfies the constraints wherever its start does."""
+        self._implicit_variables = np.zeros(space.nq, dtype=bool)
         for f, _ in items:
-            self.variables |= f.variables
+            self._implicit_variables |= f.variables
+        self.variables |= self._implicit_variables
         for e in explicit:
             self.variables |= e.variables
         self._out_mask = np.zeros(space.nv, dtype=bool)
@@ -1071,6 +1073,37 @@ class Solver:
             for e, T in zip(self.explicit, r.explicit):
                 err = max(err, float(np.abs(e.compute_residual(q, data, T)).max()))
         return err
+
+    def satisfied_along(self, q0: np.ndarray, q1: np.ndarray, fractions, rhs: RightHandSide,
+                        tol: float) -> bool:
+        """Whether every configuration ``interpolate(q0, q1, u)``, ``u`` in ``fractions``,
+        has its worst residual (as :meth:`error`) within ``tol``, for the right-hand side
+        ``rhs``: the verification of a straight piece between two projected points.
+
+        ``q0`` and ``q1`` are float64 configurations (not checked). A constraint none of
+        whose variables (:attr:`variables` of its function, or of the explicit pose) differs
+        between ``q0`` and ``q1`` keeps its value at ``q0`` along the piece and is not
+        evaluated: the caller knows ``q0`` satisfies it (a projected point)."""
+        moved = q0 != q1
+        explicit = [(e, T) for e, T in zip(self.explicit, rhs.explicit) if (e.variables & moved).any()]
+        implicit = self.m > 0 and bool((self._implicit_variables & moved).any())
+        if not explicit and not implicit:
+            return True
+        model, data = self.model, self._data
+        interpolate = self.space.group.interpolate
+        for u in fractions:
+            q = interpolate(q0, q1, u)
+            if implicit:
+                v = self._evaluate(q, rhs, False)
+                if not float(np.abs(v).max()) <= tol:
+                    return False
+            if explicit:
+                if not (implicit and self._kin):  # else _evaluate placed the frames
+                    pin.framesForwardKinematics(model, data, q)
+                for e, T in explicit:
+                    if not float(np.abs(e.compute_residual(q, data, T)).max()) <= tol:
+                        return False
+        return True
 
     def is_satisfied(self, q: np.ndarray, tol: float | None = None, rhs=None) -> bool:
         """Whether ``q`` satisfies every constraint within ``tol`` (default:
