@@ -84,7 +84,7 @@ def run(args) -> int:
     viewer = Viewer(problem.robot, problem.space, port=args.port, show_collision=args.collision,
                     frame=args.frame)
     try:
-        graph = getattr(problem, "graph", None)
+        graph = problem.graph
         if graph is not None:
             stats = item.get("stats", {}).get("transitions") if isinstance(item, dict) else None
             viewer.show_graph(graph, stats)

@@ -55,6 +55,8 @@ class Problem(abc.ABC):
         name: for reports.
         planners: names of the planners that solve it (:meth:`make_planner`), the
             default first.
+        graph: the constraint graph of a manipulation problem; ``None`` for motion
+            planning.
     """
 
     robot: CompositeRobot
@@ -63,6 +65,7 @@ class Problem(abc.ABC):
     q_goals: list[np.ndarray]
     name: str
     planners: tuple[str, ...] = ()
+    graph = None
 
     @abc.abstractmethod
     def check_queries(self) -> None:
