@@ -65,12 +65,11 @@ def _settings(args, spec):
     return opts, validation
 
 
-def _build(args, spec):
+def _build(args, spec, validation):
     """The problem, its queries checked (an invalid start or goal names the file and the
     key), and the retiming options (checked before planning)."""
     from foliation.planners.problem import QueryError
 
-    _, validation = _settings(args, spec)
     problem = spec.build(validation)
     retiming = _retiming_options(args, problem.space.nv) if args.trajectory else None
     try:
@@ -88,8 +87,8 @@ def run(args) -> int:
     spec = load_problem(resolve_problem(args.problem))
     check_writable(args.output, "output file")
     check_writable(args.trajectory, "trajectory file")
-    opts, _ = _settings(args, spec)
-    problem, retiming = _build(args, spec)
+    opts, validation = _settings(args, spec)
+    problem, retiming = _build(args, spec, validation)
     rng = np.random.default_rng(args.seed)
     progress = progress_printer(args.quiet)
     planner = problem.make_planner(args.planner or spec.planner.name, opts, progress, **spec.planner.settings)

@@ -173,7 +173,7 @@ class Motion:
         steering function), projected onto the leaf of ``q0`` when constrained (its
         continuous prefix)."""
         if self.solver is not None:
-            return self.project(StraightPath(self.space, q0, q1)).path
+            return self.project(StraightPath(self.space, q0, q1), self.leaf(q0)).path
         return self._steer(q0, q1) if self._steer is not None else StraightPath(self.space, q0, q1)
 
     def project(self, path: Path, rhs=None) -> PathProjectionResult:

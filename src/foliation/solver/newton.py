@@ -1063,14 +1063,20 @@ class Solver:
         if checked:
             q = self.space.check(q)
         r = self._rhs if rhs is None else self.parse_rhs(rhs)
-        q = np.array(q, dtype=float)
-        v = self._evaluate(q, r, False)
-        err = float(np.max(np.abs(v), initial=0.0))
-        if self.explicit:
+        return self._worst_residual(np.array(q, dtype=float), r, list(zip(self.explicit, r.explicit)),
+                                    self.m > 0)
+
+    def _worst_residual(self, q: np.ndarray, rhs: RightHandSide, explicit: list, implicit: bool) -> float:
+        """Worst residual at ``q`` of the implicit rows (if ``implicit``) and of the explicit
+        constraints ``explicit`` (``(constraint, pose)`` pairs)."""
+        err = 0.0
+        if implicit:
+            err = float(np.abs(self._evaluate(q, rhs, False)).max())
+        if explicit:
             data = self._data
-            if not self._kin:  # else _evaluate placed the frames
+            if not (implicit and self._kin):  # else _evaluate placed the frames
                 pin.framesForwardKinematics(self.model, data, q)
-            for e, T in zip(self.explicit, r.explicit):
+            for e, T in explicit:
                 err = max(err, float(np.abs(e.compute_residual(q, data, T)).max()))
         return err
 
@@ -1089,20 +1095,10 @@ class Solver:
         implicit = self.m > 0 and bool((self._implicit_variables & moved).any())
         if not explicit and not implicit:
             return True
-        model, data = self.model, self._data
         interpolate = self.space.group.interpolate
         for u in fractions:
-            q = interpolate(q0, q1, u)
-            if implicit:
-                v = self._evaluate(q, rhs, False)
-                if not float(np.abs(v).max()) <= tol:
-                    return False
-            if explicit:
-                if not (implicit and self._kin):  # else _evaluate placed the frames
-                    pin.framesForwardKinematics(model, data, q)
-                for e, T in explicit:
-                    if not float(np.abs(e.compute_residual(q, data, T)).max()) <= tol:
-                        return False
+            if not self._worst_residual(interpolate(q0, q1, u), rhs, explicit, implicit) <= tol:
+                return False
         return True
 
     def is_satisfied(self, q: np.ndarray, tol: float | None = None, rhs=None) -> bool:
