@@ -38,7 +38,7 @@ def run_one(spec, seed, budget):
            "length": None, "length_optimized": None, "shortcut_cpu_s": None}
     if res.solved:
         t = time.process_time()
-        short = random_shortcut(problem, res.path, rng, ShortcutOptions(spec.shortcut_iterations))
+        short = random_shortcut(problem, res.path, rng, ShortcutOptions(spec.optimization.shortcut_iterations))
         out.update(length=res.path.length, length_optimized=short.length,
                    shortcut_cpu_s=time.process_time() - t)
     return out
@@ -66,14 +66,14 @@ def main(argv=None):
     summ["nodes_max"] = float(np.max([r["nodes"] for r in runs]))
     payload = {"machine": machine(), "problem": PROBLEM, "planner": "birrt",
                "validation": spec.validation.method, "budget_cpu_s": budget, "seeds": seeds,
-               "shortcut_iterations": spec.shortcut_iterations, "summary": summ, "runs": runs}
+               "shortcut_iterations": spec.optimization.shortcut_iterations, "summary": summ, "runs": runs}
     m = payload["machine"]
     table = "\n".join([
         f"# {PROBLEM} constrained planning ({m['date']}, commit {m['commit']}, {m['cpus']} CPUs)",
         "",
         f"bi-RRT, {spec.validation.method} validation, {seeds} seeds, budget {budget:g} s CPU; "
         f"medians over all runs, failures at the budget; shortcut: "
-        f"{spec.shortcut_iterations} iterations.",
+        f"{spec.optimization.shortcut_iterations} iterations.",
         "",
         "| solved | CPU median (s) | CPU max (s) | wall median (s) | wall max (s) | nodes median | "
         "nodes max | length | length after shortcut | shortcut CPU median (s) |",

@@ -43,7 +43,7 @@ def run_one(problem: str, validation: str, step: float, seed: int, budget: float
 
     spec = load_problem(resolve_problem(problem))
     pb = spec.build(ValidationSettings(method=validation, step=step))
-    kw = spec.planner.manipulation_kwargs
+    kw = spec.planner.settings
     if local_targets is not None:
         kw["local_targets"] = local_targets
     r = ManipulationRRT(pb, PlannerOptions(time_limit=budget, clock="cpu"), **kw).solve(

@@ -61,7 +61,7 @@ def main(argv=None):
     if spec.is_manipulation:
         from foliation.manipulation.planner import ManipulationRRT
 
-        res = ManipulationRRT(problem, opts, **spec.planner.manipulation_kwargs).solve(rng)
+        res = ManipulationRRT(problem, opts, **spec.planner.settings).solve(rng)
         out["planner"] = "manipulation"
         out["transitions"] = res.transition_stats
     else:
@@ -92,7 +92,7 @@ def main(argv=None):
 
 def projector_step(spec):
     section = spec.factory if spec.factory is not None else spec.graph
-    return float((section.get("projector") or {}).get("step", 0.1))
+    return section.projector.step
 
 
 def with_projector_step(spec, step: float):
@@ -102,9 +102,9 @@ def with_projector_step(spec, step: float):
     if not spec.is_manipulation:
         raise SystemExit("--projector-step needs a manipulation problem")
     key = "factory" if spec.factory is not None else "graph"
-    section = dict(getattr(spec, key))
-    section["projector"] = {**(section.get("projector") or {"name": "progressive"}), "step": step}
-    return dataclasses.replace(spec, **{key: section})
+    section = getattr(spec, key)
+    projector = section.projector.model_copy(update={"step": step})
+    return dataclasses.replace(spec, **{key: section.model_copy(update={"projector": projector})})
 
 
 def measure(problem, path, samples: int) -> dict:
@@ -133,7 +133,7 @@ def optimize(spec, problem, res, rng) -> dict:
         PartialShortcutOptions, ShortcutOptions, partial_shortcut, random_shortcut)
 
     t = time.process_time()
-    n, m = spec.shortcut_iterations, spec.partial_shortcut_iterations
+    n, m = spec.optimization.shortcut_iterations, spec.optimization.partial_shortcut_iterations
     if spec.is_manipulation:
         from foliation.optimization.transition_shortcut import (
             partial_shortcut_along_transitions, shortcut_along_transitions)

@@ -12,7 +12,13 @@ import numpy as np
 from foliation.collision import CollisionChecker  # noqa: F401  (see the README's API tour)
 from foliation.configuration import ConfigurationSpace, reach_weights
 from foliation.constraints import ComparisonType, ExplicitPose, ImplicitConstraint, RelativeTransformation
-from foliation.manipulation import ConstraintGraph, GraphMotions, ManipulationProblem, ManipulationRRT
+from foliation.manipulation import (
+    ConstraintGraph,
+    GraphMotions,
+    ManipulationProblem,
+    ManipulationRRT,
+    MotionSettings,
+)
 from foliation.model import CompositeRobot, ModelSpec, geometry_reach
 from foliation.planners import PlannerOptions
 
@@ -43,7 +49,7 @@ def build():
                                mask=[1, 1, 0, 0, 0, 1]),
         ComparisonType.EQUALITY, constant_rhs=False, name="placement/complement")
 
-    graph = ConstraintGraph(robot, space, projector="progressive", projector_step=0.1)
+    graph = ConstraintGraph(robot, space, MotionSettings(projector="progressive", projector_step=0.1))
     graph.add_state("grasp", [grasp])
     graph.add_state("placement", [placement])
     graph.add_transition("transit", "placement", "placement", constraints=[complement])

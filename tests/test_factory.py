@@ -612,7 +612,7 @@ def test_planner_probabilities_from_the_problem_file(tmp_path):
     p = tmp_path / "p.yaml"
     p.write_text(yaml.safe_dump(doc))
     spec = load_problem(p)
-    assert spec.planner.manipulation_kwargs == {"leaf_sampling": 1.0, "local_targets": 0.25}
+    assert spec.planner.settings == {"leaf_sampling": 1.0, "local_targets": 0.25}
     dump_problem(spec, tmp_path / "again.yaml")
     assert load_problem(tmp_path / "again.yaml").planner == spec.planner
     doc["planner"]["local_targets"] = 2

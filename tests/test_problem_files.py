@@ -123,7 +123,7 @@ def test_missing_file():
 def test_optimization_iterations_are_checked(tmp_path, doc):
     doc["optimization"] = {"shortcut_iterations": 10, "partial_shortcut_iterations": 5}
     spec = load_problem(write(tmp_path, doc))
-    assert (spec.shortcut_iterations, spec.partial_shortcut_iterations) == (10, 5)
+    assert (spec.optimization.shortcut_iterations, spec.optimization.partial_shortcut_iterations) == (10, 5)
     doc["optimization"] = {"partial_shortcut_iterations": -1}
     with pytest.raises(ProblemFileError, match="partial_shortcut_iterations.*>= 0"):
         load_problem(write(tmp_path, doc, "neg.yaml"))

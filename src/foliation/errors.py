@@ -18,6 +18,7 @@ __all__ = [
     "ConfigurationError",
     "BoundsError",
     "ProblemFileError",
+    "format_key_path",
     "PathFileError",
     "ConstraintError",
     "PlanningError",
@@ -31,7 +32,15 @@ class FoliationError(Exception):
 
 
 class ModelError(FoliationError):
-    """A model file is missing, unreadable or inconsistent."""
+    """A model file is missing, unreadable or inconsistent.
+
+    Attributes:
+        model: the name of the model concerned, when one is (``None`` otherwise).
+    """
+
+    def __init__(self, message: str, model: str | None = None):
+        super().__init__(message)
+        self.model = model
 
 
 class UnknownNameError(FoliationError, KeyError):
@@ -71,7 +80,65 @@ class BoundsError(FoliationError, ValueError):
 
 
 class ProblemFileError(FoliationError):
-    """A problem file is malformed: unknown key, wrong type, missing file."""
+    """A problem file is malformed: unknown key, wrong type, missing file.
+
+    Attributes:
+        message: what is wrong, without the location.
+        file: the file (``None``: a document built in Python).
+        key_path: where in the file: keys and list indices, ``("models", 1, "urdf")``;
+            empty for the whole file.
+        errors: every error found in the file, this one alone when there is one (a file
+            with several problems reports them all at once).
+        more: errors found beyond those listed.
+    """
+
+    def __init__(self, message: str, file: str | None = None, key_path: tuple[str | int, ...] = (),
+                 errors: tuple[ProblemFileError, ...] = (), more: int = 0):
+        self.message = message
+        self.file = file
+        self.key_path = tuple(key_path)
+        self.errors = tuple(errors) or (self,)
+        self.more = more
+        super().__init__(str(self))
+
+    @classmethod
+    def many(cls, errors: Iterable[ProblemFileError], limit: int | None = None) -> ProblemFileError:
+        """One error standing for several (the first ``limit`` of them listed)."""
+        found = list(errors)
+        if not found:
+            raise ValueError("ProblemFileError.many needs at least one error")
+        shown = found if limit is None else found[:limit]
+        if len(found) == 1:
+            return found[0]
+        first = shown[0]
+        return cls(first.message, first.file, first.key_path, tuple(shown), len(found) - len(shown))
+
+    @property
+    def where(self) -> str:
+        """The key path as written in messages: ``models[1].urdf``."""
+        return format_key_path(self.key_path)
+
+    def line(self) -> str:
+        """This error alone, on one line: ``file: key.path: message``."""
+        head = [self.file] if self.file is not None else []
+        if self.key_path or self.file is not None:
+            head.append(self.where or "top level")
+        return ": ".join([*head, self.message])
+
+    def __str__(self) -> str:
+        lines = [e.line() for e in self.errors]
+        if self.more:
+            where = f"{self.file}: " if self.file is not None else ""
+            lines.append(f"{where}... and {self.more} more error(s)")
+        return "\n".join(lines)
+
+
+def format_key_path(key_path: Iterable[str | int]) -> str:
+    """``("models", 1, "urdf")`` as ``models[1].urdf``."""
+    out = ""
+    for k in key_path:
+        out += f"[{k}]" if isinstance(k, int) else (f".{k}" if out else str(k))
+    return out
 
 
 class PathFileError(FoliationError):

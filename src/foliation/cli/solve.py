@@ -97,8 +97,7 @@ def run(args) -> int:
         sys.stderr.write("\n")
     sol, extra = None, {}
     if result.solved:
-        optimization = None if args.no_shortcut else OptimizationOptions(
-            spec.shortcut_iterations, spec.partial_shortcut_iterations)
+        optimization = None if args.no_shortcut else spec.optimization
         sol = solution(problem, result, rng, optimization)
         extra["length_before_optimization"] = sol.length_before_optimization
         if sol.optimization_cpu_s is not None:

@@ -31,6 +31,8 @@ waypoints) are in :mod:`foliation.manipulation.motions`.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -43,6 +45,7 @@ from foliation.errors import FoliationError, UnknownNameError
 from foliation.model.composite import CompositeRobot
 from foliation.paths.projectors import DichotomyProjector, GlobalProjector, ProgressiveProjector
 from foliation.solver.newton import SolverOptions
+from foliation.validation.settings import ValidationSettings
 
 __all__ = ["State", "Transition", "Chain", "ConstraintGraph", "MotionSettings", "GraphError",
            "StateMembershipError", "PROJECTORS"]
@@ -147,20 +150,18 @@ class MotionSettings:
     """Path projector: ``progressive``, ``dichotomy`` or ``global``."""
     projector_step: float = 0.1
     """Step of the path projector (path parameter)."""
-    validation: str = "certified"
-    """Path validation: ``certified`` or ``discretized``."""
-    validation_step: float = 0.05
-    """Step of discretized validation (path parameter)."""
-    min_clearance: float = 1e-4
-    """Distance (m) under which certified validation treats a pair as touching."""
+    validation: ValidationSettings = field(default_factory=ValidationSettings)
+    """Path validation of the transitions' paths."""
 
     def __post_init__(self):
         if self.projector not in PROJECTORS:
             raise UnknownNameError("path projector", self.projector, PROJECTORS)
-        if self.validation not in ("certified", "discretized"):
-            raise GraphError(f"validation must be certified or discretized, got {self.validation!r}")
+        if not isinstance(self.validation, ValidationSettings):
+            raise GraphError(f"validation must be ValidationSettings, got {type(self.validation).__name__}")
         if not isinstance(self.solver_options, SolverOptions):
             raise GraphError(f"solver_options must be SolverOptions, got {type(self.solver_options).__name__}")
+        if not (math.isfinite(self.projector_step) and self.projector_step > 0):
+            raise GraphError(f"projector_step must be a finite number > 0, got {self.projector_step}")
 
 
 class ConstraintGraph:
@@ -169,9 +170,8 @@ class ConstraintGraph:
     Args:
         robot: the composite robot.
         space: its configuration space.
-        solver_options, projector, projector_step, validation, validation_step,
-            min_clearance: how the transitions' motions are built
-            (:attr:`motion_settings`, a :class:`MotionSettings`).
+        motion_settings: how the transitions' motions are built (solver options, path
+            projector, path validation); default :class:`MotionSettings`.
         membership_tolerance: a configuration satisfies a constraint when its worst
             residual row is below this.
 
@@ -183,15 +183,14 @@ class ConstraintGraph:
     """
 
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace,
-                 solver_options: SolverOptions | None = None, projector: str = "progressive",
-                 projector_step: float = 0.1, validation: str = "certified",
-                 validation_step: float = 0.05, membership_tolerance: float = 1e-3,
-                 min_clearance: float = 1e-4):
+                 motion_settings: MotionSettings | None = None, membership_tolerance: float = 1e-3):
         self.robot = robot
         self.space = space
-        self.motion_settings = MotionSettings(solver_options or SolverOptions(), projector,
-                                              float(projector_step), validation, float(validation_step),
-                                              float(min_clearance))
+        self.motion_settings = motion_settings if motion_settings is not None else MotionSettings()
+        if not isinstance(self.motion_settings, MotionSettings):
+            raise GraphError(f"motion_settings must be MotionSettings, got {type(motion_settings).__name__}")
+        if not (math.isfinite(membership_tolerance) and membership_tolerance > 0):
+            raise GraphError(f"membership_tolerance must be a finite number > 0, got {membership_tolerance}")
         self.membership_tolerance = float(membership_tolerance)
         self.states: list[State] = []
         self.transitions: list[Transition] = []

@@ -157,11 +157,7 @@ class GraphMotions:
             target = self._solver(target_c, merge=True,
                                   mergeable=g + list(t.containing.constraints) + list(t.constraints))
             checker = CollisionChecker(self.robot, self._active_pairs(path_c))
-            if self.settings.validation == "certified":
-                validator = CertifiedValidator(self.robot, self.space, checker,
-                                               min_clearance=self.settings.min_clearance)
-            else:
-                validator = DiscretizedValidator(self.space, checker, self.settings.validation_step)
+            validator = self.settings.validation.validator(self.robot, self.space, checker)
             self._motions[t.name] = Motion(self.space, checker, validator, solver=path, target_solver=target,
                                            projector=proj_cls(path, self.settings.projector_step), name=t.name)
         for c in self.graph.chains:  # their solvers too, so that planning does not build them

@@ -207,7 +207,7 @@ class CompositeRobot:
         names = [s.name for s in specs]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ModelError(f"model names must be unique; repeated: {', '.join(dup)}")
+            raise ModelError(f"model names must be unique; repeated: {', '.join(dup)}", model=dup[0])
         model = pin.Model()
         model_v = pin.Model()  # same kinematic tree, carries the visual geometry
         col = pin.GeometryModel()
@@ -216,14 +216,17 @@ class CompositeRobot:
         geometry_owner: list[str] = []
         disabled: set[tuple[str, str]] = set()
         for spec in specs:
-            _, srdf, m, c, v = _load_one(spec, package_dirs)
+            try:
+                _, srdf, m, c, v = _load_one(spec, package_dirs)
+                pairs = read_disabled_collisions(srdf) if srdf is not None else []
+            except ModelError as exc:
+                raise ModelError(str(exc), model=spec.name) from None
             model, col = pin.appendModel(model, m, col, c, 0, spec.placement_se3)
             model_v, vis = pin.appendModel(model_v, m, vis, v, 0, spec.placement_se3)
             joint_owner += [spec.name] * (m.njoints - 1)
             geometry_owner += [spec.name] * c.ngeoms
-            if srdf is not None:
-                for a, b in read_disabled_collisions(srdf):
-                    disabled.add((spec.name + "/" + a, spec.name + "/" + b))
+            for a, b in pairs:
+                disabled.add((spec.name + "/" + a, spec.name + "/" + b))
         model.name = "composite"
         return cls(specs, model, col, vis, joint_owner, geometry_owner, disabled)
 

@@ -20,10 +20,11 @@ from foliation.problems.problem import (
     parse_problem,
     resolve_problem,
 )
+from foliation.problems.sections import MAX_ERRORS, ProblemFile, problem_json_schema, validate_document
 
 __all__ = [
     "Problem", "ProblemSpec", "PlannerSettings", "ValidationSettings", "SCHEMA_VERSION", "PATH_SCHEMA",
     "load_problem", "dump_problem", "parse_problem", "resolve_problem", "bundled_examples",
     "path_document", "write_path_file", "read_path_file", "path_from_document", "check_path",
-    "CheckResult",
+    "CheckResult", "ProblemFile", "validate_document", "problem_json_schema", "MAX_ERRORS",
 ]

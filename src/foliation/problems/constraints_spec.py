@@ -38,8 +38,7 @@ The graph::
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -54,196 +53,126 @@ from foliation.constraints import (
     RelativePosition,
     RelativeTransformation,
 )
-from foliation.errors import FoliationError
-from foliation.problems.schema import Where, check_keys
+from foliation.errors import FoliationError, UnknownNameError
+from foliation.manipulation.graph import ConstraintGraph, MotionSettings
+from foliation.problems.schema import Errors, Where
+from foliation.problems.sections import ConstraintSection, GraphSection, ProjectorSection
+from foliation.solver.newton import SolverOptions
+from foliation.validation.settings import ValidationSettings
 
-__all__ = ["CONSTRAINT_TYPES", "parse_constraints_doc", "build_constraints", "parse_graph_doc",
-           "build_graph"]
+__all__ = ["build_constraints", "build_graph", "constraint_refs", "motion_settings"]
 
-CONSTRAINT_TYPES = ("transformation", "position", "orientation", "locked_joint")
-_C_KEYS = ("type", "frame1", "frame2", "target", "mask", "comparison", "rhs", "constant_rhs",
-           "explicit", "joint", "value")
-_GRAPH_KEYS = ("projector", "constraints", "states", "transitions", "membership_tolerance")
-_STATE_KEYS = ("name", "constraints", "waypoint")
-_TR_KEYS = ("name", "from", "to", "containing", "weight", "constraints")
-_PROJ_KEYS = ("name", "step")
+Constraint = ImplicitConstraint | ExplicitPose
+
 _CMP = {"=": ComparisonType.EQUALITY, "==": ComparisonType.EQUALITY, ">=": ComparisonType.SUPERIOR,
         "<=": ComparisonType.INFERIOR}
 
 
-def parse_constraints_doc(doc: Any, where: Where) -> dict[str, dict]:
-    """Check the ``constraints`` section (structure only; names are checked on build)."""
-    if not isinstance(doc, Mapping):
-        raise where.error("expected a mapping from constraint name to its description")
-    out = {}
-    for name, c in doc.items():
-        w = where / str(name)
-        check_keys(c, w, _C_KEYS, required=("type",))
-        if c["type"] not in CONSTRAINT_TYPES:
-            raise (w / "type").error(f"expected one of {', '.join(CONSTRAINT_TYPES)}, got {c['type']!r}")
-        if c["type"] == "locked_joint":
-            if "joint" not in c:
-                raise w.error("a locked_joint needs `joint`")
-        elif "frame2" not in c:
-            raise w.error(f"a {c['type']} constraint needs `frame2` (and optionally `frame1`)")
-        if "explicit" in c and c["explicit"] not in (True, False, "auto"):
-            raise (w / "explicit").error(f"expected true, false or auto, got {c['explicit']!r}")
-        out[str(name)] = dict(c)
-    return out
-
-
-def _frame(robot_model: pin.Model, name, w: Where):
+def _frame(model: pin.Model, name: str | None, w: Where) -> str | None:
     if name is None or name == "world":
         return None
-    if not isinstance(name, str):
-        raise w.error(f"expected a frame name, got {name!r}")
-    if not robot_model.existFrame(name):
-        from foliation.errors import UnknownNameError
-        raise w.error(str(UnknownNameError("frame", name, [f.name for f in robot_model.frames])))
+    if not model.existFrame(name):
+        raise w.error(str(UnknownNameError("frame", name, [f.name for f in model.frames])))
     return name
-
-
-def _target(v, w: Where) -> pin.SE3:
-    if v is None:
-        return pin.SE3.Identity()
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.shape != (7,) or abs(np.linalg.norm(a[3:]) - 1) > 1e-6:
-        raise w.error(f"expected [x, y, z, qx, qy, qz, qw] with a unit quaternion, got {v!r}")
-    return pin.XYZQUATToSE3(a)
 
 
 def _is_root_freeflyer(space: ConfigurationSpace, frame: str | None) -> bool:
     if frame is None:
         return False
     try:
-        ji = space.joint(frame)
+        return space.joint(frame).is_root_freeflyer
     except FoliationError:
         return False
-    return ji.is_root_freeflyer
 
 
-def build_constraints(space: ConfigurationSpace, specs: Mapping[str, dict], where: Where
-                      ) -> dict[str, ImplicitConstraint | ExplicitPose]:
-    """Make the constraint objects of a ``constraints`` section."""
-    out = {}
-    model = space.model
-    for name, c in specs.items():
-        w = where / name
-        try:
-            out[name] = _build_one(space, model, name, c, w)
-        except FoliationError as exc:
-            if str(exc).startswith(w.file):
-                raise
-            raise w.error(str(exc)) from None
+def build_constraints(space: ConfigurationSpace, sections: Mapping[str, ConstraintSection], where: Where
+                      ) -> dict[str, Constraint]:
+    """Make the constraint objects of a ``constraints`` section (every error at once)."""
+    out: dict[str, Constraint] = {}
+    errors = Errors()
+    for name, c in sections.items():
+        with errors.at(where / name):
+            out[name] = _build_one(space, name, c, where / name)
+    errors.raise_any()
     return out
 
 
-def _build_one(space, model, name, c, w):
-    kind = c["type"]
-    constant = bool(c.get("constant_rhs", True))
-    if kind == "locked_joint":
-        f = LockedJoint(space, str(c["joint"]), c.get("value"))
+def _build_one(space: ConfigurationSpace, name: str, c: ConstraintSection, w: Where) -> Constraint:
+    constant = c.constant_rhs
+    if c.type == "locked_joint":
+        assert c.joint is not None  # checked by the section
+        f = LockedJoint(space, c.joint, c.value)
         comparison = ComparisonType.EQUAL_TO_ZERO if constant else ComparisonType.EQUALITY
         return ImplicitConstraint(f, comparison, constant_rhs=constant, name=name)
-    f1 = _frame(model, c.get("frame1"), w / "frame1")
-    f2 = _frame(model, c.get("frame2"), w / "frame2")
-    T = _target(c.get("target"), w / "target")
-    n = {"transformation": 6, "position": 3, "orientation": 3}[kind]
-    mask = c.get("mask", [1] * n)
-    if not isinstance(mask, list) or len(mask) != n or any(x not in (0, 1, True, False) for x in mask):
-        raise (w / "mask").error(f"expected {n} booleans (0/1), got {mask!r}")
-    mask = [bool(x) for x in mask]
-    explicit = c.get("explicit", "auto")
-    can_explicit = (kind == "transformation" and all(mask) and constant and "rhs" not in c
-                    and "comparison" not in c and _is_root_freeflyer(space, f2))
-    if explicit is True and not can_explicit:
+    f1 = _frame(space.model, c.frame1, w / "frame1")
+    f2 = _frame(space.model, c.frame2, w / "frame2")
+    T = pin.XYZQUATToSE3(np.asarray(c.target, dtype=float)) if c.target is not None else pin.SE3.Identity()
+    mask = list(c.mask) if c.mask is not None else [True] * c.rows
+    can_explicit = (c.type == "transformation" and all(mask) and constant and c.rhs is None
+                    and c.comparison is None and _is_root_freeflyer(space, f2))
+    if c.explicit is True and not can_explicit:
         raise (w / "explicit").error("only a full (6-row) constant transformation whose frame2 is "
                                      "an object's free-flyer root joint can be explicit")
-    if can_explicit and explicit in (True, "auto"):
+    if can_explicit and c.explicit in (True, "auto"):
+        assert f2 is not None
         return ExplicitPose(space, f2, f1, T, constant_rhs=True, name=name)
     cls = {"transformation": RelativeTransformation, "position": RelativePosition,
-           "orientation": RelativeOrientation}[kind]
+           "orientation": RelativeOrientation}[c.type]
     f = cls(space, f1, f2, offset1=T, mask=mask, name=name)
     m = f.m
-    cmp = c.get("comparison")
-    if cmp is None:
-        comparison = ComparisonType.EQUAL_TO_ZERO if constant and "rhs" not in c else ComparisonType.EQUALITY
+    comparison: ComparisonType | list[ComparisonType]
+    if c.comparison is None:
+        comparison = ComparisonType.EQUAL_TO_ZERO if constant and c.rhs is None else ComparisonType.EQUALITY
     else:
-        items = cmp if isinstance(cmp, list) else [cmp] * m
-        if len(items) != m or any(x not in _CMP for x in items):
-            raise (w / "comparison").error(f"expected one of = >= <= (or {m} of them), got {cmp!r}")
+        items = c.comparison if isinstance(c.comparison, list) else [c.comparison] * m
+        if len(items) != m:
+            raise (w / "comparison").error(f"expected one of = >= <= or {m} of them (one per row), "
+                                           f"got {len(items)}")
         comparison = [_CMP[x] for x in items]
-    rhs = c.get("rhs")
-    if rhs is not None:
-        rhs = np.asarray(rhs, dtype=float).reshape(-1)
-        if rhs.shape != (m,):
-            raise (w / "rhs").error(f"expected {m} numbers, got {c['rhs']!r}")
+    rhs = None
+    if c.rhs is not None:
+        if len(c.rhs) != m:
+            raise (w / "rhs").error(f"expected {m} numbers (one per row), got {len(c.rhs)}")
+        rhs = np.asarray(c.rhs, dtype=float)
     return ImplicitConstraint(f, comparison, rhs=rhs, constant_rhs=constant, name=name)
 
 
-def parse_graph_doc(doc: Any, where: Where) -> dict:
-    """Check the structure of the ``graph`` section."""
-    check_keys(doc, where, _GRAPH_KEYS, required=("states", "transitions"))
-    pj = doc.get("projector", {}) or {}
-    check_keys(pj, where / "projector", _PROJ_KEYS)
-    for i, s in enumerate(doc["states"] or []):
-        check_keys(s, where / "states" / i, _STATE_KEYS, required=("name",))
-    for i, t in enumerate(doc["transitions"] or []):
-        check_keys(t, where / "transitions" / i, _TR_KEYS, required=("name", "from", "to"))
-    if not doc["states"]:
-        raise (where / "states").error("a constraint graph needs at least one state")
-    return dict(doc)
+def constraint_refs(constraints: Mapping[str, Constraint], names: Sequence[str] | None, where: Where
+                    ) -> list[Constraint]:
+    """The constraints named in a list of a problem file (``where``: the list)."""
+    out = []
+    for i, n in enumerate(names or ()):
+        if n not in constraints:
+            raise (where / i).error(str(UnknownNameError("constraint", n, constraints)))
+        out.append(constraints[n])
+    return out
 
 
-def build_graph(robot, space, constraints: Mapping[str, Any], doc: dict, where: Where,
-                validation, solver_options=None):
+def motion_settings(projector: ProjectorSection, validation: ValidationSettings,
+                    solver_options: SolverOptions) -> MotionSettings:
+    """The motion settings of a graph section's transitions."""
+    return MotionSettings(solver_options, projector.name, projector.step, validation)
+
+
+def build_graph(robot, space: ConfigurationSpace, constraints: Mapping[str, Constraint],
+                section: GraphSection, where: Where, validation: ValidationSettings,
+                solver_options: SolverOptions) -> ConstraintGraph:
     """Make the :class:`~foliation.manipulation.ConstraintGraph` of a ``graph`` section."""
-    from foliation.manipulation.graph import PROJECTORS, ConstraintGraph
-
-    pj = doc.get("projector", {}) or {}
-    pname = pj.get("name", "progressive")
-    if pname not in PROJECTORS:
-        raise (where / "projector" / "name").error(
-            f"unknown path projector {pname!r}; expected one of {', '.join(PROJECTORS)}")
-    g = ConstraintGraph(robot, space, solver_options, projector=pname,
-                        projector_step=float(pj.get("step", 0.1)), validation=validation.method,
-                        validation_step=validation.step,
-                        membership_tolerance=float(doc.get("membership_tolerance", 1e-3)),
-                        min_clearance=validation.min_clearance)
-
-    def refs(names, w):
-        if not isinstance(names, list):
-            raise w.error(f"expected a list of constraint names, got {names!r}")
-        out = []
-        for i, n in enumerate(names):
-            if n not in constraints:
-                from foliation.errors import UnknownNameError
-                raise (w / i).error(str(UnknownNameError("constraint", str(n), constraints)))
-            out.append(constraints[n])
-        return out
-
-    for c in refs(doc.get("constraints", []) or [], where / "constraints"):
-        g.add_global_constraint(c)
-    for i, s in enumerate(doc["states"]):
+    g = ConstraintGraph(robot, space, motion_settings(section.projector, validation, solver_options),
+                        section.membership_tolerance)
+    errors = Errors()
+    with errors.at(where / "constraints"):
+        for c in constraint_refs(constraints, section.constraints, where / "constraints"):
+            g.add_global_constraint(c)
+    for i, s in enumerate(section.states):
         w = where / "states" / i
-        try:
-            g.add_state(str(s["name"]), refs(s.get("constraints", []) or [], w / "constraints"),
-                        bool(s.get("waypoint", False)))
-        except FoliationError as exc:
-            raise w.error(str(exc)) from None
-    known = [str(s["name"]) for s in doc["states"]]
-    for i, t in enumerate(doc["transitions"]):
+        with errors.at(w):
+            g.add_state(s.name, constraint_refs(constraints, s.constraints, w / "constraints"), s.waypoint)
+    errors.raise_any()
+    for i, t in enumerate(section.transitions):
         w = where / "transitions" / i
-        for key in ("from", "to", "containing"):  # name the field of a misspelt state
-            if t.get(key) is not None and str(t[key]) not in known:
-                from foliation.errors import UnknownNameError
-                raise (w / key).error(str(UnknownNameError("state", str(t[key]), known)))
-        try:
-            g.add_transition(str(t["name"]), str(t["from"]), str(t["to"]),
-                             t.get("containing"), float(t.get("weight", 1.0)),
-                             refs(t.get("constraints", []) or [], w / "constraints"))
-        except FoliationError as exc:
-            if str(exc).startswith(w.file):
-                raise
-            raise w.error(str(exc)) from None
+        with errors.at(w):
+            g.add_transition(t.name, t.from_, t.to, t.containing, t.weight,
+                             constraint_refs(constraints, t.constraints, w / "constraints"))
+    errors.raise_any()
     return g

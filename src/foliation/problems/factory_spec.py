@@ -44,224 +44,116 @@ import numpy as np
 import pinocchio as pin
 
 from foliation.errors import FoliationError, UnknownNameError
-from foliation.problems.schema import Where, check_keys, expect
+from foliation.manipulation.derived import user_placement
+from foliation.manipulation.factory import GraphFactory, Rule
+from foliation.manipulation.graph import ConstraintGraph
+from foliation.model.semantics import ContactSurface, Gripper, Handle, Semantics, robot_semantics
+from foliation.problems.constraints_spec import Constraint, constraint_refs, motion_settings
+from foliation.problems.schema import Errors, Where
+from foliation.problems.sections import FactorySection, GripperEntry, HandleEntry, SemanticsSection
+from foliation.solver.newton import SolverOptions
+from foliation.validation.settings import ValidationSettings
 
-__all__ = ["parse_factory_doc", "build_factory_graph"]
-
-_KEYS = ("grippers", "handles", "environment_contacts", "semantics", "rules", "possible_grasps",
-         "placements", "preplacement_distance", "pregrasp", "constraints", "projector",
-         "membership_tolerance", "weights")
-_SEM_KEYS = ("grippers", "handles", "contacts")
-_GRIPPER_KEYS = ("name", "link", "position", "clearance")
-_HANDLE_KEYS = ("name", "link", "position", "clearance", "mask", "mask_complement",
-                "approaching_direction")
-_CONTACT_KEYS = ("name", "link", "points", "polygons")
-_RULE_KEYS = ("grippers", "handles", "link")
-_PLACEMENT_KEYS = ("placement", "complement", "preplacement")
-_PROJ_KEYS = ("name", "step")
+__all__ = ["build_factory_graph"]
 
 
-def _names(v, w: Where, what="a list of names") -> list[str]:
-    if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-        raise w.error(f"expected {what}, got {v!r}")
-    return list(v)
+def _pose(v: list[float]) -> pin.SE3:
+    return pin.XYZQUATToSE3(np.asarray(v, dtype=float))
 
 
-def parse_factory_doc(doc: Any, where: Where) -> dict:
-    """Check the structure of the ``factory`` section (names are checked on build)."""
-    if doc is None:
-        doc = {}
-    check_keys(doc, where, _KEYS)
-    for key in ("grippers", "handles", "environment_contacts", "constraints"):
-        if doc.get(key) is not None:
-            _names(doc[key], where / key)
-    sem = doc.get("semantics") or {}
-    check_keys(sem, where / "semantics", _SEM_KEYS)
-    for key, keys in (("grippers", _GRIPPER_KEYS), ("handles", _HANDLE_KEYS), ("contacts", _CONTACT_KEYS)):
-        items = sem.get(key) or []
-        if not isinstance(items, list):
-            raise (where / "semantics" / key).error("expected a list")
-        for i, x in enumerate(items):
-            check_keys(x, where / "semantics" / key / i, keys, required=("name",))
-    rules = doc.get("rules") or []
-    if not isinstance(rules, list):
-        raise (where / "rules").error("expected a list of rules")
-    for i, r in enumerate(rules):
-        w = where / "rules" / i
-        check_keys(r, w, _RULE_KEYS, required=("grippers", "handles"))
-        _names(r["grippers"], w / "grippers", "a list of regular expressions")
-        _names(r["handles"], w / "handles", "a list of regular expressions")
-    pg = doc.get("possible_grasps")
-    if pg is not None:
-        if not isinstance(pg, Mapping):
-            raise (where / "possible_grasps").error("expected a mapping gripper -> list of handles")
-        for g, hs in pg.items():
-            _names(hs, where / "possible_grasps" / str(g), "a list of handle names (regular expressions)")
-    pls = doc.get("placements") or {}
-    if not isinstance(pls, Mapping):
-        raise (where / "placements").error("expected a mapping object -> placement")
-    for o, p in pls.items():
-        check_keys(p, where / "placements" / str(o), _PLACEMENT_KEYS)
-        for k in _PLACEMENT_KEYS:
-            if p.get(k) is not None:
-                _names(p[k], where / "placements" / str(o) / k, "a list of constraint names")
-    if doc.get("preplacement_distance") is not None:
-        expect(doc["preplacement_distance"], (int, float), where / "preplacement_distance", "a distance (m)")
-    if "pregrasp" in doc:
-        expect(doc["pregrasp"], bool, where / "pregrasp", "true or false")
-    check_keys(doc.get("projector") or {}, where / "projector", _PROJ_KEYS)
-    ws = doc.get("weights") or {}
-    if not isinstance(ws, Mapping):
-        raise (where / "weights").error("expected a mapping transition name -> weight")
-    for k, v in ws.items():
-        expect(v, (int, float), where / "weights" / str(k), "a weight")
-    return dict(doc)
+def _model_of(name: str) -> str:
+    return name.split("/")[0] if "/" in name else ""
 
 
-def _pose(v, w: Where) -> pin.SE3:
-    a = np.asarray(v, dtype=float).reshape(-1) if isinstance(v, list) else None
-    if a is None or a.shape != (7,) or abs(np.linalg.norm(a[3:]) - 1) > 1e-6:
-        raise w.error(f"expected [x, y, z, qx, qy, qz, qw] with a unit quaternion, got {v!r}")
-    return pin.XYZQUATToSE3(a)
+def _frame_fields(d: GripperEntry) -> dict[str, Any]:
+    """``link``, ``position``, ``clearance`` of a gripper or handle entry, those given."""
+    kw: dict[str, Any] = {}
+    if d.link is not None:
+        kw["link"] = d.link
+    if d.position is not None:
+        kw["position"] = _pose(d.position)
+    if d.clearance is not None:
+        kw["clearance"] = d.clearance
+    return kw
 
 
-def _mask(v, w: Where) -> tuple[bool, ...]:
-    if not isinstance(v, list) or len(v) != 6 or any(x not in (0, 1, True, False) for x in v):
-        raise w.error(f"expected six booleans (0/1: x y z rx ry rz), got {v!r}")
-    return tuple(bool(x) for x in v)
-
-
-def _semantics(base, doc: Mapping, where: Where):
-    from foliation.model.semantics import ContactSurface, Gripper, Handle, Semantics
-
+def _semantics(base: Semantics, section: SemanticsSection, where: Where) -> Semantics:
     grippers = {g.name: g for g in base.grippers}
     handles = {h.name: h for h in base.handles}
     contacts = {c.name: c for c in base.contacts}
+    errors = Errors()
 
-    def model_of(name):
-        return name.split("/")[0] if "/" in name else ""
-
-    def frame_fields(d, w) -> dict:
-        """``link``, ``position``, ``clearance`` of a gripper or handle entry."""
-        kw = {}
-        if "link" in d:
-            kw["link"] = expect(d["link"], str, w / "link", "a link name")
-        if "position" in d:
-            kw["position"] = _pose(d["position"], w / "position")
-        if "clearance" in d:
-            kw["clearance"] = float(expect(d["clearance"], (int, float), w / "clearance", "a distance"))
-        return kw
-
-    def override_or_add(table, cls, what, d, w, kw) -> None:
+    def override_or_add(table: dict, cls: type, what: str, name: str, w: Where, kw: dict) -> None:
         """Change the fields of an SRDF entry of that name, or declare a new one."""
-        old = table.get(d["name"])
-        try:
+        with errors.at(w):
+            old = table.get(name)
             if old is not None:
-                table[d["name"]] = replace(old, **kw)
+                table[name] = replace(old, **kw)
+            elif "link" not in kw:
+                raise w.error(f"{what} {name!r} is not in an SRDF: it needs `link`")
             else:
-                if "link" not in kw:
-                    raise w.error(f"{what} {d['name']!r} is not in an SRDF: it needs `link`")
-                table[d["name"]] = cls(d["name"], model=model_of(d["name"]), **kw)
-        except FoliationError as exc:
-            if str(exc).startswith(w.file):
-                raise
-            raise w.error(str(exc)) from None
+                table[name] = cls(name, model=_model_of(name), **kw)
 
-    for i, d in enumerate(doc.get("grippers") or []):
-        w = where / "grippers" / i
-        override_or_add(grippers, Gripper, "gripper", d, w, frame_fields(d, w))
-    for i, d in enumerate(doc.get("handles") or []):
-        w = where / "handles" / i
-        kw = frame_fields(d, w)
-        if "mask" in d:
-            kw["mask"] = _mask(d["mask"], w / "mask")
+    for i, g in enumerate(section.grippers):
+        override_or_add(grippers, Gripper, "gripper", g.name, where / "grippers" / i, _frame_fields(g))
+    for i, h in enumerate(section.handles):
+        kw = _frame_fields(h)
+        if h.mask is not None:
+            kw["mask"] = tuple(h.mask)
             kw.setdefault("mask_complement", None)
-        if "mask_complement" in d:
-            kw["mask_complement"] = _mask(d["mask_complement"], w / "mask_complement")
-        if "approaching_direction" in d:
-            v = d["approaching_direction"]
-            if not isinstance(v, list) or len(v) != 3:
-                raise (w / "approaching_direction").error(f"expected 3 numbers, got {v!r}")
-            kw["approaching_direction"] = tuple(float(x) for x in v)
-        override_or_add(handles, Handle, "handle", d, w, kw)
-    for i, d in enumerate(doc.get("contacts") or []):
-        w = where / "contacts" / i
-        check_keys(d, w, _CONTACT_KEYS, required=("name", "link", "points", "polygons"))
-        try:
-            contacts[d["name"]] = ContactSurface(
-                d["name"], expect(d["link"], str, w / "link", "a link name"),
-                np.asarray(d["points"], dtype=float), tuple(tuple(p) for p in d["polygons"]),
-                model=model_of(d["name"]))
-        except (FoliationError, ValueError, TypeError) as exc:
-            raise w.error(str(exc)) from None
+        if h.mask_complement is not None:
+            kw["mask_complement"] = tuple(h.mask_complement)
+        if h.approaching_direction is not None:
+            kw["approaching_direction"] = tuple(h.approaching_direction)
+        override_or_add(handles, Handle, "handle", h.name, where / "handles" / i, kw)
+    for i, c in enumerate(section.contacts):
+        with errors.at(where / "contacts" / i):
+            contacts[c.name] = ContactSurface(c.name, c.link, np.asarray(c.points, dtype=float),
+                                              tuple(tuple(p) for p in c.polygons), model=_model_of(c.name))
+    errors.raise_any()
     return Semantics(tuple(grippers.values()), tuple(handles.values()), tuple(contacts.values()))
 
 
-def build_factory_graph(robot, space, constraints: Mapping[str, Any], doc: dict, where: Where,
-                        validation, solver_options=None, package_dirs=()):
+def build_factory_graph(robot, space, constraints: Mapping[str, Constraint], section: FactorySection,
+                        where: Where, validation: ValidationSettings, solver_options: SolverOptions,
+                        package_dirs=()) -> tuple[ConstraintGraph, GraphFactory]:
     """Generate the :class:`~foliation.manipulation.ConstraintGraph` of a ``factory``
     section; returns ``(graph, factory)``."""
-    from foliation.manipulation.derived import user_placement
-    from foliation.manipulation.factory import GraphFactory, Rule
-    from foliation.manipulation.graph import PROJECTORS
-    from foliation.model.semantics import robot_semantics
-
-    def refs(names, w):
-        out = []
-        for i, n in enumerate(names or []):
-            if n not in constraints:
-                raise (w / i).error(str(UnknownNameError("constraint", str(n), constraints)))
-            out.append(constraints[n])
-        return out
-
     try:
         base = robot_semantics(robot, package_dirs)
     except FoliationError as exc:
-        raise where.error(str(exc)) from None
-    sem = _semantics(base, doc.get("semantics") or {}, where / "semantics")
-    pj = doc.get("projector") or {}
-    pname = pj.get("name", "progressive")
-    if pname not in PROJECTORS:
-        raise (where / "projector" / "name").error(
-            f"unknown path projector {pname!r}; expected one of {', '.join(PROJECTORS)}")
-    options = dict(solver_options=solver_options, projector=pname,
-                   projector_step=float(pj.get("step", 0.1)), validation=validation.method,
-                   validation_step=validation.step,
-                   membership_tolerance=float(doc.get("membership_tolerance", 1e-3)),
-                   min_clearance=validation.min_clearance)
+        raise where.located(exc) from None
+    sem = _semantics(base, section.semantics, where / "semantics")
+    errors = Errors()
     placements = {}
-    for o, p in (doc.get("placements") or {}).items():
-        w = where / "placements" / str(o)
-        try:
-            placements[str(o)] = user_placement(
-                str(o), refs(p.get("placement"), w / "placement"), refs(p.get("complement"), w / "complement"),
-                refs(p.get("preplacement"), w / "preplacement"))
-        except FoliationError as exc:
-            if str(exc).startswith(w.file):
-                raise
-            raise w.error(str(exc)) from None
+    for o, p in section.placements.items():
+        w = where / "placements" / o
+        with errors.at(w):
+            placements[o] = user_placement(
+                o, constraint_refs(constraints, p.placement, w / "placement"),
+                constraint_refs(constraints, p.complement, w / "complement"),
+                constraint_refs(constraints, p.preplacement, w / "preplacement"))
+    graph_constraints: list[Constraint] = []
+    with errors.at(where / "constraints"):
+        graph_constraints = constraint_refs(constraints, section.constraints, where / "constraints")
+    errors.raise_any()
+    options = {"motion_settings": motion_settings(section.projector, validation, solver_options),
+               "membership_tolerance": section.membership_tolerance}
     try:
-        rules = [Rule(r["grippers"], r["handles"], bool(r.get("link", True))) for r in doc.get("rules") or []]
-        pre = doc.get("preplacement_distance", 0.05)
         factory = GraphFactory(
-            robot, space, sem, grippers=doc.get("grippers"), handles=doc.get("handles"),
-            environment_contacts=doc.get("environment_contacts"), rules=rules,
-            possible_grasps=doc.get("possible_grasps"), placements=placements,
-            preplacement_distance=None if pre is None else float(pre),
-            pregrasp=bool(doc.get("pregrasp", True)),
-            graph_constraints=refs(doc.get("constraints"), where / "constraints"), graph_options=options)
+            robot, space, sem, grippers=section.grippers, handles=section.handles,
+            environment_contacts=section.environment_contacts,
+            rules=[Rule(r.grippers, r.handles, r.link) for r in section.rules],
+            possible_grasps=section.possible_grasps, placements=placements,
+            preplacement_distance=section.preplacement_distance, pregrasp=section.pregrasp,
+            graph_constraints=graph_constraints, graph_options=options)
         graph = factory.build()
     except FoliationError as exc:
-        if str(exc).startswith(where.file):
-            raise
-        raise where.error(str(exc)) from None
-    for name, wgt in (doc.get("weights") or {}).items():
-        w = where / "weights" / str(name)
-        try:
-            item = graph.chain(name) if name in {c.name for c in graph.chains} else graph.transition(name)
-        except FoliationError as exc:
-            raise w.error(str(exc)) from None
-        if not wgt >= 0:
-            raise w.error(f"a weight is >= 0, got {wgt}")
-        item.weight = float(wgt)
+        raise where.located(exc) from None
+    chains = {c.name for c in graph.chains}
+    for name, weight in section.weights.items():
+        with errors.at(where / "weights" / name):
+            item = graph.chain(name) if name in chains else graph.transition(name)
+            item.weight = weight
+    errors.raise_any()
     return graph, factory

@@ -43,7 +43,7 @@ from foliation.fileio import read_text
 from foliation.paths.path import Path as GeoPath
 from foliation.paths.path import PathVector, StraightPath
 from foliation.planners.result import PlanningResult
-from foliation.problems.atomic import write_text_atomic
+from foliation.fileio import write_text_atomic
 
 __all__ = ["PATH_SCHEMA", "layout_of", "path_document", "write_path_file", "read_path_file",
            "path_from_document", "segment_pieces"]

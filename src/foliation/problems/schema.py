@@ -1,63 +1,70 @@
-"""Strict checking of the YAML documents of problem files.
+"""Locations in problem files and the errors found while building a problem.
 
-Every mapping of a problem file is checked against the keys it may have: an unknown key
-is an error that names the key, where it is, the file, and close matches.
+The structure of a file is checked by its typed sections (:mod:`foliation.problems.sections`);
+what only the models can tell (a joint, frame or constraint name, a configuration's size)
+is checked while building, and reported the same way: a
+:class:`~foliation.errors.ProblemFileError` carrying the file and the key path as data.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
 
-from foliation.errors import ProblemFileError, close_matches
+from foliation.errors import FoliationError, ProblemFileError
+from foliation.problems.sections import MAX_ERRORS
 
-__all__ = ["Where", "check_keys", "expect"]
+__all__ = ["Errors", "Where"]
 
 
 class Where:
-    """A location in a problem file, for error messages: ``file: models[1].urdf``."""
+    """A location in a problem file: the file and a key path (``models[1].urdf``)."""
 
-    def __init__(self, file: str | Path | None, path: str = ""):
-        self.file = str(file) if file is not None else "<problem>"
-        self.path = path
+    def __init__(self, file: str | Path | None, key_path: tuple[str | int, ...] = ()):
+        self.file = str(file) if file is not None else None
+        self.key_path = tuple(key_path)
 
-    def __truediv__(self, key) -> Where:
-        if isinstance(key, int):
-            return Where(self.file, f"{self.path}[{key}]")
-        return Where(self.file, f"{self.path}.{key}" if self.path else str(key))
+    def __truediv__(self, key: str | int) -> Where:
+        return Where(self.file, (*self.key_path, key))
 
     def error(self, message: str) -> ProblemFileError:
-        where = self.path or "top level"
-        return ProblemFileError(f"{self.file}: {where}: {message}")
+        """The error ``message`` at this location."""
+        return ProblemFileError(message, file=self.file, key_path=self.key_path)
 
-    def __str__(self) -> str:
-        return f"{self.file}: {self.path or 'top level'}"
-
-
-def check_keys(obj: Any, where: Where, allowed: Iterable[str], required: Iterable[str] = ()
-               ) -> Mapping[str, Any]:
-    """Check that ``obj`` is a mapping with only ``allowed`` keys and all ``required``."""
-    allowed = list(allowed)
-    if not isinstance(obj, Mapping):
-        raise where.error(f"expected a mapping with keys among {', '.join(allowed)}, "
-                          f"got {type(obj).__name__}")
-    for key in obj:
-        if key not in allowed:
-            hint = close_matches(str(key), allowed)
-            msg = f"unknown key {key!r}"
-            msg += f"; did you mean {hint[0]!r}?" if hint else f"; valid keys: {', '.join(allowed)}"
-            raise where.error(msg)
-    for key in required:
-        if key not in obj:
-            raise where.error(f"missing required key {key!r}")
-    return obj
+    def located(self, exc: FoliationError) -> ProblemFileError:
+        """A library error raised while building what is at this location: a
+        :class:`ProblemFileError` already located is kept as it is."""
+        if isinstance(exc, ProblemFileError):
+            return exc
+        return self.error(str(exc))
 
 
-def expect(value: Any, types, where: Where, what: str):
-    """Check the type of a value (bool is not a number)."""
-    if isinstance(value, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
-        raise where.error(f"expected {what}, got {value!r}")
-    if not isinstance(value, types):
-        raise where.error(f"expected {what}, got {value!r}")
-    return value
+class Errors:
+    """Collects the errors of independent parts of a problem, raised together.
+
+    ::
+
+        errors = Errors()
+        for i, g in enumerate(goals):
+            with errors.at(where / "goals" / i):
+                ...
+        errors.raise_any()
+    """
+
+    def __init__(self) -> None:
+        self.found: list[ProblemFileError] = []
+
+    @contextmanager
+    def at(self, where: Where) -> Iterator[None]:
+        """Record a :class:`~foliation.errors.FoliationError` raised in the block at
+        ``where`` and go on."""
+        try:
+            yield
+        except FoliationError as exc:
+            self.found.extend(where.located(exc).errors)
+
+    def raise_any(self) -> None:
+        """Raise the errors recorded, if any, as one :class:`ProblemFileError`."""
+        if self.found:
+            raise ProblemFileError.many(self.found, MAX_ERRORS)

@@ -1,5 +1,6 @@
 """Configuration and path validation: discretized and certified continuous."""
 
+from foliation.validation.settings import VALIDATION_METHODS, ValidationSettings
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
 from foliation.validation.validators import (
     CertifiedValidator,
@@ -11,4 +12,5 @@ from foliation.validation.validators import (
 __all__ = [
     "FailureReason", "PathValidationResult", "ValidationFailure", "PathValidator",
     "DiscretizedValidator", "CertifiedValidator", "validate_configuration",
+    "ValidationSettings", "VALIDATION_METHODS",
 ]

@@ -1,0 +1,761 @@
+"""The typed sections of a problem file.
+
+Each section of a problem file (``models``, ``planner``, ``validation``, ``constraints``,
+``graph``, ``factory``, ...) is a frozen pydantic model in strict mode: no coercion
+(``"false"`` is not a boolean, ``1.0`` is not an integer, ``"5"`` is not a number), unknown
+keys refused, NaN refused wherever a number is expected. :class:`ProblemFile` is the whole
+document; :func:`validate_document` checks one and reports every error of the file at once
+(up to :data:`MAX_ERRORS`) as a :class:`~foliation.errors.ProblemFileError` whose
+``errors`` carry the key path of each as data. The JSON Schema of problem files
+(:func:`problem_json_schema`, ``foliation schema``) is generated from these types.
+
+A key given as ``null`` (or left empty in YAML, ``planner:``) takes its default, as if it
+were absent, except where ``null`` has a meaning of its own (``max_iterations: null``: no
+limit; ``preplacement_distance: null``: no preplacement; ``factory:``: a factory with
+every default).
+"""
+
+from __future__ import annotations
+
+import math
+import reprlib
+import typing
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    WithJsonSchema,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from foliation.errors import ProblemFileError, close_matches
+
+__all__ = [
+    "MAX_ERRORS", "SCHEMA_VERSION", "ConstraintSection", "ContactEntry", "FactorySection",
+    "GraphSection", "GripperEntry", "HandleEntry", "ModelSection", "OptimizationSection",
+    "PlacementSection", "PlannerSection", "ProblemFile", "ProjectorSection", "RuleSection",
+    "Section", "SemanticsSection", "SolverSection", "StateSection", "TransitionSection",
+    "ValidationSection", "problem_json_schema", "validate_document",
+]
+
+SCHEMA_VERSION = 1
+"""The version of the problem-file format this library reads and writes."""
+
+MAX_ERRORS = 20
+"""Errors of one file reported at most (the count of the others is given)."""
+
+# Kept in step with the library's own tables (a test checks the agreement) so that this
+# module, loaded by `import foliation`, does not import pinocchio.
+PLANNER_NAMES = ("birrt", "diffusing", "prm", "manipulation-rrt")
+PROJECTOR_NAMES = ("progressive", "dichotomy", "global")
+ROOT_JOINT_NAMES = ("anchor", "freeflyer", "planar")
+MODEL_KIND_NAMES = ("robot", "object", "environment")
+LINE_SEARCH_NAMES = ("constant", "increasing", "armijo")
+CONSTRAINT_TYPES = ("transformation", "position", "orientation", "locked_joint")
+COMPARISONS = ("=", "==", ">=", "<=")
+QUATERNION_TOLERANCE = 1e-6
+"""How far from 1 the norm of a quaternion in a problem file may be."""
+
+
+# -- leaf types ----------------------------------------------------------------------------
+def _not_nan(x: float) -> float:
+    if math.isnan(x):
+        raise PydanticCustomError("nan", "expected a number, got NaN")
+    return x
+
+
+def _finite(x: float) -> float:
+    if not math.isfinite(x):
+        raise PydanticCustomError("finite", "expected a finite number, got {value}", {"value": x})
+    return x
+
+
+Number = Annotated[float, AfterValidator(_not_nan)]
+"""A number (an integer is one too); ``.inf`` allowed, NaN refused."""
+Finite = Annotated[float, AfterValidator(_finite)]
+"""A finite number."""
+PositiveNumber = Annotated[float, Field(gt=0), AfterValidator(_not_nan)]
+PositiveFinite = Annotated[float, Field(gt=0), AfterValidator(_finite)]
+NonNegativeFinite = Annotated[float, Field(ge=0), AfterValidator(_finite)]
+def _probability(x: float) -> float:
+    if not 0.0 <= x <= 1.0:
+        raise PydanticCustomError("probability", "expected a probability in [0, 1], got {value}",
+                                  {"value": _show(x)})
+    return x
+
+
+Probability = Annotated[float, AfterValidator(_probability),
+                        Field(json_schema_extra={"minimum": 0, "maximum": 1})]
+NonNegativeInt = Annotated[int, Field(ge=0)]
+PositiveInt = Annotated[int, Field(ge=1)]
+Name = Annotated[str, Field(min_length=1)]
+
+
+def _length(n: int, what: str) -> Any:
+    """A list of exactly ``n`` items; else the error "expected ``what``"."""
+    def check(v: list) -> list:
+        if len(v) != n:
+            raise PydanticCustomError("length", "expected {what}, got {value}", {"what": what, "value": _show(v)})
+        return v
+    return [AfterValidator(check), Field(json_schema_extra={"minItems": n, "maxItems": n})]
+
+
+def _unit_pose(v: list[float]) -> list[float]:
+    if abs(math.sqrt(sum(x * x for x in v[3:])) - 1.0) > QUATERNION_TOLERANCE:
+        raise PydanticCustomError(
+            "pose", "expected [x, y, z, qx, qy, qz, qw] with a unit quaternion, got {value}",
+            {"value": _show(v)})
+    return v
+
+
+Pose = Annotated[list[Finite], *_length(7, "[x, y, z, qx, qy, qz, qw]"), AfterValidator(_unit_pose)]
+"""``[x, y, z, qx, qy, qz, qw]``, the quaternion of norm 1."""
+
+
+def _bit(v: Any) -> bool:
+    if isinstance(v, bool) or (type(v) is int and v in (0, 1)):
+        return bool(v)
+    raise PydanticCustomError("bit", "expected 0, 1, true or false, got {value}", {"value": _show(v)})
+
+
+Bit = Annotated[Any, AfterValidator(_bit),
+                WithJsonSchema({"anyOf": [{"type": "boolean"}, {"enum": [0, 1]}]})]
+"""A row of a mask: 0, 1, true or false."""
+Mask6 = Annotated[list[Bit], *_length(6, "six booleans (0/1: x y z rx ry rz)")]
+Vector3 = Annotated[list[Finite], *_length(3, "3 numbers [x, y, z]")]
+
+
+def _shape_tag(v: Any) -> str | None:
+    if isinstance(v, list):
+        return "<list>"
+    if isinstance(v, Mapping):
+        return "<mapping>"
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return "<number>"
+    if isinstance(v, str):
+        return "<string>"
+    return None
+
+
+def _either(what: str, **members: Any) -> Any:
+    """A union told apart by the shape of the value (list, mapping, number, string), with
+    one message naming ``what`` when the value has none of the shapes."""
+    tagged = [Annotated[t, Tag(f"<{k}>")] for k, t in members.items()]
+    return Annotated[
+        typing.Union[tuple(tagged)],  # noqa: UP007 - built from a tuple
+        Discriminator(_shape_tag, custom_error_type="shape", custom_error_message=f"expected {what}")]
+
+
+JointValue = _either("a number or a list of numbers", number=Finite, list=list[Finite])
+Configuration = _either("a list of numbers or a mapping joint -> value",
+                        list=list[Finite], mapping=dict[str, JointValue])
+"""A configuration: a vector in the layout order, or joint name -> value (a list for
+joints of several coordinates; unnamed joints take their neutral value)."""
+Comparisons = _either("one of = >= <= or a list of them, one per row",
+                      string=Literal[COMPARISONS], list=list[Literal[COMPARISONS]])
+
+
+def _fail(kind: str, message: str, at: tuple[str | int, ...] = (), **context: Any) -> PydanticCustomError:
+    """An error of one of our validators; ``at``: its key path below the validated value."""
+    return PydanticCustomError(kind, message, {**context, "at": at})
+
+
+def _explicit(v: Any) -> bool | str:
+    if isinstance(v, bool) or v == "auto":
+        return v
+    raise PydanticCustomError("explicit", "expected true, false or auto, got {value}",
+                              {"value": _show(v)})
+
+
+# -- sections ------------------------------------------------------------------------------
+class Section(BaseModel):
+    """A mapping of a problem file: strict types, no unknown key, frozen.
+
+    A key given as ``null`` takes its default unless the field accepts ``None``."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, populate_by_name=True,
+                              use_attribute_docstrings=True, validate_default=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _null_is_default(cls, data: Any) -> Any:
+        if not isinstance(data, Mapping):
+            return data
+        out = {}
+        for key, value in data.items():
+            field = cls._field_of(key)
+            if value is None and field is not None and not _accepts_none(field.annotation):
+                continue
+            out[key] = value
+        return out
+
+    @classmethod
+    def _field_of(cls, key: Any):
+        for name, f in cls.model_fields.items():
+            if key == (f.alias or name):
+                return f
+        return None
+
+    @classmethod
+    def keys(cls) -> list[str]:
+        """The keys of this section, as written in files."""
+        return [f.alias or name for name, f in cls.model_fields.items()]
+
+    def given(self) -> dict[str, Any]:
+        """The keys the file gives, by field name."""
+        return {k: getattr(self, k) for k in self.model_fields_set}
+
+
+def _accepts_none(annotation: Any) -> bool:
+    return annotation is type(None) or type(None) in typing.get_args(annotation)
+
+
+class ModelSection(Section):
+    """A model of the composite robot (URDF, optional SRDF)."""
+
+    name: Annotated[Name, Field(pattern=r"^[^/]+$")]
+    """Prefix of the model's joint, frame and geometry names (no ``/``)."""
+    urdf: Name
+    """URDF file: a path relative to the problem file, or a ``package://`` URI."""
+    srdf: Name | None = None
+    """SRDF file (its ``disable_collisions`` apply; grippers, handles, contacts)."""
+    root_joint: Literal[ROOT_JOINT_NAMES] = "anchor"
+    """How the model's root moves: ``anchor``, ``freeflyer`` or ``planar``."""
+    placement: Pose = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]  # noqa: RUF012 - pydantic copies defaults
+    """Pose of the model's root in the world, ``[x, y, z, qx, qy, qz, qw]``."""
+    kind: Literal[MODEL_KIND_NAMES] = "robot"
+    """``robot``, ``object`` (a free body that is moved by being held) or
+    ``environment`` (obstacles, anchored)."""
+
+    @model_validator(mode="after")
+    def _environment_anchored(self) -> ModelSection:
+        if self.kind == "environment" and self.root_joint != "anchor":
+            raise PydanticCustomError("environment", "an environment model is fixed (root_joint anchor)")
+        return self
+
+
+class PlannerSection(Section):
+    """The planner and its budget."""
+
+    name: Literal[PLANNER_NAMES] | None = None
+    """Planner; absent: bi-RRT, or the Manipulation RRT for a problem with a graph."""
+    time_limit: PositiveNumber = 10.0
+    """Seconds before giving up (``.inf``: no limit)."""
+    clock: Literal["cpu", "wall"] = "cpu"
+    """Clock of the time limit: process CPU time or wall time."""
+    max_iterations: PositiveInt | None = None
+    """Iterations before giving up (``null``: no limit)."""
+    max_extension: PositiveNumber = math.inf
+    """Longest extension towards a random sample (path parameter; ``.inf``: the whole
+    valid prefix)."""
+    connect_neighbours: PositiveInt = 1
+    """Nodes of each other component tried when connecting a new node (diffusing RRT, PRM)."""
+    leaf_sampling: Probability | None = None
+    """Manipulation RRT: probability of taking a chain's new leaf from another component
+    (absent: 0.9)."""
+    local_targets: Probability | None = None
+    """Manipulation RRT: probability of generating state-changing targets from the near
+    node (absent: 0.5)."""
+
+
+class ValidationSection(Section):
+    """How paths are checked for collisions."""
+
+    method: Literal["certified", "discretized"] = "certified"
+    """``certified``: continuous, proven collision free; ``discretized``: configurations
+    every ``step``."""
+    step: PositiveFinite = 0.05
+    """Discretization step (path parameter) of ``discretized``."""
+    min_clearance: PositiveFinite = 1e-4
+    """Distance (m) under which certified validation refuses a path."""
+
+
+class OptimizationSection(Section):
+    """How a solution is shortened."""
+
+    shortcut_iterations: NonNegativeInt = 50
+    """Random shortcut attempts (0: none)."""
+    partial_shortcut_iterations: NonNegativeInt = 30
+    """Partial shortcut attempts, one joint group moved straight at a time (0: none)."""
+
+
+class SolverSection(Section):
+    """Newton projection onto the constraints."""
+
+    error_threshold: PositiveFinite = 1e-4
+    """Success when every residual row is at most this (metres, radians)."""
+    max_iterations: PositiveInt = 40
+    """Newton steps allowed."""
+    line_search: Literal[LINE_SEARCH_NAMES] = "armijo"
+    """Step schedule: ``armijo``, ``constant`` or ``increasing``."""
+
+
+class ConstraintSection(Section):
+    """A numerical constraint, declared by name in ``constraints``."""
+
+    type: Literal[CONSTRAINT_TYPES]
+    """``transformation``, ``position``, ``orientation`` (of ``frame2`` in
+    ``frame1 * target``) or ``locked_joint``."""
+    frame1: Name | None = None
+    """Reference frame (absent or ``world``: the world)."""
+    frame2: Name | None = None
+    """Constrained frame (the relative kinds need it)."""
+    target: Pose | None = None
+    """Offset of the reference frame, ``[x, y, z, qx, qy, qz, qw]``."""
+    mask: list[Bit] | None = None
+    """Rows kept, 0/1: x y z rx ry rz for a transformation, 3 for position and
+    orientation."""
+    comparison: Comparisons | None = None
+    """``=``, ``>=``, ``<=``, or a list of them, one per row."""
+    rhs: list[Finite] | None = None
+    """Right-hand side, one number per row."""
+    constant_rhs: bool = True
+    """``false``: a parameterizable right-hand side (the constraint foliates)."""
+    explicit: Annotated[Any, AfterValidator(_explicit),
+                        WithJsonSchema({"anyOf": [{"type": "boolean"}, {"const": "auto"}]})] = "auto"
+    """``auto``: a full constant transformation of an object's free-flyer root is solved
+    explicitly (the object's pose computed); ``true`` insists, ``false`` never."""
+    joint: Name | None = None
+    """``locked_joint``: the joint."""
+    value: JointValue | None = None
+    """``locked_joint``: its value (default: the joint's neutral value)."""
+
+    @model_validator(mode="after")
+    def _keys_of_type(self) -> ConstraintSection:
+        if self.type == "locked_joint":
+            if self.joint is None:
+                raise PydanticCustomError("needs", "a locked_joint needs `joint`")
+            return self
+        if self.frame2 is None:
+            raise PydanticCustomError(
+                "needs", "a {kind} constraint needs `frame2` (and optionally `frame1`)", {"kind": self.type})
+        n = 6 if self.type == "transformation" else 3
+        if self.mask is not None and len(self.mask) != n:
+            raise _fail("mask", "expected {n} booleans (0/1), got {value}", ("mask",),
+                        n=n, value=_show(self.mask))
+        return self
+
+    @property
+    def rows(self) -> int:
+        """Rows of the relative kinds before the mask (6 or 3)."""
+        return 6 if self.type == "transformation" else 3
+
+
+class ProjectorSection(Section):
+    """The path projector of a graph's transitions."""
+
+    name: Literal[PROJECTOR_NAMES] = "progressive"
+    """``progressive``, ``dichotomy`` or ``global``."""
+    step: PositiveFinite = 0.1
+    """Step (path parameter)."""
+
+
+class StateSection(Section):
+    """A state of a constraint graph."""
+
+    name: Name
+    constraints: list[Name] = []  # noqa: RUF012
+    """Constraint names (of ``constraints``) that hold in the state."""
+    waypoint: bool = False
+    """A waypoint state (of a chain), not sampled on its own."""
+
+
+class TransitionSection(Section):
+    """A transition of a constraint graph."""
+
+    name: Name
+    from_: Name = Field(alias="from")
+    """Source state."""
+    to: Name
+    """Target state."""
+    containing: Name | None = None
+    """State the transition's paths lie in (default: the source)."""
+    weight: NonNegativeFinite = 1.0
+    """Relative probability of choosing the transition."""
+    constraints: list[Name] = []  # noqa: RUF012
+    """Constraints of the transition itself (the complements fixing its leaf)."""
+
+
+class GraphSection(Section):
+    """A constraint graph written state by state."""
+
+    projector: ProjectorSection = ProjectorSection()
+    constraints: list[Name] = []  # noqa: RUF012
+    """Graph-wide constraints."""
+    states: Annotated[list[StateSection], Field(min_length=1)]
+    """States, membership tested in this order."""
+    transitions: list[TransitionSection] = []  # noqa: RUF012
+    membership_tolerance: PositiveFinite = 1e-3
+    """A configuration is in a state when its worst residual row is at most this."""
+
+    @model_validator(mode="after")
+    def _state_names(self) -> GraphSection:
+        names = [s.name for s in self.states]
+        for i, t in enumerate(self.transitions):
+            for key in ("from_", "to", "containing"):
+                v = getattr(t, key)
+                if v is not None and v not in names:
+                    hint = close_matches(v, names)
+                    raise _fail("state", "unknown state {name}{hint}", ("transitions", i, key.rstrip("_")),
+                                name=repr(v), hint=f"; did you mean {hint[0]!r}?" if hint
+                                else f"; states: {', '.join(names)}")
+        return self
+
+
+class GripperEntry(Section):
+    """A gripper declared in the file, or the fields changed of an SRDF's."""
+
+    name: Name
+    link: Name | None = None
+    """Link it is attached to (needed for a gripper that no SRDF declares)."""
+    position: Pose | None = None
+    """``T_link_gripper``."""
+    clearance: NonNegativeFinite | None = None
+    """Distance (m) the gripper needs in front of it."""
+
+
+class HandleEntry(GripperEntry):
+    """A handle declared in the file, or the fields changed of an SRDF's."""
+
+    mask: Mask6 | None = None
+    """Rows of the grasp (x y z rx ry rz, in the gripper frame)."""
+    mask_complement: Mask6 | None = None
+    """Rows kept constant along transfers (default: ``not mask``)."""
+    approaching_direction: Vector3 | None = None
+    """Unit vector of the handle frame along which the gripper approaches."""
+
+
+class ContactEntry(Section):
+    """A contact surface: convex polygons on a link."""
+
+    name: Name
+    link: Name
+    points: list[Vector3]
+    """Vertices in the link frame (m)."""
+    polygons: list[list[NonNegativeInt]]
+    """Each polygon as vertex indices."""
+
+
+class SemanticsSection(Section):
+    """Grippers, handles and contacts declared in the file (or overriding the SRDFs')."""
+
+    grippers: list[GripperEntry] = []  # noqa: RUF012
+    handles: list[HandleEntry] = []  # noqa: RUF012
+    contacts: list[ContactEntry] = []  # noqa: RUF012
+
+
+class RuleSection(Section):
+    """Which grasps may hold together (regular expressions)."""
+
+    grippers: list[str]
+    handles: list[str]
+    link: bool = True
+    """``true``: the states matching the rule are allowed."""
+
+
+class PlacementSection(Section):
+    """The placement of an object given by constraint names."""
+
+    placement: list[Name] | None = None
+    complement: list[Name] | None = None
+    preplacement: list[Name] | None = None
+
+
+class FactorySection(Section):
+    """A constraint graph generated from grippers, handles and contact surfaces."""
+
+    grippers: list[Name] | None = None
+    """Grippers used, in order (absent: all)."""
+    handles: list[Name] | None = None
+    """Handles used (absent: the handles of the objects)."""
+    environment_contacts: list[Name] | None = None
+    """Supports (absent: the environment's contacts)."""
+    semantics: SemanticsSection = SemanticsSection()
+    rules: list[RuleSection] = []  # noqa: RUF012
+    possible_grasps: dict[str, list[str]] | None = None
+    """Gripper -> handles it may hold (regular expressions)."""
+    placements: dict[str, PlacementSection] = {}  # noqa: RUF012
+    """Object -> its placement given as constraints."""
+    preplacement_distance: NonNegativeFinite | None = 0.05
+    """Distance (m) of the preplacement above the support (``null``: no preplacement)."""
+    pregrasp: bool = True
+    """Whether grasps go through a pregrasp."""
+    constraints: list[Name] = []  # noqa: RUF012
+    """Graph-wide constraints."""
+    projector: ProjectorSection = ProjectorSection()
+    membership_tolerance: PositiveFinite = 1e-3
+    """A configuration is in a state when its worst residual row is at most this."""
+    weights: dict[str, NonNegativeFinite] = {}  # noqa: RUF012
+    """Transition or chain name -> weight."""
+
+
+def _schema_version(v: int) -> int:
+    if v != SCHEMA_VERSION:
+        raise PydanticCustomError(
+            "schema", "unsupported schema version {value}; this version of foliation reads schema {version}",
+            {"value": v, "version": SCHEMA_VERSION})
+    return v
+
+
+class ProblemFile(Section):
+    """A problem file (``schema: 1``)."""
+
+    schema_: Annotated[int, AfterValidator(_schema_version)] = Field(alias="schema")
+    """Version of the file format: 1."""
+    name: str | None = None
+    """Problem name (absent: the file's stem)."""
+    description: str = ""
+    models: Annotated[list[ModelSection], Field(min_length=1)]
+    """The models, in configuration order."""
+    package_dirs: list[str] = []  # noqa: RUF012
+    """Extra folders for ``package://`` URIs (relative to the file)."""
+    bounds: dict[str, list[Number]] = {}  # noqa: RUF012
+    """Joint name -> interleaved ``[min, max, ...]`` bounds."""
+    weights: dict[str, list[PositiveFinite]] = {}  # noqa: RUF012
+    """Joint name -> distance weights of its tangent coordinates."""
+    initial: Configuration
+    """Initial configuration."""
+    goals: list[Configuration]
+    """Goal configurations."""
+    planner: PlannerSection = PlannerSection()
+    validation: ValidationSection = ValidationSection()
+    optimization: OptimizationSection = OptimizationSection()
+    solver: SolverSection = SolverSection()
+    constraints: dict[str, ConstraintSection] = {}  # noqa: RUF012
+    """Constraint name -> constraint."""
+    path_constraints: list[Name] = []  # noqa: RUF012
+    """Constraints every configuration of the path satisfies (a problem without a graph)."""
+    graph: GraphSection | None = None
+    """A constraint graph written by hand."""
+    factory: FactorySection | None = None
+    """A constraint graph generated from the models' semantics."""
+    project_initial: Name | None = None
+    """State onto which the initial configuration is projected."""
+    project_goals: Name | None = None
+    """State onto which the goal configurations are projected."""
+    goal_state: Name | None = None
+    """State to reach (any configuration of it is a goal)."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _empty_factory(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and "factory" in data and data["factory"] is None:
+            data = {**data, "factory": {}}
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ProblemFile:
+        manipulation = self.graph is not None or self.factory is not None
+        if self.graph is not None and self.factory is not None:
+            raise PydanticCustomError("both", "a problem has either `graph` or `factory`, not both")
+        if not self.goals and self.goal_state is None:
+            raise _fail("goals", "expected a non-empty list of goal configurations", ("goals",))
+        if manipulation and self.path_constraints:
+            raise _fail("graph", "a problem with a graph puts its constraints in the graph "
+                        "(graph.constraints)", ("path_constraints",))
+        for key in ("project_initial", "project_goals", "goal_state"):
+            if getattr(self, key) is not None and not manipulation:
+                raise _fail("states", "only a problem with a `graph` or a `factory` has states", (key,))
+        given = [k for k in ("leaf_sampling", "local_targets") if getattr(self.planner, k) is not None]
+        if given and not manipulation:
+            raise _fail("planner", "is a setting of the Manipulation RRT: the problem needs a graph "
+                        "or a factory section", ("planner", given[0]))
+        return self
+
+    @model_validator(mode="before")
+    @classmethod
+    def _single_goal(cls, data: Any) -> Any:
+        if isinstance(data, Mapping):
+            goals = data.get("goals")
+            if (isinstance(goals, list) and goals
+                    and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in goals)):
+                raise _fail("single_goal", "expected a list of configurations (a list of lists); "
+                            "wrap a single goal in brackets", ("goals",))
+        return data
+
+
+# -- errors --------------------------------------------------------------------------------
+_SHOW = reprlib.Repr()
+_SHOW.maxstring = 60
+_SHOW.maxlist = 8
+_SHOW.maxdict = 6
+_SHOW.maxother = 60
+
+
+def _show(v: Any) -> str:
+    """A value as the user wrote it, shortened (``True`` as ``true``, ``None`` as ``null``)."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return ".inf" if v == math.inf else "-.inf" if v == -math.inf else ".nan" if math.isnan(v) else repr(v)
+    if isinstance(v, (list, tuple)):
+        items = [_show(x) for x in v[:_SHOW.maxlist]]
+        return "[" + ", ".join(items) + (", ..." if len(v) > _SHOW.maxlist else "") + "]"
+    if isinstance(v, Mapping):
+        return "a mapping {" + ", ".join(repr(str(k)) for k in list(v)[:_SHOW.maxdict]) + "}"
+    if isinstance(v, (int, str)):
+        return _SHOW.repr(v)
+    return f"a {type(v).__name__} {_SHOW.repr(v)}"
+
+
+_EXPECTED = {
+    "float_type": "a number", "int_type": "an integer", "bool_type": "true or false",
+    "string_type": "a string", "list_type": "a list", "dict_type": "a mapping",
+    "model_type": "a mapping", "model_attributes_type": "a mapping",
+}
+
+
+def _model_at(root: type[BaseModel], loc: Sequence[str | int]) -> type[BaseModel] | None:
+    """The section class at a key path (union tags ``<...>`` included), or ``None``."""
+    tp: Any = root
+    for key in loc:
+        tp = _unwrap(tp, key)
+        if tp is None:
+            return None
+    tp = _unwrap(tp, None)
+    return tp if isinstance(tp, type) and issubclass(tp, BaseModel) else None
+
+
+def _unwrap(tp: Any, key: str | int | None) -> Any:
+    """The type one key below ``tp`` (``key=None``: ``tp`` without Annotated/Optional)."""
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is Annotated:
+            tp = typing.get_args(tp)[0]
+        elif origin is typing.Union or (origin is not None and str(origin) == "<class 'types.UnionType'>"):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            if isinstance(key, str) and key.startswith("<"):
+                tagged = [a for a in args if _tag(a) == key]
+                return tagged[0] if tagged else None
+            models = [a for a in args if isinstance(_unwrap(a, None), type)]
+            if len(args) == 1:
+                tp = args[0]
+            elif models:
+                tp = models[0]
+            else:
+                return tp
+        else:
+            break
+    if key is None:
+        return tp
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        field = tp._field_of(key) if issubclass(tp, Section) else tp.model_fields.get(str(key))
+        return field.annotation if field is not None else None
+    origin = typing.get_origin(tp)
+    if origin is list and isinstance(key, int):
+        return typing.get_args(tp)[0]
+    if origin is dict and isinstance(key, str):
+        return typing.get_args(tp)[1]
+    return None
+
+
+def _tag(tp: Any) -> str | None:
+    if typing.get_origin(tp) is Annotated:
+        for m in typing.get_args(tp)[1:]:
+            if isinstance(m, Tag):
+                return m.tag
+    return None
+
+
+def _message(err: Mapping[str, Any], root: type[BaseModel]) -> tuple[tuple[str | int, ...], str]:
+    """``(key path, message)`` of one pydantic error, union tags dropped from the path."""
+    loc = tuple(err["loc"])
+    kind, value, ctx = err["type"], err.get("input"), err.get("ctx") or {}
+    path = tuple(k for k in loc if not (isinstance(k, str) and k.startswith("<")))
+    if kind == "missing":
+        return path[:-1], f"missing required key {path[-1]!r}"
+    if kind == "extra_forbidden":
+        model = _model_at(root, loc[:-1])
+        valid = model.keys() if model is not None and issubclass(model, Section) else []
+        key = str(loc[-1])
+        hint = close_matches(key, valid)
+        msg = f"unknown key {key!r}"
+        if hint:
+            msg += f"; did you mean {hint[0]!r}?"
+        elif valid:
+            msg += f"; valid keys: {', '.join(valid)}"
+        return path[:-1], msg
+    if kind in _EXPECTED:
+        what = _EXPECTED[kind]
+        if kind in ("model_type", "model_attributes_type"):
+            model = _model_at(root, loc)
+            if model is not None and issubclass(model, Section):
+                what = f"a mapping with keys among {', '.join(model.keys())}"
+        return path, f"expected {what}, got {_show(value)}"
+    if kind == "literal_error":
+        expected = str(ctx.get("expected", ""))
+        options = [o.strip().strip("'") for o in expected.replace(" or ", ", ").split(",")]
+        msg = f"expected one of {', '.join(options)}, got {_show(value)}"
+        hint = close_matches(str(value), options) if isinstance(value, str) else []
+        return path, msg + (f"; did you mean {hint[0]!r}?" if hint else "")
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+              "less_than_equal": "<="}[kind]
+        bound = next(iter(ctx.values()))
+        return path, f"expected a number {op} {_show(bound)}, got {_show(value)}"
+    if kind in ("too_short", "too_long"):
+        lo, hi = ctx.get("min_length"), ctx.get("max_length")
+        n = ctx.get("actual_length", len(value) if hasattr(value, "__len__") else "?")
+        if kind == "too_short" and ctx.get("min_length") is not None and (hi is None or hi != lo):
+            want = f"at least {lo}"
+        elif kind == "too_long" and (lo is None or lo != hi):
+            want = f"at most {hi}"
+        else:
+            want = f"{ctx.get('min_length', ctx.get('max_length'))}"
+        what = "characters" if isinstance(value, str) else "items"
+        if isinstance(value, str) and kind == "too_short" and lo == 1:
+            return path, "expected a non-empty string"
+        return path, f"expected {want} {what}, got {n}: {_show(value)}"
+    if kind == "string_pattern_mismatch":
+        return path, f"expected a name without '/', got {_show(value)}"
+    if kind == "shape":
+        return path, f"{err['msg']}, got {_show(value)}"
+    if kind == "value_error":
+        return path, str(ctx.get("error", err["msg"]))
+    return (*path, *ctx.get("at", ())), str(err["msg"])
+
+
+def validate_document(doc: Any, source: str | Path | None = None) -> ProblemFile:
+    """Check a parsed problem-file document; every error at once.
+
+    Raises:
+        ProblemFileError: with one entry in ``errors`` per problem (up to
+            :data:`MAX_ERRORS`), each naming the file and the key path.
+    """
+    try:
+        return ProblemFile.model_validate(doc)
+    except ValidationError as exc:
+        raise errors_of(exc, ProblemFile, source) from None
+
+
+def errors_of(exc: ValidationError, root: type[BaseModel], source: str | Path | None) -> ProblemFileError:
+    """The :class:`ProblemFileError` of a pydantic validation error of ``root``."""
+    file = str(source) if source is not None else None
+    found: list[ProblemFileError] = []
+    seen = set()
+    for err in exc.errors(include_url=False):
+        path, message = _message(err, root)
+        if (path, message) in seen:
+            continue
+        seen.add((path, message))
+        found.append(ProblemFileError(message, file=file, key_path=path))
+    return ProblemFileError.many(found, MAX_ERRORS)
+
+
+def problem_json_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of problem files."""
+    schema = ProblemFile.model_json_schema(by_alias=True, mode="validation")
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
+            "$id": "https://foliation.dev/schema/problem-1.json",
+            **schema, "title": "foliation problem file (schema 1)"}
