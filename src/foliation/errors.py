@@ -12,18 +12,18 @@ import difflib
 from collections.abc import Iterable
 
 __all__ = [
-    "FoliationError",
-    "ModelError",
-    "UnknownNameError",
-    "ConfigurationError",
     "BoundsError",
-    "ProblemFileError",
-    "format_key_path",
-    "PathFileError",
+    "ConfigurationError",
     "ConstraintError",
-    "PlanningError",
+    "FoliationError",
     "MissingExtraError",
+    "ModelError",
+    "PathFileError",
+    "PlanningError",
+    "ProblemFileError",
+    "UnknownNameError",
     "close_matches",
+    "format_key_path",
 ]
 
 

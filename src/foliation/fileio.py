@@ -47,7 +47,7 @@ def load_yaml(text: str, path: str | Path, error: type[Exception]) -> Any:
     """The document of the YAML ``text`` read from ``path``, or ``error`` naming the file
     and the line."""
     try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_Loader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         at = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""

@@ -1,7 +1,8 @@
 """The ``foliation`` command.
 
 Subcommands, one module each: ``solve``, ``check``, ``examples``, ``graph``, ``view`` (web
-viewer, extra ``viewer``), ``plot`` (trajectory plots, extra ``plot``). Exit codes: 0
+viewer, extra ``viewer``), ``plot`` (trajectory plots, extra ``plot``), ``schema`` (the JSON
+Schema of problem files). Exit codes: 0
 solved (or valid), 1 not solved within the budget (or invalid path), 2 bad input. Results
 go to stdout or to the ``--output`` file, logs and progress to stderr.
 """
@@ -12,7 +13,7 @@ import argparse
 import logging
 import sys
 
-from foliation.cli import check, examples, graph, plot, solve, view
+from foliation.cli import check, examples, graph, plot, schema, solve, view
 from foliation.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from foliation.errors import FoliationError
 
@@ -21,7 +22,7 @@ __all__ = ["main", "entry_point", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
 log = logging.getLogger("foliation")
 
 SUBCOMMANDS = {"solve": solve, "check": check, "examples": examples, "graph": graph,
-               "view": view, "plot": plot}
+               "view": view, "plot": plot, "schema": schema}
 """Subcommand name -> module with ``add_parser(subparsers)`` and ``run(args) -> int``."""
 
 

@@ -135,7 +135,7 @@ def _check_sample_claims(space, path, doc: dict, source: str) -> None:
         raise _Refused("sample parameters are not increasing")
     if abs(ts[0]) > _TOL or abs(ts[-1] - path.length) > _TOL * max(1.0, path.length):
         raise _Refused("samples do not cover the path from start to end")
-    for i, (t, q) in enumerate(zip(ts, qs)):
+    for i, (t, q) in enumerate(zip(ts, qs, strict=True)):
         if i > 0 and space.distance(qs[i - 1], q) > step * (1 + 1e-6) + _TOL:
             raise _Refused(f"discontinuity: samples {i - 1} and {i} (t = {t:.6g}) are "
                            f"{space.distance(qs[i - 1], q):.6g} apart, more than the step {step:g}")
@@ -163,9 +163,9 @@ def _segment_leaves(motions, groups) -> list:
     """The right-hand side of each segment's path constraints (``None`` without
     constraints): the leaf through the segment's start, the parameterizable constraints
     that the previous segment also has keeping its right-hand side (module docstring, 4)."""
-    out = []
+    out: list[np.ndarray | None] = []
     carried: dict[str, np.ndarray] = {}
-    for motion, (s, pieces) in zip(motions, groups):
+    for motion, (_, pieces) in zip(motions, groups, strict=True):
         sol = motion.solver
         if sol is None:
             out.append(None)
@@ -184,7 +184,8 @@ def _segment_leaves(motions, groups) -> list:
 def _check_constraints(problem, groups, seg_bounds, source: str, tol: float) -> None:
     motions = _segment_motions(problem, groups, source)
     space = problem.space
-    for k, ((s, pieces), motion, rhs) in enumerate(zip(groups, motions, _segment_leaves(motions, groups))):
+    for k, ((s, pieces), motion, rhs) in enumerate(
+            zip(groups, motions, _segment_leaves(motions, groups), strict=True)):
         sol = motion.solver
         if sol is None:
             continue
@@ -223,8 +224,10 @@ def _check_collisions(problem, groups, seg_bounds, min_clearance: float) -> int:
             calls += res.collision_calls
             if not res.valid:
                 f = res.failure
+                assert f is not None  # an invalid result names its failure
                 kind = {FailureReason.BOUNDS: "bounds", FailureReason.COLLISION: "collision",
-                        FailureReason.CLEARANCE: "collision not excluded (clearance)"}.get(f.reason, f.reason.value)
+                        FailureReason.CLEARANCE: "collision not excluded (clearance)"
+                        }.get(f.reason, f.reason.value)
                 raise _Refused(f"segment {k}: {kind} at t = {t + f.t:.6g}: {f.message}", calls)
             t += p.length
     return calls

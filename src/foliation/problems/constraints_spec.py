@@ -101,9 +101,10 @@ def _build_one(space: ConfigurationSpace, name: str, c: ConstraintSection, w: Wh
     constant = c.constant_rhs
     if c.type == "locked_joint":
         assert c.joint is not None  # checked by the section
-        f = LockedJoint(space, c.joint, c.value)
-        comparison = ComparisonType.EQUAL_TO_ZERO if constant else ComparisonType.EQUALITY
-        return ImplicitConstraint(f, comparison, constant_rhs=constant, name=name)
+        value = [c.value] if isinstance(c.value, float) else c.value
+        lock = LockedJoint(space, c.joint, value)
+        return ImplicitConstraint(lock, ComparisonType.EQUAL_TO_ZERO if constant else ComparisonType.EQUALITY,
+                                  constant_rhs=constant, name=name)
     f1 = _frame(space.model, c.frame1, w / "frame1")
     f2 = _frame(space.model, c.frame2, w / "frame2")
     T = pin.XYZQUATToSE3(np.asarray(c.target, dtype=float)) if c.target is not None else pin.SE3.Identity()

@@ -43,14 +43,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from foliation.errors import FoliationError, UnknownNameError
+from foliation.errors import FoliationError
 from foliation.manipulation.derived import user_placement
 from foliation.manipulation.factory import GraphFactory, Rule
 from foliation.manipulation.graph import ConstraintGraph
 from foliation.model.semantics import ContactSurface, Gripper, Handle, Semantics, robot_semantics
 from foliation.problems.constraints_spec import Constraint, constraint_refs, motion_settings
 from foliation.problems.schema import Errors, Where
-from foliation.problems.sections import FactorySection, GripperEntry, HandleEntry, SemanticsSection
+from foliation.problems.sections import FactorySection, GripperEntry, SemanticsSection
 from foliation.solver.newton import SolverOptions
 from foliation.validation.settings import ValidationSettings
 
@@ -143,7 +143,7 @@ def build_factory_graph(robot, space, constraints: Mapping[str, Constraint], sec
         factory = GraphFactory(
             robot, space, sem, grippers=section.grippers, handles=section.handles,
             environment_contacts=section.environment_contacts,
-            rules=[Rule(r.grippers, r.handles, r.link) for r in section.rules],
+            rules=[Rule(tuple(r.grippers), tuple(r.handles), r.link) for r in section.rules],
             possible_grasps=section.possible_grasps, placements=placements,
             preplacement_distance=section.preplacement_distance, pregrasp=section.pregrasp,
             graph_constraints=graph_constraints, graph_options=options)

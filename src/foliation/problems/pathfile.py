@@ -30,6 +30,7 @@ An unsolved run writes ``solved: false`` with empty ``waypoints``, ``segments`` 
 
 from __future__ import annotations
 
+import itertools
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -39,14 +40,20 @@ import numpy as np
 
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import PathFileError
-from foliation.fileio import read_text
+from foliation.fileio import read_text, write_text_atomic
 from foliation.paths.path import Path as GeoPath
 from foliation.paths.path import PathVector, StraightPath
 from foliation.planners.result import PlanningResult
-from foliation.fileio import write_text_atomic
 
-__all__ = ["PATH_SCHEMA", "layout_of", "path_document", "write_path_file", "read_path_file",
-           "path_from_document", "segment_pieces"]
+__all__ = [
+    "PATH_SCHEMA",
+    "layout_of",
+    "path_document",
+    "path_from_document",
+    "read_path_file",
+    "segment_pieces",
+    "write_path_file",
+]
 
 PATH_SCHEMA = 1
 
@@ -96,7 +103,7 @@ def path_document(space: ConfigurationSpace, problem_name: str, result: Planning
             w0 = len(waypoints) - 1
             for piece in sub:
                 waypoints.append(_fl(piece.end))
-            seg = {"t0": t, "t1": t + p.length}
+            seg: dict[str, Any] = {"t0": t, "t1": t + p.length}
             if labels is not None:
                 seg.update(labels[i])
                 seg["waypoints"] = [w0, len(waypoints) - 1]
@@ -198,9 +205,9 @@ def path_from_document(space: ConfigurationSpace, doc: dict[str, Any], source: s
     for i, w in enumerate(wps):
         try:
             qs.append(space.check(w, f"waypoint {i}"))
-        except Exception as exc:  # noqa: BLE001 - reported with the file name
+        except Exception as exc:
             raise PathFileError(f"{source}: {exc}") from None
-    return PathVector(space, [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])])
+    return PathVector(space, [StraightPath(space, a, b) for a, b in itertools.pairwise(qs)])
 
 
 def segment_pieces(doc: dict[str, Any], path: PathVector, source: str = "path file"
@@ -230,4 +237,4 @@ def segment_pieces(doc: dict[str, Any], path: PathVector, source: str = "path fi
         return out
     if len(segs) != len(pieces):
         raise PathFileError(f"{source}: {len(segs)} segments listed for {len(pieces)} waypoint intervals")
-    return [(s, [p]) for s, p in zip(segs, pieces)]
+    return [(s, [p]) for s, p in zip(segs, pieces, strict=True)]

@@ -35,7 +35,7 @@ import yaml
 
 from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace, reach_weights
-from foliation.errors import FoliationError, ProblemFileError, UnknownNameError
+from foliation.errors import FoliationError, ProblemFileError
 from foliation.fileio import load_yaml, read_text, write_text_atomic
 from foliation.model.composite import CompositeRobot, ModelSpec
 from foliation.model.reach import geometry_reach
@@ -424,7 +424,7 @@ def _solver_document(options: SolverOptions) -> dict:
     """The ``solver`` keys of options that differ from the defaults."""
     default = SolverOptions()
     out: dict[str, Any] = {}
-    for key in SolverSection.keys():
+    for key in SolverSection.file_keys():
         value = getattr(options, key)
         if value != getattr(default, key):
             out[key] = value.value if isinstance(value, LineSearch) else value

@@ -55,13 +55,19 @@ MAX_ERRORS = 20
 
 # Kept in step with the library's own tables (a test checks the agreement) so that this
 # module, loaded by `import foliation`, does not import pinocchio.
-PLANNER_NAMES = ("birrt", "diffusing", "prm", "manipulation-rrt")
-PROJECTOR_NAMES = ("progressive", "dichotomy", "global")
-ROOT_JOINT_NAMES = ("anchor", "freeflyer", "planar")
-MODEL_KIND_NAMES = ("robot", "object", "environment")
-LINE_SEARCH_NAMES = ("constant", "increasing", "armijo")
-CONSTRAINT_TYPES = ("transformation", "position", "orientation", "locked_joint")
-COMPARISONS = ("=", "==", ">=", "<=")
+PlannerName = Literal["birrt", "diffusing", "prm", "manipulation-rrt"]
+ProjectorName = Literal["progressive", "dichotomy", "global"]
+RootJoint = Literal["anchor", "freeflyer", "planar"]
+ModelKind = Literal["robot", "object", "environment"]
+LineSearchName = Literal["constant", "increasing", "armijo"]
+ConstraintType = Literal["transformation", "position", "orientation", "locked_joint"]
+Comparison = Literal["=", "==", ">=", "<="]
+PLANNER_NAMES = typing.get_args(PlannerName)
+PROJECTOR_NAMES = typing.get_args(ProjectorName)
+ROOT_JOINT_NAMES = typing.get_args(RootJoint)
+MODEL_KIND_NAMES = typing.get_args(ModelKind)
+LINE_SEARCH_NAMES = typing.get_args(LineSearchName)
+CONSTRAINT_TYPES = typing.get_args(ConstraintType)
 QUATERNION_TOLERANCE = 1e-6
 """How far from 1 the norm of a quaternion in a problem file may be."""
 
@@ -75,7 +81,7 @@ def _not_nan(x: float) -> float:
 
 def _finite(x: float) -> float:
     if not math.isfinite(x):
-        raise PydanticCustomError("finite", "expected a finite number, got {value}", {"value": x})
+        raise PydanticCustomError("finite", "expected a finite number, got {value}", {"value": _show(x)})
     return x
 
 
@@ -100,13 +106,14 @@ PositiveInt = Annotated[int, Field(ge=1)]
 Name = Annotated[str, Field(min_length=1)]
 
 
-def _length(n: int, what: str) -> Any:
-    """A list of exactly ``n`` items; else the error "expected ``what``"."""
+def _length(base: Any, n: int, what: str) -> Any:
+    """``base`` (a list type) of exactly ``n`` items; else the error "expected ``what``"."""
     def check(v: list) -> list:
         if len(v) != n:
-            raise PydanticCustomError("length", "expected {what}, got {value}", {"what": what, "value": _show(v)})
+            raise PydanticCustomError("length", "expected {what}, got {value}",
+                                      {"what": what, "value": _show(v)})
         return v
-    return [AfterValidator(check), Field(json_schema_extra={"minItems": n, "maxItems": n})]
+    return Annotated[base, AfterValidator(check), Field(json_schema_extra={"minItems": n, "maxItems": n})]
 
 
 def _unit_pose(v: list[float]) -> list[float]:
@@ -117,8 +124,6 @@ def _unit_pose(v: list[float]) -> list[float]:
     return v
 
 
-Pose = Annotated[list[Finite], *_length(7, "[x, y, z, qx, qy, qz, qw]"), AfterValidator(_unit_pose)]
-"""``[x, y, z, qx, qy, qz, qw]``, the quaternion of norm 1."""
 
 
 def _bit(v: Any) -> bool:
@@ -130,8 +135,6 @@ def _bit(v: Any) -> bool:
 Bit = Annotated[Any, AfterValidator(_bit),
                 WithJsonSchema({"anyOf": [{"type": "boolean"}, {"enum": [0, 1]}]})]
 """A row of a mask: 0, 1, true or false."""
-Mask6 = Annotated[list[Bit], *_length(6, "six booleans (0/1: x y z rx ry rz)")]
-Vector3 = Annotated[list[Finite], *_length(3, "3 numbers [x, y, z]")]
 
 
 def _shape_tag(v: Any) -> str | None:
@@ -155,13 +158,25 @@ def _either(what: str, **members: Any) -> Any:
         Discriminator(_shape_tag, custom_error_type="shape", custom_error_message=f"expected {what}")]
 
 
-JointValue = _either("a number or a list of numbers", number=Finite, list=list[Finite])
-Configuration = _either("a list of numbers or a mapping joint -> value",
-                        list=list[Finite], mapping=dict[str, JointValue])
-"""A configuration: a vector in the layout order, or joint name -> value (a list for
-joints of several coordinates; unnamed joints take their neutral value)."""
-Comparisons = _either("one of = >= <= or a list of them, one per row",
-                      string=Literal[COMPARISONS], list=list[Literal[COMPARISONS]])
+if typing.TYPE_CHECKING:  # what the validators below return
+    Pose = list[float]
+    Mask6 = list[bool]
+    Vector3 = list[float]
+    JointValue = float | list[float]
+    Configuration = list[float] | dict[str, JointValue]
+    Comparisons = Comparison | list[Comparison]
+else:
+    Pose = Annotated[_length(list[Finite], 7, "[x, y, z, qx, qy, qz, qw]"), AfterValidator(_unit_pose)]
+    """``[x, y, z, qx, qy, qz, qw]``, the quaternion of norm 1."""
+    Mask6 = _length(list[Bit], 6, "six booleans (0/1: x y z rx ry rz)")
+    Vector3 = _length(list[Finite], 3, "3 numbers [x, y, z]")
+    JointValue = _either("a number or a list of numbers", number=Finite, list=list[Finite])
+    Configuration = _either("a list of numbers or a mapping joint -> value",
+                            list=list[Finite], mapping=dict[str, JointValue])
+    """A configuration: a vector in the layout order, or joint name -> value (a list for
+    joints of several coordinates; unnamed joints take their neutral value)."""
+    Comparisons = _either("one of = >= <= or a list of them, one per row",
+                          string=Comparison, list=list[Comparison])
 
 
 def _fail(kind: str, message: str, at: tuple[str | int, ...] = (), **context: Any) -> PydanticCustomError:
@@ -206,7 +221,7 @@ class Section(BaseModel):
         return None
 
     @classmethod
-    def keys(cls) -> list[str]:
+    def file_keys(cls) -> list[str]:
         """The keys of this section, as written in files."""
         return [f.alias or name for name, f in cls.model_fields.items()]
 
@@ -228,11 +243,11 @@ class ModelSection(Section):
     """URDF file: a path relative to the problem file, or a ``package://`` URI."""
     srdf: Name | None = None
     """SRDF file (its ``disable_collisions`` apply; grippers, handles, contacts)."""
-    root_joint: Literal[ROOT_JOINT_NAMES] = "anchor"
+    root_joint: RootJoint = "anchor"
     """How the model's root moves: ``anchor``, ``freeflyer`` or ``planar``."""
-    placement: Pose = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]  # noqa: RUF012 - pydantic copies defaults
+    placement: Pose = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     """Pose of the model's root in the world, ``[x, y, z, qx, qy, qz, qw]``."""
-    kind: Literal[MODEL_KIND_NAMES] = "robot"
+    kind: ModelKind = "robot"
     """``robot``, ``object`` (a free body that is moved by being held) or
     ``environment`` (obstacles, anchored)."""
 
@@ -246,7 +261,7 @@ class ModelSection(Section):
 class PlannerSection(Section):
     """The planner and its budget."""
 
-    name: Literal[PLANNER_NAMES] | None = None
+    name: PlannerName | None = None
     """Planner; absent: bi-RRT, or the Manipulation RRT for a problem with a graph."""
     time_limit: PositiveNumber = 10.0
     """Seconds before giving up (``.inf``: no limit)."""
@@ -295,14 +310,14 @@ class SolverSection(Section):
     """Success when every residual row is at most this (metres, radians)."""
     max_iterations: PositiveInt = 40
     """Newton steps allowed."""
-    line_search: Literal[LINE_SEARCH_NAMES] = "armijo"
+    line_search: LineSearchName = "armijo"
     """Step schedule: ``armijo``, ``constant`` or ``increasing``."""
 
 
 class ConstraintSection(Section):
     """A numerical constraint, declared by name in ``constraints``."""
 
-    type: Literal[CONSTRAINT_TYPES]
+    type: ConstraintType
     """``transformation``, ``position``, ``orientation`` (of ``frame2`` in
     ``frame1 * target``) or ``locked_joint``."""
     frame1: Name | None = None
@@ -353,7 +368,7 @@ class ConstraintSection(Section):
 class ProjectorSection(Section):
     """The path projector of a graph's transitions."""
 
-    name: Literal[PROJECTOR_NAMES] = "progressive"
+    name: ProjectorName = "progressive"
     """``progressive``, ``dichotomy`` or ``global``."""
     step: PositiveFinite = 0.1
     """Step (path parameter)."""
@@ -363,7 +378,7 @@ class StateSection(Section):
     """A state of a constraint graph."""
 
     name: Name
-    constraints: list[Name] = []  # noqa: RUF012
+    constraints: list[Name] = []
     """Constraint names (of ``constraints``) that hold in the state."""
     waypoint: bool = False
     """A waypoint state (of a chain), not sampled on its own."""
@@ -381,7 +396,7 @@ class TransitionSection(Section):
     """State the transition's paths lie in (default: the source)."""
     weight: NonNegativeFinite = 1.0
     """Relative probability of choosing the transition."""
-    constraints: list[Name] = []  # noqa: RUF012
+    constraints: list[Name] = []
     """Constraints of the transition itself (the complements fixing its leaf)."""
 
 
@@ -389,11 +404,11 @@ class GraphSection(Section):
     """A constraint graph written state by state."""
 
     projector: ProjectorSection = ProjectorSection()
-    constraints: list[Name] = []  # noqa: RUF012
+    constraints: list[Name] = []
     """Graph-wide constraints."""
     states: Annotated[list[StateSection], Field(min_length=1)]
     """States, membership tested in this order."""
-    transitions: list[TransitionSection] = []  # noqa: RUF012
+    transitions: list[TransitionSection] = []
     membership_tolerance: PositiveFinite = 1e-3
     """A configuration is in a state when its worst residual row is at most this."""
 
@@ -448,9 +463,9 @@ class ContactEntry(Section):
 class SemanticsSection(Section):
     """Grippers, handles and contacts declared in the file (or overriding the SRDFs')."""
 
-    grippers: list[GripperEntry] = []  # noqa: RUF012
-    handles: list[HandleEntry] = []  # noqa: RUF012
-    contacts: list[ContactEntry] = []  # noqa: RUF012
+    grippers: list[GripperEntry] = []
+    handles: list[HandleEntry] = []
+    contacts: list[ContactEntry] = []
 
 
 class RuleSection(Section):
@@ -480,21 +495,21 @@ class FactorySection(Section):
     environment_contacts: list[Name] | None = None
     """Supports (absent: the environment's contacts)."""
     semantics: SemanticsSection = SemanticsSection()
-    rules: list[RuleSection] = []  # noqa: RUF012
+    rules: list[RuleSection] = []
     possible_grasps: dict[str, list[str]] | None = None
     """Gripper -> handles it may hold (regular expressions)."""
-    placements: dict[str, PlacementSection] = {}  # noqa: RUF012
+    placements: dict[str, PlacementSection] = {}
     """Object -> its placement given as constraints."""
     preplacement_distance: NonNegativeFinite | None = 0.05
     """Distance (m) of the preplacement above the support (``null``: no preplacement)."""
     pregrasp: bool = True
     """Whether grasps go through a pregrasp."""
-    constraints: list[Name] = []  # noqa: RUF012
+    constraints: list[Name] = []
     """Graph-wide constraints."""
     projector: ProjectorSection = ProjectorSection()
     membership_tolerance: PositiveFinite = 1e-3
     """A configuration is in a state when its worst residual row is at most this."""
-    weights: dict[str, NonNegativeFinite] = {}  # noqa: RUF012
+    weights: dict[str, NonNegativeFinite] = {}
     """Transition or chain name -> weight."""
 
 
@@ -509,18 +524,19 @@ def _schema_version(v: int) -> int:
 class ProblemFile(Section):
     """A problem file (``schema: 1``)."""
 
-    schema_: Annotated[int, AfterValidator(_schema_version)] = Field(alias="schema")
+    schema_: Annotated[int, AfterValidator(_schema_version)] = Field(
+        alias="schema", json_schema_extra={"const": SCHEMA_VERSION})
     """Version of the file format: 1."""
     name: str | None = None
     """Problem name (absent: the file's stem)."""
     description: str = ""
     models: Annotated[list[ModelSection], Field(min_length=1)]
     """The models, in configuration order."""
-    package_dirs: list[str] = []  # noqa: RUF012
+    package_dirs: list[str] = []
     """Extra folders for ``package://`` URIs (relative to the file)."""
-    bounds: dict[str, list[Number]] = {}  # noqa: RUF012
+    bounds: dict[str, list[Number]] = {}
     """Joint name -> interleaved ``[min, max, ...]`` bounds."""
-    weights: dict[str, list[PositiveFinite]] = {}  # noqa: RUF012
+    weights: dict[str, list[PositiveFinite]] = {}
     """Joint name -> distance weights of its tangent coordinates."""
     initial: Configuration
     """Initial configuration."""
@@ -530,9 +546,9 @@ class ProblemFile(Section):
     validation: ValidationSection = ValidationSection()
     optimization: OptimizationSection = OptimizationSection()
     solver: SolverSection = SolverSection()
-    constraints: dict[str, ConstraintSection] = {}  # noqa: RUF012
+    constraints: dict[str, ConstraintSection] = {}
     """Constraint name -> constraint."""
-    path_constraints: list[Name] = []  # noqa: RUF012
+    path_constraints: list[Name] = []
     """Constraints every configuration of the path satisfies (a problem without a graph)."""
     graph: GraphSection | None = None
     """A constraint graph written by hand."""
@@ -598,7 +614,9 @@ def _show(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
-        return ".inf" if v == math.inf else "-.inf" if v == -math.inf else ".nan" if math.isnan(v) else repr(v)
+        if math.isnan(v):
+            return ".nan"
+        return ".inf" if v == math.inf else "-.inf" if v == -math.inf else repr(v)
     if isinstance(v, (list, tuple)):
         items = [_show(x) for x in v[:_SHOW.maxlist]]
         return "[" + ", ".join(items) + (", ..." if len(v) > _SHOW.maxlist else "") + "]"
@@ -677,7 +695,7 @@ def _message(err: Mapping[str, Any], root: type[BaseModel]) -> tuple[tuple[str |
         return path[:-1], f"missing required key {path[-1]!r}"
     if kind == "extra_forbidden":
         model = _model_at(root, loc[:-1])
-        valid = model.keys() if model is not None and issubclass(model, Section) else []
+        valid = model.file_keys() if model is not None and issubclass(model, Section) else []
         key = str(loc[-1])
         hint = close_matches(key, valid)
         msg = f"unknown key {key!r}"
@@ -691,7 +709,7 @@ def _message(err: Mapping[str, Any], root: type[BaseModel]) -> tuple[tuple[str |
         if kind in ("model_type", "model_attributes_type"):
             model = _model_at(root, loc)
             if model is not None and issubclass(model, Section):
-                what = f"a mapping with keys among {', '.join(model.keys())}"
+                what = f"a mapping with keys among {', '.join(model.file_keys())}"
         return path, f"expected {what}, got {_show(value)}"
     if kind == "literal_error":
         expected = str(ctx.get("expected", ""))
@@ -703,10 +721,10 @@ def _message(err: Mapping[str, Any], root: type[BaseModel]) -> tuple[tuple[str |
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
               "less_than_equal": "<="}[kind]
         bound = next(iter(ctx.values()))
-        return path, f"expected a number {op} {_show(bound)}, got {_show(value)}"
+        return path, f"expected a number {op} {bound:g}, got {_show(value)}"
     if kind in ("too_short", "too_long"):
         lo, hi = ctx.get("min_length"), ctx.get("max_length")
-        n = ctx.get("actual_length", len(value) if hasattr(value, "__len__") else "?")
+        n = ctx.get("actual_length", len(value) if isinstance(value, (list, str, dict)) else "?")
         if kind == "too_short" and ctx.get("min_length") is not None and (hi is None or hi != lo):
             want = f"at least {lo}"
         elif kind == "too_long" and (lo is None or lo != hi):
@@ -714,8 +732,8 @@ def _message(err: Mapping[str, Any], root: type[BaseModel]) -> tuple[tuple[str |
         else:
             want = f"{ctx.get('min_length', ctx.get('max_length'))}"
         what = "characters" if isinstance(value, str) else "items"
-        if isinstance(value, str) and kind == "too_short" and lo == 1:
-            return path, "expected a non-empty string"
+        if kind == "too_short" and lo == 1:
+            return path, f"expected a non-empty {'string' if isinstance(value, str) else 'list'}"
         return path, f"expected {want} {what}, got {n}: {_show(value)}"
     if kind == "string_pattern_mismatch":
         return path, f"expected a name without '/', got {_show(value)}"
