@@ -46,8 +46,8 @@ def _joint_rows(traj: Trajectory) -> list[tuple[str, list[int], list[int]]]:
         merged = []
         for k in range(0, len(rows), per):
             grp = rows[k:k + per]
-            merged.append((", ".join(r[0] for r in grp), sum((r[1] for r in grp), []),
-                           sum((r[2] for r in grp), [])))
+            merged.append((", ".join(r[0] for r in grp), [x for r in grp for x in r[1]],
+                           [x for r in grp for x in r[2]]))
         rows = merged
     return rows
 
@@ -85,12 +85,12 @@ def plot_trajectory(traj: Trajectory, output: str | Path, title: str | None = No
                     if b is not None and math.isfinite(b[i]):
                         ax.axhline(b[i], color=color, ls="--", lw=0.8, alpha=0.7)
             if span:  # show bounds near the curves; far ones would flatten them
-                a, b = min(span), max(span)
-                pad = 0.15 * max(b - a, 1e-3)
-                near = 2 * (b - a) + 4 * pad
+                low, high = min(span), max(span)
+                pad = 0.15 * max(high - low, 1e-3)
+                near = 2 * (high - low) + 4 * pad
                 vals = [x for bnd in (lo, hi) if bnd is not None for x in (bnd[i] for i in idx)
-                        if math.isfinite(x) and a - near <= x <= b + near]
-                ax.set_ylim(min([a] + vals) - pad, max([b] + vals) + pad)
+                        if math.isfinite(x) and low - near <= x <= high + near]
+                ax.set_ylim(min([low, *vals]) - pad, max([high, *vals]) + pad)
             for g in traj.segments:
                 ax.axvline(g.t0, color="0.6", lw=0.8)
             if traj.segments:

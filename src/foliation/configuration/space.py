@@ -579,13 +579,8 @@ class ConfigurationSpace:
         return pin.normalize(self.model, np.array(q, dtype=float))
 
     def is_normalized(self, q: np.ndarray, tol: float = _NORM_TOL) -> bool:
-        for o in self._quat_blocks:
-            if abs(np.linalg.norm(q[o:o + 4]) - 1.0) > tol:
-                return False
-        for o in self._so2_blocks:
-            if abs(np.hypot(q[o], q[o + 1]) - 1.0) > tol:
-                return False
-        return True
+        return not (any(abs(np.linalg.norm(q[o:o + 4]) - 1.0) > tol for o in self._quat_blocks)
+                    or any(abs(np.hypot(q[o], q[o + 1]) - 1.0) > tol for o in self._so2_blocks))
 
     def neutral(self) -> np.ndarray:
         """Neutral configuration: zeros, identity rotations, clipped into the bounds."""

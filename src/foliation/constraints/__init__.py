@@ -2,9 +2,6 @@
 (comparison types, constant or parameterizable right-hand sides) and explicit constraints
 (object poses substituted by the solver)."""
 
-from foliation.constraints import explicit as _explicit
-from foliation.constraints import functions as _functions
-from foliation.constraints import implicit as _implicit
 from foliation.constraints.explicit import ExplicitPose
 from foliation.constraints.functions import (
     ConstraintError,
@@ -24,4 +21,9 @@ from foliation.constraints.functions import (
 )
 from foliation.constraints.implicit import DEFAULT_TOLERANCE, ComparisonType, ImplicitConstraint
 
-__all__ = [*_functions.__all__, *_implicit.__all__, *_explicit.__all__]
+__all__ = [
+    "ConstraintError", "DifferentiableFunction", "RelativeTransformation", "Transformation",
+    "RelativePosition", "Position", "RelativeOrientation", "Orientation", "LockedJoint",
+    "FunctionFromCallables", "frame_id", "carrying_joints", "support_mask", "support_tangent_blocks",
+    "ComparisonType", "ImplicitConstraint", "DEFAULT_TOLERANCE", "ExplicitPose",
+]

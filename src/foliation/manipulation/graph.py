@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
@@ -133,7 +134,8 @@ class Chain:
         return self.transitions[-1].target
 
     def __repr__(self) -> str:
-        return f"Chain({self.name!r}: {' -> '.join([self.source.name] + [t.target.name for t in self.transitions])})"
+        states = [self.source.name, *(t.target.name for t in self.transitions)]
+        return f"Chain({self.name!r}: {' -> '.join(states)})"
 
 
 @dataclass(frozen=True)
@@ -160,7 +162,8 @@ class MotionSettings:
         if self.validation not in ("certified", "discretized"):
             raise GraphError(f"validation must be certified or discretized, got {self.validation!r}")
         if not isinstance(self.solver_options, SolverOptions):
-            raise GraphError(f"solver_options must be SolverOptions, got {type(self.solver_options).__name__}")
+            raise GraphError("solver_options must be SolverOptions, "
+                             f"got {type(self.solver_options).__name__}")
 
 
 class ConstraintGraph:
@@ -241,7 +244,7 @@ class ConstraintGraph:
         subs = tuple(self.transition(n) for n in transitions)
         if not subs:
             raise GraphError(f"chain {name!r} has no sub-transition")
-        for a, b in zip(subs[:-1], subs[1:]):
+        for a, b in pairwise(subs):
             if a.target is not b.source:
                 raise GraphError(f"chain {name!r}: {a.name!r} ends in {a.target.name!r} but "
                                  f"{b.name!r} starts in {b.source.name!r}")

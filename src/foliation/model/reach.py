@@ -39,7 +39,7 @@ def _travel(model: pin.Model, joint: int) -> float:
     URDF limits (infinite for free-flyers and planar joints)."""
     j = model.joints[joint]
     name = j.shortname()
-    if "Prismatic" in name or name.startswith("JointModelP") and name != "JointModelPlanar":
+    if "Prismatic" in name or (name.startswith("JointModelP") and name != "JointModelPlanar"):
         lo = model.lowerPositionLimit[j.idx_q]
         hi = model.upperPositionLimit[j.idx_q]
         return float(max(abs(lo), abs(hi)))

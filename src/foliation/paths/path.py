@@ -72,7 +72,7 @@ class StraightPath(Path):
     ``q(t) = interpolate(q0, q1, t / length)`` with ``length = distance(q0, q1)``.
     """
 
-    __slots__ = ("space", "q0", "q1", "_length")
+    __slots__ = ("_length", "q0", "q1", "space")
 
     def __init__(self, space: ConfigurationSpace, q0: np.ndarray, q1: np.ndarray,
                  length: float | None = None):
@@ -135,8 +135,8 @@ class PathVector(Path):
 
     def segment_bounds(self) -> list[tuple[float, float]]:
         """``(t0, t1)`` of each concatenated path."""
-        starts = [0.0] + self._ends[:-1]
-        return list(zip(starts, self._ends))
+        starts = [0.0, *self._ends[:-1]]
+        return list(zip(starts, self._ends, strict=False))  # an empty vector: no bounds
 
     def _locate(self, t: float) -> tuple[int, float]:
         i = bisect.bisect_left(self._ends, t)  # the ends are a Python list: no array made
@@ -156,7 +156,7 @@ class PathVector(Path):
             return PathVector(self.space, [p.reversed() for p in reversed(fwd.paths)])
         out = PathVector(self.space)
         start = 0.0
-        for p, end in zip(self._paths, self._ends):
+        for p, end in zip(self._paths, self._ends, strict=True):
             a, b = max(t0, start), min(t1, end)
             if b > a or (not out._paths and a == b and start <= a <= end and t0 == t1):
                 out.append(p.extract(a - start, b - start))

@@ -41,5 +41,5 @@ def straight_fractions(space: ConfigurationSpace, q0: np.ndarray, q1: np.ndarray
     distance and in every tangent coordinate."""
     dq = space.difference(q0, q1)
     span = max(float(np.abs(dq).max(initial=0.0)), space.distance(q0, q1))
-    n = max(int(math.ceil(span / spacing - 1e-12)), 1)
+    n = max(math.ceil(span / spacing - 1e-12), 1)
     return np.linspace(0.0, 1.0, n + 1)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Hashable
 from dataclasses import dataclass
+from itertools import pairwise
 
 import networkx as nx
 import numpy as np
@@ -160,10 +161,8 @@ class Roadmap:
             tag: restrict to nodes with this tag (default: any tag).
             exclude: a component (node whose component) to leave out.
         """
-        if component is None:
-            idx = np.arange(self._n)
-        else:
-            idx = np.asarray(self._cc_nodes[self._cc_of[component]])
+        idx = (np.arange(self._n) if component is None
+               else np.asarray(self._cc_nodes[self._cc_of[component]]))
         if exclude is not None:
             idx = idx[np.asarray([self._cc_of[i] != self._cc_of[exclude] for i in idx], dtype=bool)]
         if tag is not ...:
@@ -194,7 +193,7 @@ class Roadmap:
         nodes = nx.shortest_path(g, start, goal, weight="weight")
         pv = PathVector(self.space)
         self.last_edges: list[Edge] = []
-        for a, b in zip(nodes[:-1], nodes[1:]):
+        for a, b in pairwise(nodes):
             e = self.edges[g[a][b]["edge"]]
             p = e.path if e.start == a else e.path.reversed()
             pv.append(p)
