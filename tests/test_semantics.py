@@ -162,3 +162,15 @@ def test_declared_in_python_and_combined():
         Handle("s/h", "s/l", mask=(0,) * 6)
     with pytest.raises(UnknownNameError, match="s/handle"):
         s.handle("s/handel")
+
+
+def test_contact_surface_compares_by_value_and_is_unhashable():
+    def top():
+        return ContactSurface("t/top", "t/base", [[1, 1, 0], [-1, 1, 0], [-1, -1, 0]], [(0, 1, 2)])
+
+    assert top() == top()
+    assert top() != ContactSurface("t/top", "t/base", [[2, 1, 0], [-1, 1, 0], [-1, -1, 0]], [(0, 1, 2)])
+    # its points are an array: equal surfaces could not have equal hashes of their fields
+    assert ContactSurface.__hash__ is None
+    with pytest.raises(TypeError, match="unhashable type: 'ContactSurface'"):
+        hash(top())

@@ -160,7 +160,7 @@ class Handle:
         return all(self.mask)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # its own __eq__ (an array field), and so unhashable
 class ContactSurface:
     """Convex polygons on a link (contact surfaces for placements).
 
@@ -205,13 +205,14 @@ class ContactSurface:
                 and self.link == other.link and self.polygons == other.polygons
                 and np.array_equal(self.points, other.points) and self.model == other.model)
 
-    __hash__ = None
+    # no __hash__: a class that defines __eq__ is unhashable (with eq=True, the dataclass
+    # would add a hash of the fields, which fails on the points array)
 
     @staticmethod
     def _normal(v: np.ndarray) -> np.ndarray:
         # Newell's method: robust for any (planar) vertex order
         n = np.zeros(3)
-        for a, b in zip(v, np.roll(v, -1, axis=0)):
+        for a, b in zip(v, np.roll(v, -1, axis=0), strict=True):
             n += np.cross(a, b)
         return n
 
@@ -366,9 +367,10 @@ def parse_mask(text: str | None, where: str = "<mask>") -> tuple[bool, ...]:
 
 def _link(el: ET.Element, where: str) -> str:
     links = el.findall("link")
-    if len(links) != 1 or not links[0].get("name"):
+    name = links[0].get("name") if len(links) == 1 else None
+    if not name:
         raise ModelError(f"{where}: needs exactly one <link name=\"...\"/>")
-    return links[0].get("name")
+    return name
 
 
 def _clearance(el: ET.Element, where: str) -> float:
@@ -434,7 +436,8 @@ def read_semantics(path: str | Path, prefix: str) -> Semantics:
         while i < shape.size:
             n = int(shape[i])
             if n != shape[i] or n < 3 or i + 1 + n > shape.size:
-                raise ModelError(f"{where} <shape>: expected 'N i1 ... iN' groups, got {el.findtext('shape')!r}")
+                raise ModelError(f"{where} <shape>: expected 'N i1 ... iN' groups, "
+                                 f"got {el.findtext('shape')!r}")
             polys.append(tuple(int(x) for x in shape[i + 1:i + 1 + n]))
             i += 1 + n
         contacts.append(ContactSurface(pre + name, pre + _link(el, where), pts.reshape(-1, 3),
