@@ -3,18 +3,17 @@
 A :class:`CollisionChecker` owns one pinocchio ``Data`` and one ``GeometryData``; it is
 not thread-safe (make one per thread). Checks go straight to
 :func:`pinocchio.computeCollisions`, with coal's cached GJK guess disabled so that a
-check's result never depends on the checks made before it (determinism); the only Python work per configuration is the call
-itself, plus, for certified validation, reading the distance lower bounds that coal
-computes with every collision call.
+check's result never depends on the checks made before it (determinism); the only Python
+work per configuration is the call itself, plus, for certified validation, reading the
+distance lower bounds that coal computes with every collision call.
 """
 
 from __future__ import annotations
 
 import operator
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-
-import warnings
 
 import coal
 import numpy as np
@@ -55,7 +54,7 @@ class CollisionChecker:
         calls: number of collision calls made so far (one per configuration).
     """
 
-    def __init__(self, robot: CompositeRobot, active: Sequence[bool] | None = None):
+    def __init__(self, robot: CompositeRobot, active: Sequence[bool] | np.ndarray | None = None):
         self.robot = robot
         self._model = robot.model
         self._gmodel = robot.collision_model
@@ -87,7 +86,7 @@ class CollisionChecker:
         """Boolean mask of checked pairs (a copy)."""
         return self._active.copy()
 
-    def set_active(self, active: Sequence[bool]) -> None:
+    def set_active(self, active: Sequence[bool] | np.ndarray) -> None:
         """Choose which pairs are checked (boolean mask over ``collision_pairs``)."""
         a = np.asarray(active, dtype=bool).reshape(-1)
         if a.shape != (len(self.pairs),):

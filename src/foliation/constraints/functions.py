@@ -336,10 +336,10 @@ class RelativeTransformation(DifferentiableFunction):
         self.frame2_id: int | None = frame_id(model, frame2)
         if self.frame1_id is None and self.frame2_id is None:
             raise ConstraintError("a relative transformation needs at least one frame that is not the world")
-        mask = _check_mask(mask, 6)
-        if not mask.any():
+        sel = _check_mask(mask, 6)
+        if not sel.any():
             raise ConstraintError("the mask selects no row")
-        self.mask = mask
+        self.mask = sel
         self.frame1 = frame1 if self.frame1_id is not None else None
         self.frame2 = frame2 if self.frame2_id is not None else None
         self._o1 = _se3(offset1)
@@ -347,10 +347,11 @@ class RelativeTransformation(DifferentiableFunction):
         self._A1 = None if _is_identity(self._o1) else self._o1.inverse().action
         self._A2 = None if _is_identity(self._o2) else self._o2.inverse().action
         self._T1inv = self._o1.inverse()  # used when frame1 is the world
-        self._tsel = np.nonzero(mask[:3])[0]
-        rsel = np.nonzero(mask[3:])[0]
+        self._tsel = np.nonzero(sel[:3])[0]
+        rsel = np.nonzero(sel[3:])[0]
         self._rsel = rsel
         nr = rsel.size
+        self._rot_mode: str | None
         if nr == 3:
             self._rot_mode = "log3"
         elif nr == 2:
@@ -367,9 +368,9 @@ class RelativeTransformation(DifferentiableFunction):
             self._rot_mode = None
         self._nt = self._tsel.size
         if name is None:
-            rows = ",".join(n for n, b in zip(_MASK_NAMES, mask) if b)
+            rows = ",".join(n for n, b in zip(_MASK_NAMES, sel, strict=True) if b)
             name = f"{frame1 or 'world'}/{frame2 or 'world'}[{rows}]"
-        super().__init__(space, int(mask.sum()), name)
+        super().__init__(space, int(sel.sum()), name)
         if self._rot_mode == "twist":
             self.periodic[-1] = True
         frames = [f for f in (self.frame1_id, self.frame2_id) if f is not None]
@@ -445,13 +446,13 @@ class RelativeTransformation(DifferentiableFunction):
         if mode == "log3":
             vals += pin.log3(R).tolist()
             if rows is not None:
-                rows += [[0.0, 0.0, 0.0] + g for g in pin.Jlog3(R).tolist()]
+                rows += [[0.0, 0.0, 0.0, *g] for g in pin.Jlog3(R).tolist()]
         elif mode == "swing":
             self._swing_rows(r, vals, rows)
         elif mode == "twist":
             self._twist_rows(xyzquat, vals, rows)
         out[:] = vals
-        if rows is not None:
+        if C is not None:
             C[:] = rows
 
     def _swing_rows(self, r: list, vals: list, rows: list | None) -> None:
@@ -513,7 +514,7 @@ class RelativeTransformation(DifferentiableFunction):
             gx[k] = 1.0
             gx[j] = (w * vi + vk * vj) / n2
             gx[i] = (vk * vi - w * vj) / n2
-            rows.append([0.0, 0.0, 0.0] + gx)
+            rows.append([0.0, 0.0, 0.0, *gx])
 
     def compute_value(self, q, data, out):
         self.pose_rows(self.relative_pose(data), out, None)
@@ -550,6 +551,7 @@ class RelativeTransformation(DifferentiableFunction):
                 np.negative(J, out=J)
             else:
                 J -= A @ J1
+        assert J is not None  # the constructor requires a frame that is not the world
         return J
 
     def pose_key(self) -> tuple | None:
@@ -629,8 +631,8 @@ class LockedJoint(DifferentiableFunction):
 
     needs_kinematics = False
 
-    def __init__(self, space: ConfigurationSpace, joint: str, value: Sequence[float] | None = None,
-                 name: str | None = None):
+    def __init__(self, space: ConfigurationSpace, joint: str,
+                 value: Sequence[float] | np.ndarray | None = None, name: str | None = None):
         ji = space.joint(joint)
         self.joint = ji
         self._group = ji.lie_group
@@ -647,7 +649,7 @@ class LockedJoint(DifferentiableFunction):
         """The joint configuration the function measures from (a copy)."""
         return self._value0.copy()
 
-    def set_value(self, value: Sequence[float]) -> None:
+    def set_value(self, value: Sequence[float] | np.ndarray) -> None:
         v = np.asarray(value, dtype=float).reshape(-1)
         if v.shape != (self.joint.nq,) or not np.all(np.isfinite(v)):
             raise ConstraintError(f"locked value of joint {self.joint.name!r} must be {self.joint.nq} "

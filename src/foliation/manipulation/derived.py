@@ -67,8 +67,8 @@ from foliation.errors import FoliationError
 from foliation.model.semantics import ContactSurface, Gripper, Handle
 
 __all__ = ["GraspConstraints", "PlacementConstraints", "PolygonInclusion", "grasp_constraints",
-           "contact_placement", "locked_placement", "user_placement", "root_freeflyer", "DerivedConstraintError",
-           "PLACEMENT_MASK", "PLACEMENT_COMPLEMENT_MASK"]
+           "contact_placement", "locked_placement", "user_placement", "root_freeflyer",
+           "DerivedConstraintError", "PLACEMENT_MASK", "PLACEMENT_COMPLEMENT_MASK"]
 
 Constraint = ImplicitConstraint | ExplicitPose
 
@@ -186,10 +186,12 @@ def grasp_constraints(space: ConfigurationSpace, gripper: Gripper, handle: Handl
         f = RelativeTransformation(space, gripper.link, handle.link, T_lg, T_lh, handle.mask, name=name)
         grasp = ImplicitConstraint(f, ComparisonType.EQUAL_TO_ZERO, name=name)
     complement = None
-    if any(handle.mask_complement):
+    mask_complement = handle.mask_complement
+    assert mask_complement is not None  # a handle computes it when not given
+    if any(mask_complement):
         cname = f"{name}/complement"
         f = RelativeTransformation(space, gripper.link, handle.link, T_lg, T_lh,
-                                   handle.mask_complement, name=cname)
+                                   mask_complement, name=cname)
         complement = ImplicitConstraint(f, ComparisonType.EQUALITY, constant_rhs=False, name=cname)
     pname = f"{gripper.name} pregrasps {handle.name}"
     d = np.asarray(handle.approaching_direction)

@@ -115,7 +115,7 @@ class Rule:
 
     def matches(self, held: Mapping[str, str | None]) -> bool:
         """Whether a state (gripper name -> handle name or ``None``) matches."""
-        for gr, hr in zip(self.grippers, self.handles):
+        for gr, hr in zip(self.grippers, self.handles, strict=True):
             for g, h in held.items():
                 if re.fullmatch(gr, g) and not re.fullmatch(hr, h or ""):
                     return False
@@ -262,7 +262,7 @@ class GraphFactory:
             if o not in self.objects:
                 raise FactoryError("placements: " + str(UnknownNameError("object", o, self.objects)))
         self._grasp_cache: dict[tuple[int, int], GraspConstraints] = {}
-        self._placements: dict[str, PlacementConstraints] = {}
+        self._placements: dict[str, list[PlacementConstraints]] = {}
         self.states: list[GeneratedState] = []
         self.transitions: list[GeneratedTransition] = []
 
@@ -341,7 +341,7 @@ class GraphFactory:
         if not used or not self.rules:
             return True
         held = {g.name: (self.handles[h].name if h is not None else None)
-                for g, h in zip(self.grippers, grasps)}
+                for g, h in zip(self.grippers, grasps, strict=True)}
         for r in self.rules:
             if r.matches(held):
                 return r.link
@@ -367,7 +367,7 @@ class GraphFactory:
                 c = g.complement if loop else g.grasp
                 if c is not None:
                     out.append(c)
-        for o, k in zip(self.objects, ways):
+        for o, k in zip(self.objects, ways, strict=True):
             if k is not None and o != skip_object:
                 pl = self.placement(o, k)
                 out.extend(pl.complement if loop else pl.placement)
@@ -395,13 +395,15 @@ class GraphFactory:
         several ways rests (`` | WAY``)."""
         t, ways = key
         name = state_name([g.name for g in self.grippers], [h.name for h in self.handles], t)
-        return name + "".join(f" | {self._placement_label(o, k)}" for o, k in zip(self.objects, ways)
+        return name + "".join(f" | {self._placement_label(o, k)}"
+                              for o, k in zip(self.objects, ways, strict=True)
                               if k is not None and len(self.placements_of(o)) > 1)
 
     def _key_part(self, key) -> str:
         """``PART`` of transition names (see the module docstring)."""
         t, ways = key
-        extra = [str(k) for o, k in zip(self.objects, ways) if k is not None and len(self.placements_of(o)) > 1]
+        extra = [str(k) for o, k in zip(self.objects, ways, strict=True)
+                 if k is not None and len(self.placements_of(o)) > 1]
         return _part(t) + (f"/{','.join(extra)}" if extra else "")
 
     def build(self, graph=None):
@@ -439,7 +441,8 @@ class GraphFactory:
                     continue
                 t2 = tuple(hi if k == gi else x for k, x in enumerate(t))
                 held = self._held_objects(t2)
-                key2 = (t2, tuple(None if o in held else k for o, k in zip(self.objects, ways)))
+                key2 = (t2, tuple(None if o in held else k
+                                  for o, k in zip(self.objects, ways, strict=True)))
                 if key2 not in valid:
                     continue
                 self._add_chains(graph, key, key2, gi, hi, names)
@@ -461,21 +464,22 @@ class GraphFactory:
         before = self._loop_constraints(key)      # keeps the object's placement complement
         after = self._loop_constraints(key2)      # keeps the new grasp's complement
         # chain: list of (state name, kind, constraints)
-        chain = [(names[key], "state", None)]
+        chain: list[tuple[str, str, list[Constraint] | None]] = [(names[key], "state", None)]
         if self.pregrasp:
             chain.append((f"{fname}_pregrasp", "pregrasp",
-                          base + [gc.pregrasp] + (list(pl.placement) if placed else [])))
+                          [*base, gc.pregrasp, *(pl.placement if placed else [])]))
         if placed and pl.placement:
-            chain.append((f"{fname}_intersec", "intersec", base + [gc.grasp] + list(pl.placement)))
+            chain.append((f"{fname}_intersec", "intersec", [*base, gc.grasp, *pl.placement]))
             if pl.preplacement:
-                chain.append((f"{fname}_preplace", "preplace", base + [gc.grasp] + list(pl.preplacement)))
+                chain.append((f"{fname}_preplace", "preplace", [*base, gc.grasp, *pl.preplacement]))
         chain.append((names[key2], "state", None))
         for name, kind, cs in chain[1:-1]:
             graph.add_state(name, cs, waypoint=True)
             self.states.append(GeneratedState(name, t2 if kind != "pregrasp" else t, True, kind,
                                               key2[1] if kind != "pregrasp" else key[1]))
         kinds = [k for _, k, _ in chain]
-        fw, bw = [], []
+        fw: list[str] = []
+        bw: list[str] = []
         for a in range(len(chain) - 1):
             b = a + 1
             if kinds[a] in ("state", "pregrasp"):

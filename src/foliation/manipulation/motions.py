@@ -43,7 +43,7 @@ from foliation.paths.path import Path, StraightPath
 from foliation.paths.projectors import PathProjectionResult
 from foliation.planners.motion import DirectPathResult, Motion
 from foliation.solver.newton import ProjectionResult, RightHandSide, Solver
-from foliation.validation.validators import CertifiedValidator, DiscretizedValidator
+from foliation.validation.validators import CertifiedValidator, DiscretizedValidator, PathValidator
 
 __all__ = ["GraphMotions"]
 
@@ -133,7 +133,9 @@ class GraphMotions:
                 continue
             mask = np.zeros(6, dtype=bool)
             for c in cs:
-                mask |= c.function.mask
+                fn = c.function
+                assert isinstance(fn, RelativeTransformation)  # only those are grouped
+                mask |= fn.mask
             if not mask.all():
                 continue
             frame = None if f1 is None else model.frames[f1].name
@@ -157,13 +159,16 @@ class GraphMotions:
             target = self._solver(target_c, merge=True,
                                   mergeable=g + list(t.containing.constraints) + list(t.constraints))
             checker = CollisionChecker(self.robot, self._active_pairs(path_c))
+            validator: PathValidator
             if self.settings.validation == "certified":
                 validator = CertifiedValidator(self.robot, self.space, checker,
                                                min_clearance=self.settings.min_clearance)
             else:
                 validator = DiscretizedValidator(self.space, checker, self.settings.validation_step)
-            self._motions[t.name] = Motion(self.space, checker, validator, solver=path, target_solver=target,
-                                           projector=proj_cls(path, self.settings.projector_step), name=t.name)
+            self._motions[t.name] = Motion(self.space, checker, validator, solver=path,
+                                           target_solver=target,
+                                           projector=proj_cls(path, self.settings.projector_step),
+                                           name=t.name)
         for c in self.graph.chains:  # their solvers too, so that planning does not build them
             for i in range(len(c.transitions) - 1):
                 self.chain_solver(c, i)
@@ -215,11 +220,15 @@ class GraphMotions:
 
     def path_solver(self, transition: Transition | str) -> Solver:
         """The solver of a transition's path constraints."""
-        return self.motion(transition).solver
+        solver = self.motion(transition).solver
+        assert solver is not None  # the motion of a transition is constrained (_build)
+        return solver
 
     def target_solver(self, transition: Transition | str) -> Solver:
         """The solver of a transition's targets."""
-        return self.motion(transition).target_solver
+        solver = self.motion(transition).target_solver
+        assert solver is not None  # the motion of a transition is constrained (_build)
+        return solver
 
     def collision_checker(self, transition: Transition | str) -> CollisionChecker:
         """The collision checker of a transition (its collision semantics)."""
@@ -270,10 +279,11 @@ class GraphMotions:
         """Waypoint configurations of a chain from ``q0`` to ``q1``, or None.
 
         Waypoint ``i`` is generated like a target of sub-transition ``i`` from waypoint
-        ``i - 1`` (Newton from waypoint ``i - 1``, then from ``q1``), and also on the leaves through ``q1`` of the own
-        (parameterizable) constraints of the sub-transitions after it: these hold along the
-        rest of the chain, so the chain can end exactly at ``q1`` (the released object
-        where ``q1`` has it). The last sub-transition must then share its leaf with ``q1``.
+        ``i - 1`` (Newton from waypoint ``i - 1``, then from ``q1``), and also on the
+        leaves through ``q1`` of the own (parameterizable) constraints of the
+        sub-transitions after it: these hold along the rest of the chain, so the chain can
+        end exactly at ``q1`` (the released object where ``q1`` has it). The last
+        sub-transition must then share its leaf with ``q1``.
         """
         c = self.graph.chain(chain) if isinstance(chain, str) else chain
         subs = c.transitions
@@ -283,7 +293,7 @@ class GraphMotions:
             if con.error(q1, con.rhs_from_configuration(q0)) > tol:
                 return None
         ws = [np.array(q0, dtype=float)]
-        for i, t in enumerate(subs[:-1]):
+        for i in range(len(subs) - 1):
             q = self._chain_waypoint(c, i, ws[-1], q1, q1)
             if q is None:
                 return None
@@ -346,6 +356,7 @@ class GraphMotions:
         subs = c.transitions
         ws = [np.array(q0, dtype=float)]
         for i in range(len(subs) - 1):
+            q: np.ndarray | None
             if q_leaf is None:
                 res = self.generate_target(subs[i], ws[-1], q_guess if i == 0 else ws[-1])
                 if not res.success:
@@ -353,7 +364,8 @@ class GraphMotions:
                 q = res.q
             else:
                 q = self._chain_waypoint(c, i, ws[-1], q_leaf, q_guess)
-                if q is None or validate_configuration(self.space, self.motion(subs[i]).checker, q) is not None:
+                if q is None or validate_configuration(self.space, self.motion(subs[i]).checker,
+                                                       q) is not None:
                     return None
             ws.append(q)
         last = self.generate_target(subs[-1], ws[-1], q_guess)
@@ -398,7 +410,7 @@ class GraphMotions:
             t = chain.transitions[i]
             g = list(self.graph.global_constraints)
             base = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
-            extra = []
+            extra: list[Constraint] = []
             for later in chain.transitions[i + 1:]:
                 extra += [x for x in later.constraints
                           if isinstance(x, ImplicitConstraint) and not x.constant_rhs

@@ -29,6 +29,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -75,6 +76,7 @@ class ManipulationProblem(Problem):
     """
 
     planners = ("manipulation-rrt",)
+    graph: ConstraintGraph
 
     def __init__(self, graph: ConstraintGraph, q_init: np.ndarray, q_goals: Sequence[np.ndarray] = (),
                  goal_state: str | None = None, name: str = "problem", motions: GraphMotions | None = None):
@@ -96,7 +98,8 @@ class ManipulationProblem(Problem):
     def motion_of(self, transition: str | None):
         """The motion of a path segment's transition (a manipulation path names one)."""
         if not isinstance(transition, str):
-            raise PlanningError(f"a manipulation path names the transition of each segment, got {transition!r}")
+            raise PlanningError(f"a manipulation path names the transition of each segment, "
+                                f"got {transition!r}")
         return self.motions.motion(transition)
 
     def check_queries(self) -> None:
@@ -195,6 +198,7 @@ class ManipulationRRT(Planner):
     """
 
     name = "manipulation-rrt"
+    problem: ManipulationProblem
 
     def __init__(self, problem: ManipulationProblem, options: PlannerOptions | None = None,
                  progress: Callable[[Progress], None] | None = None, leaf_sampling: float = 0.9,
@@ -232,6 +236,12 @@ class ManipulationRRT(Planner):
 
     def _add(self, q: np.ndarray, state: State | None = None) -> int:
         return self.roadmap.add_node(q, tag=(state or self.graph.state_of(q)).name)
+
+    def _node_state(self, node: int) -> State:
+        """The state of a roadmap node."""
+        name = self.roadmap.tag(node)
+        assert isinstance(name, str)  # every node is tagged with its state's name (_add)
+        return self.graph.state(name)
 
     def iterate(self, rng: np.random.Generator) -> None:
         """One iteration: extend every component towards a random configuration, then
@@ -272,8 +282,8 @@ class ManipulationRRT(Planner):
     def extend(self, near: int, q_rand: np.ndarray, rng: np.random.Generator) -> int | None:
         """Extend node ``near`` towards ``q_rand`` along a transition (or a chain, one
         sub-transition after the other); the last new node or None."""
-        g, m, rm = self.graph, self.motions, self.roadmap
-        choice = self.select_transition(g.state(rm.tag(near)), rng)
+        m, rm = self.motions, self.roadmap
+        choice = self.select_transition(self._node_state(near), rng)
         if choice is None:
             return None
         stats = self.stats[choice.name]
@@ -282,13 +292,14 @@ class ManipulationRRT(Planner):
         if (self.local_targets > 0 and choice.source is not choice.target
                 and rng.random() < self.local_targets):
             q_rand = rm.configuration(near)
-        targets = None
+        targets: list[np.ndarray] | None = None
         if isinstance(choice, Chain):
             # every waypoint first (cheap), then the legs (paths, collisions)
             if self.leaf_sampling > 0 and rng.random() < self.leaf_sampling:
-                targets = self._leaf_targets(near, choice, q_rand, rng)
-                if targets is False:
+                leaf_targets = self._leaf_targets(near, choice, q_rand, rng)
+                if leaf_targets is False:
                     return None
+                targets = leaf_targets
             if targets is None:
                 targets = m.chain_targets(choice, rm.configuration(near), q_rand)
                 if targets is None:
@@ -298,13 +309,10 @@ class ManipulationRRT(Planner):
         for k, t in enumerate(steps):
             if isinstance(choice, Chain):
                 self.stats[t.name].chosen += 1
-            if targets is not None:
-                # each leg goes to its waypoint (re-projected on the leaf of the node
-                # reached, which is the waypoint up to the path projector's tolerance)
-                guess = targets[k]
-            else:
-                # a node of a waypoint state goes on along one sub-transition
-                guess = q_rand
+            # each leg goes to its waypoint (re-projected on the leaf of the node reached,
+            # which is the waypoint up to the path projector's tolerance); a node of a
+            # waypoint state goes on along one sub-transition
+            guess = targets[k] if targets is not None else q_rand
             new, complete = self._extend_one(node, t, guess)
             if new is None:
                 break
@@ -316,7 +324,7 @@ class ManipulationRRT(Planner):
         return last
 
     def _leaf_targets(self, near: int, chain: Chain, q_rand: np.ndarray,
-                      rng: np.random.Generator) -> list[np.ndarray] | None:
+                      rng: np.random.Generator) -> list[np.ndarray] | Literal[False] | None:
         """Targets of the legs of ``chain`` from node ``near`` that end on the leaf of a
         random node of another connected component in the chain's target state (the
         grasp made, or the object released, as there), or None if the chain chooses no
@@ -393,7 +401,7 @@ class ManipulationRRT(Planner):
         edges through waypoint configurations, if valid."""
         g, m, rm = self.graph, self.motions, self.roadmap
         qa, qb = rm.configuration(a), rm.configuration(b)
-        sa, sb = g.state(rm.tag(a)), g.state(rm.tag(b))
+        sa, sb = self._node_state(a), self._node_state(b)
         for src, dst, qs, qd, forward in ((sa, sb, qa, qb, True), (sb, sa, qb, qa, False)):
             for t in g.transitions_between(src, dst):
                 if not m.same_leaf(t, qs, qd):
@@ -411,7 +419,7 @@ class ManipulationRRT(Planner):
                     continue
                 paths, ends = [], []
                 w = ws[0]
-                for t, target in zip(c.transitions, ws[1:]):
+                for t, target in zip(c.transitions, ws[1:], strict=True):
                     path = self._leg(t, w, target)
                     if path is None:
                         break
@@ -421,10 +429,10 @@ class ManipulationRRT(Planner):
                 else:
                     self.stats[c.name].success += 1
                     nodes = [a if forward else b]
-                    for t, q in zip(c.transitions[:-1], ends[:-1]):
+                    for t, q in zip(c.transitions[:-1], ends[:-1], strict=True):
                         nodes.append(rm.add_node(q, tag=t.target.name))
                     nodes.append(b if forward else a)
-                    for t, p, n0, n1 in zip(c.transitions, paths, nodes[:-1], nodes[1:]):
+                    for t, p, n0, n1 in zip(c.transitions, paths, nodes[:-1], nodes[1:], strict=True):
                         rm.add_edge(n0, n1, p, t.name)
                     return True
         return False
@@ -435,6 +443,7 @@ class ManipulationRRT(Planner):
     def _sample_goal(self, rng) -> None:
         """Project a random configuration onto the goal state and add it as a goal."""
         g, pb = self.graph, self.problem
+        assert pb.goal_state is not None  # sampled only for a problem with a goal state
         res = self.motions.project_onto_state(pb.space.random(rng), pb.goal_state)
         if res.success and g.in_state(res.q, pb.goal_state):
             f = validate_configuration(pb.space, pb.state_checker(pb.goal_state), res.q)

@@ -236,7 +236,7 @@ class CompositeRobot:
         for a, b in sorted(disabled):
             if a not in known_links or b not in known_links:
                 log.debug("SRDF disable_collisions %s / %s names a link without geometry", a, b)
-        pairs = []
+        pairs: list[CollisionPair] = []
         for i in range(len(objs)):
             for j in range(i + 1, len(objs)):
                 if objs[i].parentJoint == objs[j].parentJoint:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -176,22 +177,23 @@ def partial_shortcut_path(space, path: Path, direct: Callable[[np.ndarray, np.nd
             continue
         ts = _knots(current, t0, t1)
         qa, qb = current(t0), current(t1)
-        knots = []
+        knots: list[np.ndarray] = []
         for t in ts:
             q = current(t)
             q[idx] = space.interpolate(qa, qb, (t - t0) / (t1 - t0))[idx]
             if project is not None and 0 < len(knots) < len(ts) - 1:
-                q = project(q)
-                if q is None:
+                projected = project(q)
+                if projected is None:
                     break
+                q = projected
             knots.append(q)
         if len(knots) < len(ts):
             continue
         knots[0], knots[-1] = qa, qb  # the ends stay exactly on the path
-        if sum(space.distance(a, b) for a, b in zip(knots[:-1], knots[1:])) >= (t1 - t0) * (1 - opts.min_gain):
+        if sum(space.distance(a, b) for a, b in pairwise(knots)) >= (t1 - t0) * (1 - opts.min_gain):
             continue
         pieces = []
-        for a, b in zip(knots[:-1], knots[1:]):
+        for a, b in pairwise(knots):
             piece = direct(a, b) if space.distance(a, b) > 0 else None
             if piece is None and space.distance(a, b) > 0:
                 break
@@ -224,6 +226,7 @@ def partial_shortcut(problem: PlanningProblem, path: Path, rng: np.random.Genera
     solver = getattr(problem, "solver", None)
 
     def project(q):
+        assert solver is not None  # only passed on when there is a solver
         res = solver.solve(q)
         return res.q if res.success else None
 

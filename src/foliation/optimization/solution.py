@@ -75,7 +75,8 @@ class Solution:
         """The transition of each straight piece (``None`` without labels)."""
         if self.labels is None:
             return None
-        return [lab.get("transition") for sp, lab in zip(self.segment_paths, self.labels)
+        assert self.segment_paths is not None  # labelled segments have their paths
+        return [lab.get("transition") for sp, lab in zip(self.segment_paths, self.labels, strict=True)
                 for _ in (sp.paths if isinstance(sp, PathVector) else [sp])]
 
 
@@ -97,6 +98,7 @@ def solution(problem: Problem, result: PlanningResult, rng: np.random.Generator,
 def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np.random.Generator,
                        options: OptimizationOptions | None) -> Solution:
     path = result.path
+    assert path is not None  # a solved result
     before = path.length
     cpu = None
     if options is not None and options.enabled:
@@ -104,7 +106,8 @@ def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np
         if options.shortcut_iterations:
             path = random_shortcut(problem, path, rng, ShortcutOptions(options.shortcut_iterations))
         if options.partial_shortcut_iterations:
-            path = partial_shortcut(problem, path, rng, PartialShortcutOptions(options.partial_shortcut_iterations))
+            path = partial_shortcut(problem, path, rng,
+                                    PartialShortcutOptions(options.partial_shortcut_iterations))
         cpu = time.process_time() - t0
     return Solution(problem.straighten(path), None, None, before, cpu)
 

@@ -64,14 +64,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
 from foliation.configuration.space import COORDINATE_SUFFIXES, ConfigurationSpace
 from foliation.errors import MissingExtraError, PathFileError
 from foliation.fileio import read_text, write_text_atomic
-from foliation.paths.path import Path, PathVector
+from foliation.paths.path import Path, PathVector, StraightPath
 
 __all__ = [
     "TRAJECTORY_SCHEMA", "TRAJECTORY_FORMAT", "RETIMING_METHODS", "RetimingOptions",
@@ -277,7 +277,7 @@ def _derivatives(space: ConfigurationSpace, piece: Path, s: float, h: float) -> 
     """
     L = piece.length
     h = min(h, L / 4) if L > 0 else h
-    a = min(max(s - h, 0.0), L - 2 * h) if L >= 2 * h else 0.0
+    a = min(max(s - h, 0.0), L - 2 * h) if 2 * h <= L else 0.0
     qa, qb, qc = piece(a), piece(a + h), piece(a + 2 * h)
     d_ab = space.difference(qa, qb) / h
     d_bc = space.difference(qb, qc) / h
@@ -325,7 +325,7 @@ class _Profile:
 
 def _trapezoid(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: RetimingOptions) -> _Profile:
     L = piece.length
-    n = max(int(math.ceil(L / opts.grid_step)), 2)
+    n = max(math.ceil(L / opts.grid_step), 2)
     d1 = np.zeros(space.nv)
     d2 = np.zeros(space.nv)
     for s in np.linspace(0.0, L, n + 1):
@@ -389,7 +389,7 @@ def _toppra(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: Retimi
         def path_interval(self):
             return np.array([0.0, L])
 
-    n = max(int(math.ceil(L / opts.grid_step)), opts.min_grid_points)
+    n = max(math.ceil(L / opts.grid_step), opts.min_grid_points)
     grid = np.linspace(0.0, L, n + 1)
     constraints = [toppra.constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax])),
                    toppra.constraint.JointAccelerationConstraint(np.column_stack([-amax, amax]))]
@@ -436,7 +436,7 @@ class _Chain:
     ``|d_next - d| s'`` is at most ``a_max dt`` per coordinate.
     """
 
-    def __init__(self, space: ConfigurationSpace, pieces: list[Path], amax: np.ndarray, dt: float):
+    def __init__(self, space: ConfigurationSpace, pieces: list[StraightPath], amax: np.ndarray, dt: float):
         self.pieces = pieces
         lengths = np.array([p.length for p in pieces])
         self.ends = np.cumsum(lengths)
@@ -448,7 +448,7 @@ class _Chain:
         jumps = np.abs(np.diff(self.d, axis=0))
         with np.errstate(divide="ignore"):
             caps = np.min(np.where(jumps > 0, amax * dt / np.where(jumps > 0, jumps, 1.0), np.inf), axis=1)
-        self.corners = list(zip(self.knots, (float(c) for c in caps)))
+        self.corners = list(zip(self.knots, (float(c) for c in caps), strict=True))
 
     def __call__(self, s: float) -> np.ndarray:
         i = min(int(np.searchsorted(self.ends, s, side="left")), len(self.pieces) - 1)
@@ -468,8 +468,7 @@ class _Chain:
         return self.d[j] + u * dd, dd / h
 
 
-def _is_straight(piece: Path) -> bool:
-    from foliation.paths.path import StraightPath
+def _is_straight(piece: Path) -> TypeGuard[StraightPath]:
     return isinstance(piece, StraightPath) and piece.length > 0
 
 
@@ -479,7 +478,7 @@ def _runs(space: ConfigurationSpace, pieces: list[Path], labels: Sequence[str | 
     direction change at each corner at most ``corner_tolerance`` per coordinate."""
     runs: list[tuple[list[Path], str | None]] = []
     prev_dir = None
-    for piece, label in zip(pieces, labels):
+    for piece, label in zip(pieces, labels, strict=True):
         d = (space.difference(piece.q0, piece.q1) / piece.length) if _is_straight(piece) else None
         if (runs and d is not None and prev_dir is not None and runs[-1][1] == label
                 and float(np.max(np.abs(d - prev_dir))) <= opts.corner_tolerance):
@@ -495,7 +494,7 @@ def _chain_profile(space, geom, vmax: np.ndarray, amax: np.ndarray, opts: Retimi
     velocity and acceleration limits (half of the acceleration budget kept for the
     curvature term where the path curves) and the corner speed caps of ``geom``."""
     L = geom.length
-    n = max(int(math.ceil(L / opts.grid_step)), 2)
+    n = max(math.ceil(L / opts.grid_step), 2)
     pts = set(np.linspace(0.0, L, n + 1).tolist())
     pts.update(geom.knots)
     if isinstance(geom, _Chain):
@@ -578,7 +577,11 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
     method = _method(opts.method)
     cpu0 = time.process_time()
     dt = opts.dt
-    ts, ss, qs, vs, accs = [], [], [], [], []
+    ts: list[float] = []
+    ss: list[float] = []
+    qs: list[np.ndarray] = []
+    vs: list[np.ndarray] = []
+    accs: list[np.ndarray] = []
     segments = []
     k0, s_off = 0, 0.0
     fallbacks = slowed = 0
@@ -635,8 +638,11 @@ def _segment_profile(space: ConfigurationSpace, run: list[Path], method: str, vm
     """The geometry of segment ``i`` (its pieces ``run``) and its velocity profile:
     ``(geometry, profile, 1 if toppra failed and the trapezoid replaced it else 0)``."""
     if len(run) > 1:
-        geom = _Chain(space, run, amax, opts.dt)
-        return geom, _chain_profile(space, geom, vmax, amax, opts), 0
+        # a run of several pieces is straight pieces of positive length (see _runs)
+        straight = [p for p in run if _is_straight(p)]
+        assert len(straight) == len(run)
+        chain = _Chain(space, straight, amax, opts.dt)
+        return chain, _chain_profile(space, chain, vmax, amax, opts), 0
     geom = _Piece(space, run[0], opts.derivative_step)
     curved = method == "toppra" and not _is_straight(run[0])
     try:  # on a straight piece the trapezoid is exactly time optimal
@@ -655,7 +661,7 @@ def _segment_samples(geom, prof: _Profile, L: float, vmax: np.ndarray, amax: np.
     scale = 1.0
     slowed = 0
     for _ in range(8):  # slow down uniformly until every sample is within the limits
-        n = max(int(math.ceil(scale * prof.duration / dt - 1e-9)), 1)
+        n = max(math.ceil(scale * prof.duration / dt - 1e-9), 1)
         k = prof.duration / (n * dt)  # time scale <= 1/scale: slower by less than dt
         samples = []
         for j in range(n + 1):
@@ -667,10 +673,10 @@ def _segment_samples(geom, prof: _Profile, L: float, vmax: np.ndarray, amax: np.
                 s, sd = 0.0, 0.0
             d1, d2 = geom.derivatives(s)
             samples.append((s, d1 * sd, d1 * sdd + d2 * sd * sd))
-        s0, _, sdd0 = prof.at(0.0)
+        _s0, _, sdd0 = prof.at(0.0)
         a_first = geom.derivatives(0.0)[0] * sdd0 * k * k
         worst = max(max(float(np.max(np.abs(v) / vmax)), math.sqrt(float(np.max(np.abs(a) / amax))))
-                    for _, v, a in samples + [(0.0, 0 * vmax, a_first)])
+                    for _, v, a in [*samples, (0.0, 0 * vmax, a_first)])
         if worst <= 1 + 1e-9:
             break
         scale *= worst * (1 + 1e-6)
@@ -693,7 +699,7 @@ def coordinate_names(layout: Sequence[dict]) -> tuple[list[str], list[str]]:
     of several coordinates (``pokeball/root_joint.qx``)."""
     qn, vn = [], []
     for j in layout:
-        sq, sv = _SUFFIXES.get(j.get("type"), _SUFFIXES["revolute"])
+        sq, sv = _SUFFIXES.get(j.get("type", "revolute"), _SUFFIXES["revolute"])
         if len(sq) != j["nq"] or len(sv) != j["nv"]:  # unknown type of several coordinates
             sq, sv = [str(i) for i in range(j["nq"])], [str(i) for i in range(j["nv"])]
         qn += [j["name"] + ("." + x if x else "") for x in sq]
@@ -757,7 +763,7 @@ def _array(doc, key, shape, source, fill_none=None) -> np.ndarray:
     except (TypeError, ValueError):
         raise PathFileError(f"{source}: {key!r} must be numbers of shape {shape}") from None
     if a.size == 0:
-        a = a.reshape((0,) + tuple(shape[1:]))
+        a = a.reshape((0, *shape[1:]))
     if a.shape != tuple(shape):
         raise PathFileError(f"{source}: {key!r} has shape {a.shape}, expected {tuple(shape)}")
     return a

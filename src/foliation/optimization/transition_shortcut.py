@@ -17,6 +17,8 @@ run's start) and joined by the transition's valid paths.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from foliation.manipulation.motions import GraphMotions
@@ -62,9 +64,7 @@ def shortcut_along_transitions(motions: GraphMotions, edges: list[Edge], rng: np
         label = run[0].label
         current = PathVector(space, [e.path for e in run])
         if label is not None:
-            current = shortcut_path(space, current,
-                                    lambda q0, q1, t=label: motions.valid_path_between(t, q0, q1),
-                                    rng, opts)
+            current = shortcut_path(space, current, partial(motions.valid_path_between, label), rng, opts)
         out.append(Edge(run[0].start, run[-1].end, current, label))
     return out
 
@@ -88,8 +88,7 @@ def partial_shortcut_along_transitions(motions: GraphMotions, edges: list[Edge],
                 res = solver.solve(q, rhs)
                 return res.q if res.success else None
 
-            current = partial_shortcut_path(space, current,
-                                            lambda q0, q1, t=label: motions.valid_path_between(t, q0, q1),
+            current = partial_shortcut_path(space, current, partial(motions.valid_path_between, label),
                                             rng, groups, opts, project)
         out.append(Edge(run[0].start, run[-1].end, current, label))
     return out

@@ -172,7 +172,9 @@ class PathProjector(abc.ABC):
             proj = self._unmoved(piece, start, r)
             if proj is not None:  # the constrained coordinates stay where they satisfy the constraints
                 out.append(proj)
-                rejection = None if check is None else check(proj.inner, offset)
+                inner = proj.inner
+                assert isinstance(inner, StraightPath)  # an unmoved piece is straight (_unmoved)
+                rejection = None if check is None else check(inner, offset)
                 done += piece.length
                 if rejection is not None:
                     status = PathProjectionStatus.REJECTED
@@ -244,7 +246,8 @@ class PathProjector(abc.ABC):
                 t_end = ts[-1]
                 full = float(tk[-1])
                 path = self._path(inner.extract(0.0, t_end) if t_end < full else inner, rhs, ts, qs)
-                st = PathProjectionStatus.DISCONTINUITY if rejection is None else PathProjectionStatus.REJECTED
+                st = (PathProjectionStatus.DISCONTINUITY if rejection is None
+                      else PathProjectionStatus.REJECTED)
                 return st, path, frac * (t_end / full if full > 0 else 0.0), count, rejection
         if not refined:
             return status, proj, frac, 0, None
@@ -279,7 +282,8 @@ class PathProjector(abc.ABC):
                 ts.append(b_t)
                 qs.append(b_q)
                 if check is not None:
-                    piece = whole if whole is not None and not refined else StraightPath(space, a_q, b_q, b_t - a_t)
+                    piece = (whole if whole is not None and not refined
+                             else StraightPath(space, a_q, b_q, b_t - a_t))
                     rejection = check(piece, offset + a_t)
                     if rejection is not None:
                         return False, rejection, count, refined

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -70,8 +71,11 @@ def straight_pieces(space: ConfigurationSpace, validator: PathValidator | None, 
     """
     from foliation.paths.constrained import ConstrainedPath
 
-    coarse, fine = [], []
+    coarse: list[np.ndarray] = []
+    fine: list[np.ndarray] = []
     for p in pieces:
+        qk: np.ndarray | list[np.ndarray]
+        qf: list[np.ndarray]
         if isinstance(p, ConstrainedPath):
             _, qk = p.knots()
             L = p.length
@@ -85,7 +89,7 @@ def straight_pieces(space: ConfigurationSpace, validator: PathValidator | None, 
         fine.extend(qf if not fine else qf[1:])
 
     def straight(qs):
-        return PathVector(space, [StraightPath(space, a, b) for a, b in zip(qs[:-1], qs[1:])
+        return PathVector(space, [StraightPath(space, a, b) for a, b in pairwise(qs)
                                   if space.distance(a, b) > 0] or [StraightPath(space, qs[0], qs[-1])])
 
     path = straight(fine)
@@ -168,10 +172,10 @@ class Motion:
         return s.error(q0, r0) <= tol and s.error(q1, r0) <= tol
 
     # -- paths ----------------------------------------------------------------------------
-    def steer(self, q0: np.ndarray, q1: np.ndarray) -> Path:
+    def steer(self, q0: np.ndarray, q1: np.ndarray) -> Path | None:
         """The path from ``q0`` to ``q1`` before validation: straight (or the motion's
         steering function), projected onto the leaf of ``q0`` when constrained (its
-        continuous prefix)."""
+        continuous prefix; ``None`` when ``q0`` does not satisfy the constraints)."""
         if self.solver is not None:
             return self.project(StraightPath(self.space, q0, q1), self.leaf(q0)).path
         return self._steer(q0, q1) if self._steer is not None else StraightPath(self.space, q0, q1)
@@ -198,6 +202,7 @@ class Motion:
         first failure (``PROJECTION`` where the projection stops)."""
         if self.solver is None:
             path = self.steer(q0, q1)
+            assert path is not None  # unconstrained: the straight path or the steering function's
             if path.length > max_length:
                 path = path.extract(0.0, max_length)
             res = self.validator.validate(path)
@@ -251,9 +256,14 @@ class Motion:
             if v.valid:
                 return None
             f = v.failure
+            assert f is not None  # an invalid result has its failure
             return ValidationFailure(f.reason, t0 + f.t, f.q, f.collision, f.message), t0 + v.prefix.length
 
-        proj = self.projector.project_between(q0, q1, self.leaf(q0), check)
+        from foliation.paths.projectors import ProgressiveProjector
+
+        projector = self.projector
+        assert isinstance(projector, ProgressiveProjector)  # interleave is set for no other
+        proj = projector.project_between(q0, q1, self.leaf(q0), check)
         if proj.path is None:
             f = ValidationFailure(FailureReason.PROJECTION, 0.0, np.array(q0), None,
                                   "the start does not satisfy the constraints")

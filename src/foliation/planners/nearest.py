@@ -31,7 +31,10 @@ class BatchDistance:
 
     def __init__(self, space: ConfigurationSpace):
         w = space.weights
-        vec_q, vec_w, so2, so3 = [], [], [], []
+        vec_q: list[int] = []
+        vec_w: list[float] = []
+        so2: list[tuple[int, float]] = []
+        so3: list[tuple[int, float]] = []
         for ji in space.joints:
             vec_q += range(ji.q_vector.start, ji.q_vector.stop)
             vec_w += list(w[ji.v_vector])

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from foliation.paths.path import PathVector
-from foliation.planners.problem import Problem
+from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import (
     Budget,
     PlannerOptions,
@@ -91,6 +91,7 @@ class Planner(abc.ABC):
         stats = PlanningStats(wall, cpu, budget.iterations, len(rm),
                               self._collision_calls() - calls0, rm.n_components)
         if goal is None:
+            assert status is not None  # the loop stops unsolved only when the budget is spent
             return self._result(status, None, None, stats, None)
         edges = rm.path_edges(self.init_node, self.goal_nodes[goal])
         return self._result(Status.SOLVED, self._solution_path(goal, edges), edges, stats, goal)
@@ -106,12 +107,14 @@ class Planner(abc.ABC):
         """One iteration: grow the roadmap."""
 
     # -- hooks ---------------------------------------------------------------------------
-    def _prepare(self) -> None:
+    def _prepare(self) -> None:  # noqa: B027 - an optional hook, empty by default
         """Before the queries are checked (a new run)."""
 
     def _collision_calls(self) -> int:
         """Collision calls made so far by the problem's checkers."""
-        return self.problem.checker.calls
+        pb = self.problem
+        assert isinstance(pb, PlanningProblem)  # other problems' planners override this hook
+        return pb.checker.calls
 
     def _add_query(self, q: np.ndarray) -> int:
         """Add the initial configuration or a goal to the roadmap."""
@@ -119,7 +122,9 @@ class Planner(abc.ABC):
 
     def _solution_path(self, goal: int, edges) -> PathVector:
         """The path of a solution through ``edges`` (oriented roadmap edges)."""
-        return self.roadmap.path(self.init_node, self.goal_nodes[goal])
+        path = self.roadmap.path(self.init_node, self.goal_nodes[goal])
+        assert path is not None  # the goal is in the initial configuration's component
+        return path
 
     def _result(self, status: Status, path, edges, stats: PlanningStats, goal: int | None) -> PlanningResult:
         """The result of the run."""
@@ -137,13 +142,16 @@ class Planner(abc.ABC):
 
     def _extend(self, near: int, q_target: np.ndarray, max_length: float) -> int | None:
         """Extend from node ``near`` towards ``q_target``; add the valid prefix's end."""
-        res = self.problem.direct_path(self.roadmap.configuration(near), q_target, max_length)
+        pb = self.problem
+        assert isinstance(pb, PlanningProblem)  # the motion planners' step
+        res = pb.direct_path(self.roadmap.configuration(near), q_target, max_length)
         return self._add_prefix(near, res.prefix)
 
     def _connect(self, a: int, b: int) -> bool:
         """Add an edge from node ``a`` to node ``b`` if the direct path is valid."""
-        rm = self.roadmap
-        res = self.problem.direct_path(rm.configuration(a), rm.configuration(b))
+        rm, pb = self.roadmap, self.problem
+        assert isinstance(pb, PlanningProblem)  # other problems' planners override this step
+        res = pb.direct_path(rm.configuration(a), rm.configuration(b))
         if res.valid:
             rm.add_edge(a, b, res.path)
             return True

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from foliation.collision.checker import CollisionChecker
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import PlanningError, UnknownNameError
 from foliation.model.composite import CompositeRobot
-from foliation.paths.path import Path
+from foliation.paths.path import Path, PathVector
 from foliation.planners.motion import DirectPathResult, Motion
 from foliation.validation.result import PathValidationResult, ValidationFailure
 from foliation.validation.validators import PathValidator
@@ -65,7 +66,7 @@ class Problem(abc.ABC):
     q_goals: list[np.ndarray]
     name: str
     planners: tuple[str, ...] = ()
-    graph = None
+    graph: Any = None  # a ConstraintGraph: manipulation is a higher layer, not imported here
 
     @abc.abstractmethod
     def check_queries(self) -> None:
@@ -168,8 +169,9 @@ class PlanningProblem(Problem):
         """A random configuration (``None`` when a constrained sample failed to project)."""
         return self._sampler(rng)
 
-    def steer(self, q0: np.ndarray, q1: np.ndarray) -> Path:
-        """The path the planner would take from ``q0`` to ``q1``, not validated."""
+    def steer(self, q0: np.ndarray, q1: np.ndarray) -> Path | None:
+        """The path the planner would take from ``q0`` to ``q1``, not validated (``None``
+        when constrained and ``q0`` does not satisfy the constraints)."""
         return self.motion.steer(q0, q1)
 
     def validate_configuration(self, q: np.ndarray) -> ValidationFailure | None:
@@ -188,7 +190,7 @@ class PlanningProblem(Problem):
         """
         return self.motion.direct_path(q0, q1, max_length)
 
-    def straighten(self, path: Path) -> Path:
+    def straighten(self, path: PathVector) -> PathVector:
         """``path`` in the form path files store and ``foliation check`` certifies:
         straight pieces (a plain problem's paths already are)."""
         return path

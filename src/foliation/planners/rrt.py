@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 
 from foliation.planners.planner import Planner
+from foliation.planners.problem import PlanningProblem
 from foliation.planners.result import PlannerOptions
 
 __all__ = ["Planner", "BiRRT", "DiffusingRRT", "PRM", "PLANNERS", "make_planner"]
@@ -27,6 +28,7 @@ class BiRRT(Planner):
     """
 
     name = "birrt"
+    problem: PlanningProblem
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -66,6 +68,7 @@ class DiffusingRRT(Planner):
     """
 
     name = "diffusing"
+    problem: PlanningProblem
 
     def iterate(self, rng):
         rm = self.roadmap
@@ -102,6 +105,7 @@ class PRM(Planner):
     """
 
     name = "prm"
+    problem: PlanningProblem
 
     def iterate(self, rng):
         rm = self.roadmap

@@ -47,7 +47,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from foliation.configuration.space import ConfigurationSpace, to_space_tangent
+from foliation.configuration.space import ConfigurationSpace, TangentBlock, to_space_tangent
 from foliation.constraints.explicit import ExplicitPose
 from foliation.constraints.functions import ConstraintError
 from foliation.constraints.implicit import ImplicitConstraint
@@ -233,7 +233,10 @@ class RightHandSide:
         zero: whether every implicit row is 0.
     """
 
-    __slots__ = ("implicit", "explicit", "zero")
+    __slots__ = ("explicit", "implicit", "zero")
+    implicit: np.ndarray
+    explicit: tuple[pin.SE3, ...]
+    zero: bool
 
     def __init__(self, implicit: np.ndarray, explicit: Sequence[pin.SE3]):
         implicit = np.asarray(implicit, dtype=float)
@@ -332,7 +335,7 @@ class Solver:
             self._out_mask[e.v_slice] = True
         self._eye_m = np.eye(self.m)
         self._prepare_bounds()
-        self._lam = {}
+        self._lam: dict[int, tuple[float, np.ndarray]] = {}
 
     # -- construction ---------------------------------------------------------------------
     def _checked_arguments(self, constraints, explicit, priorities) -> tuple[list, list, list[int]]:
@@ -422,7 +425,8 @@ class Solver:
         for e in explicit:
             if e.frame_id is None:
                 world_out[e.q_slice] = True
-        frozen = [(f, sl) for f, sl in items if not (f.variables & ~world_out).any()] if world_out.any() else []
+        frozen = ([(f, sl) for f, sl in items if not (f.variables & ~world_out).any()]
+                  if world_out.any() else [])
         live = [(f, sl) for f, sl in items if all(f is not g for g, _ in frozen)]
         self._frozen = [(f, self._V[sl]) for f, sl in frozen]
         self._frozen_rows = (np.concatenate([np.arange(sl.start, sl.stop) for _, sl in frozen])
@@ -441,7 +445,7 @@ class Solver:
         of the live ones are those of all. Also the evaluation units (pose groups)."""
         self._stacked_tangent = bool(live) and all(f.tangent_blocks is not None for f, _ in live)
         stacked_all = bool(items) and all(f.tangent_blocks is not None for f, _ in items)
-        blocks = {}
+        blocks: dict[int, TangentBlock] = {}
         # columns of a constant explicit output (an object at a fixed pose) are zeroed by
         # the substitution: no need to convert them
         fixed = {e.q_slice.start for e in explicit if e.frame_id is None}
@@ -459,16 +463,18 @@ class Solver:
         """Bounded vector coordinates (:attr:`JointInfo.q_vector
         <foliation.configuration.JointInfo.q_vector>`) with their tangent index, outputs of
         explicit constraints excepted."""
-        bq, bv = [], []
+        q_coords: list[int] = []
+        v_coords: list[int] = []
         for ji in self.space.joints:
-            bq += range(ji.q_vector.start, ji.q_vector.stop)
-            bv += range(ji.v_vector.start, ji.v_vector.stop)
-        bq = np.array(bq, dtype=int)
-        bv = np.array(bv, dtype=int)
+            q_coords += range(ji.q_vector.start, ji.q_vector.stop)
+            v_coords += range(ji.v_vector.start, ji.v_vector.stop)
+        bq = np.array(q_coords, dtype=int)
+        bv = np.array(v_coords, dtype=int)
         keep = ~self._out_mask[bv] if bv.size else np.zeros(0, dtype=bool)
         bq, bv = bq[keep], bv[keep]
         self._bv = bv
         # a contiguous run of coordinates is read through a view (cheaper than an index)
+        self._bq: slice | np.ndarray
         if bq.size and np.array_equal(bq, np.arange(bq[0], bq[0] + bq.size)):
             self._bq = slice(int(bq[0]), int(bq[0]) + bq.size)
         else:
@@ -483,15 +489,15 @@ class Solver:
         its body Jacobian once; ``group`` is ``(members, C)``, the members' ``(function,
         value rows, coefficient rows)`` and their stacked ``(rows, 6)`` coefficients, or
         ``None``."""
-        runs = []
+        runs: list[tuple[tuple | None, list]] = []
         for f, sl in items:
             key = f.pose_key()
             if key is not None and runs and runs[-1][0] == key:
                 runs[-1][1].append((f, sl))
             else:
                 runs.append((key, [(f, sl)]))
-        units = []
-        for key, members in runs:
+        units: list[tuple] = []
+        for _key, members in runs:
             f, sl = members[0]
             if len(members) == 1:
                 units.append((f, self._V[sl], self._J[sl], None))
@@ -539,7 +545,8 @@ class Solver:
         r = np.asarray(rhs, dtype=float).reshape(-1)
         if r.shape != (self.rhs_size,) or not np.all(np.isfinite(r)):
             raise ConstraintError(f"right-hand side must be {self.rhs_size} finite numbers "
-                                  f"({self.m} implicit rows + 7 per explicit constraint), got shape {r.shape}")
+                                  f"({self.m} implicit rows + 7 per explicit constraint), "
+                                  f"got shape {r.shape}")
         imp = r[:self.m].copy()
         for k, c in enumerate(self.constraints):
             sl = self._constraint_rows[k]
@@ -564,7 +571,7 @@ class Solver:
         fixed = ~self._param_rows
         if np.any(np.abs(new.implicit[fixed] - self._rhs.implicit[fixed]) > 0):
             raise ConstraintError("set_rhs changes the right-hand side of a constraint that is constant")
-        for e, T0, T1 in zip(self.explicit, self._rhs.explicit, new.explicit):
+        for e, T0, T1 in zip(self.explicit, self._rhs.explicit, new.explicit, strict=True):
             if e.constant_rhs and not T0.isApprox(T1, 1e-12):
                 raise ConstraintError(f"set_rhs changes the constant right-hand side of {e.name!r}")
         self._rhs = new
@@ -614,7 +621,7 @@ class Solver:
             q = self.space.check(q)
         base = self._rhs
         params = self._param_functions
-        Ts = base.explicit
+        Ts: Sequence[pin.SE3] = base.explicit
         if not params and not self._param_explicit:
             return base
         data = self._data
@@ -626,7 +633,7 @@ class Solver:
                 f.compute_value(q, data, buf)
                 imp[sl][eq] = buf[eq]
         if self._param_explicit:
-            Ts = list(Ts)
+            poses = list(Ts)
             for i in self._param_explicit:
                 e = self.explicit[i]
                 T = data.oMi[e.joint.id]
@@ -634,7 +641,8 @@ class Solver:
                     T = data.oMf[e.frame_id].actInv(T)
                 x = pin.SE3ToXYZQUAT(T)
                 x[3:] /= np.linalg.norm(x[3:])
-                Ts[i] = pin.XYZQUATToSE3(x)
+                poses[i] = pin.XYZQUATToSE3(x)
+            Ts = poses
         return RightHandSide(imp, Ts)
 
     def set_rhs_from_configuration(self, q: np.ndarray) -> None:
@@ -644,7 +652,7 @@ class Solver:
     # -- evaluation -----------------------------------------------------------------------
     def _apply_explicit(self, q: np.ndarray, rhs: RightHandSide) -> None:
         model, data = self.model, self._data
-        for e, T in zip(self.explicit, rhs.explicit):
+        for e, T in zip(self.explicit, rhs.explicit, strict=True):
             if e.frame_id is not None:
                 pin.forwardKinematics(model, data, q)
                 pin.updateFramePlacement(model, data, e.frame_id)
@@ -734,7 +742,7 @@ class Solver:
         if frozen is not None:
             V[self._frozen_rows] = frozen
         if jacobian and self.explicit and self.m:
-            for e, T in zip(reversed(self.explicit), reversed(rhs.explicit)):
+            for e, T in zip(reversed(self.explicit), reversed(rhs.explicit), strict=True):
                 Jg = e.compute_jacobian(q, data, T)
                 if Jg is None:
                     J[:, e.v_slice] = 0.0
@@ -779,7 +787,7 @@ class Solver:
     def _pinv_matrix(self, A: np.ndarray) -> np.ndarray:
         """``A^+ A`` (nv x nv): the exact orthogonal projector onto the row space of ``A``
         (SVD with the rank threshold; a damped one would leak into the kernel)."""
-        u, s, vt, info = _dgesdd(A, full_matrices=0)
+        _u, s, vt, info = _dgesdd(A, full_matrices=0)
         if info != 0 or s.size == 0 or s[0] <= 0:
             return np.zeros((A.shape[1], A.shape[1]))
         keep = s > max(self.options.rank_threshold, 1e-10) * s[0]
@@ -866,7 +874,7 @@ class Solver:
         # a few coordinates: Python floats are cheaper than numpy reductions
         x = q[bq].tolist()
         sat = []
-        for k, (v, low, high) in enumerate(zip(x, lo, hi)):
+        for k, (v, low, high) in enumerate(zip(x, lo, hi, strict=True)):
             if v <= low:
                 sat.append((bv[k], 0 if v >= high else 1))
                 x[k] = min(low, high)
@@ -1063,8 +1071,8 @@ class Solver:
         if checked:
             q = self.space.check(q)
         r = self._rhs if rhs is None else self.parse_rhs(rhs)
-        return self._worst_residual(np.array(q, dtype=float), r, list(zip(self.explicit, r.explicit)),
-                                    self.m > 0)
+        return self._worst_residual(np.array(q, dtype=float), r,
+                                    list(zip(self.explicit, r.explicit, strict=True)), self.m > 0)
 
     def _worst_residual(self, q: np.ndarray, rhs: RightHandSide, explicit: list, implicit: bool) -> float:
         """Worst residual at ``q`` of the implicit rows (if ``implicit``) and of the explicit
@@ -1091,7 +1099,8 @@ class Solver:
         between ``q0`` and ``q1`` keeps its value at ``q0`` along the piece and is not
         evaluated: the caller knows ``q0`` satisfies it (a projected point)."""
         moved = q0 != q1
-        explicit = [(e, T) for e, T in zip(self.explicit, rhs.explicit) if (e.variables & moved).any()]
+        explicit = [(e, T) for e, T in zip(self.explicit, rhs.explicit, strict=True)
+                    if (e.variables & moved).any()]
         implicit = self.m > 0 and bool((self._implicit_variables & moved).any())
         if not explicit and not implicit:
             return True

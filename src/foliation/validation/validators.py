@@ -45,6 +45,7 @@ points, which certifies the piecewise-straight path through those points.
 from __future__ import annotations
 
 import abc
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -54,6 +55,9 @@ from foliation.model.composite import CompositeRobot
 from foliation.model.reach import ancestors, geometry_reach
 from foliation.paths.path import Path, PathVector, StraightPath
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
+
+if TYPE_CHECKING:  # the constrained paths load with the solver, for constrained problems only
+    from foliation.paths.constrained import ConstrainedPath
 
 __all__ = ["PathValidator", "DiscretizedValidator", "CertifiedValidator", "validate_configuration"]
 
@@ -95,7 +99,8 @@ class PathValidator(abc.ABC):
         offset = 0.0
         for piece in pieces:
             # an exact constrained path is its inner path
-            ok_until, failure = self._validate_piece(piece.inner if getattr(piece, "exact", False) else piece)
+            checked = cast("ConstrainedPath", piece).inner if getattr(piece, "exact", False) else piece
+            ok_until, failure = self._validate_piece(checked)
             if failure is not None:
                 t = offset + ok_until
                 failure = ValidationFailure(failure.reason, offset + failure.t, failure.q,
@@ -213,8 +218,8 @@ class CertifiedValidator(PathValidator):
                 for pos, j in enumerate(chain):
                     A_rot[k, j] = reach[j, g]
                     A_trans[k, j] = 1.0
-                    ji = by_id.get(j)
-                    if ji is None or not ji.translates:
+                    joint = by_id.get(j)
+                    if joint is None or not joint.translates:
                         continue
                     above = [a for a in chain[pos + 1:] if a in by_id and by_id[a].rotates]
                     if above:
@@ -223,7 +228,7 @@ class CertifiedValidator(PathValidator):
         self._nested_all = [(by_id[i].q_translation, B) for i, B in sorted(nested.items())]
         self._A_rot_all = A_rot
         self._A_trans_all = A_trans
-        self._rows_key = None
+        self._rows_key: np.ndarray | None = None
         if self.refine_below > 0 and self.max_refine > 0:
             checker.prepare_hulls()
 
