@@ -80,7 +80,7 @@ def _build(args, spec, validation):
 
 
 def run(args) -> int:
-    from foliation.optimization.solution import OptimizationOptions, solution
+    from foliation.optimization.solution import solution
     from foliation.problems.pathfile import path_document
     from foliation.problems.problem import load_problem, resolve_problem
 

@@ -37,6 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from foliation.errors import BoundsError, ConfigurationError, UnknownNameError
 
@@ -436,7 +437,7 @@ class ConfigurationSpace:
             raise ConfigurationError(f"weights must be {self.nv} finite positive numbers, got {list(w)}")
         return w.copy()
 
-    def set_weights(self, weights: Sequence[float]) -> None:
+    def set_weights(self, weights: ArrayLike) -> None:
         """Replace the distance weights (shape ``(nv,)``, positive)."""
         self._weights = self._check_weights(weights)
 
@@ -579,13 +580,8 @@ class ConfigurationSpace:
         return pin.normalize(self.model, np.array(q, dtype=float))
 
     def is_normalized(self, q: np.ndarray, tol: float = _NORM_TOL) -> bool:
-        for o in self._quat_blocks:
-            if abs(np.linalg.norm(q[o:o + 4]) - 1.0) > tol:
-                return False
-        for o in self._so2_blocks:
-            if abs(np.hypot(q[o], q[o + 1]) - 1.0) > tol:
-                return False
-        return True
+        return not (any(abs(np.linalg.norm(q[o:o + 4]) - 1.0) > tol for o in self._quat_blocks)
+                    or any(abs(np.hypot(q[o], q[o + 1]) - 1.0) > tol for o in self._so2_blocks))
 
     def neutral(self) -> np.ndarray:
         """Neutral configuration: zeros, identity rotations, clipped into the bounds."""

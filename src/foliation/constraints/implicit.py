@@ -28,6 +28,7 @@ import enum
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from foliation.constraints.functions import ConstraintError, DifferentiableFunction
 
@@ -88,7 +89,7 @@ class ImplicitConstraint:
 
     def __init__(self, function: DifferentiableFunction,
                  comparison: ComparisonType | Sequence[ComparisonType] = ComparisonType.EQUAL_TO_ZERO,
-                 rhs: Sequence[float] | None = None, constant_rhs: bool = True,
+                 rhs: ArrayLike | None = None, constant_rhs: bool = True,
                  name: str | None = None):
         if not isinstance(function, DifferentiableFunction):
             raise ConstraintError(f"an implicit constraint needs a DifferentiableFunction, "

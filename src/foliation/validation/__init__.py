@@ -1,7 +1,7 @@
 """Configuration and path validation: discretized and certified continuous."""
 
-from foliation.validation.settings import VALIDATION_METHODS, ValidationSettings
 from foliation.validation.result import FailureReason, PathValidationResult, ValidationFailure
+from foliation.validation.settings import VALIDATION_METHODS, ValidationSettings
 from foliation.validation.validators import (
     CertifiedValidator,
     DiscretizedValidator,
