@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 import re
@@ -16,6 +17,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -80,7 +82,7 @@ def test_timeline_shows_segment_labels_when_present(problem, solved):
     n = len(doc["segments"])
     doc["segments"] = [dict(g, transition=f"transit-{i}", state="free" if i % 2 else "grasp")
                        for i, g in enumerate(doc["segments"])]
-    doc["samples"]["states"] = ["s%d" % (k % 3) for k in range(len(doc["samples"]["t"]))]
+    doc["samples"]["states"] = [f"s{k % 3}" for k in range(len(doc["samples"]["t"]))]
     tl = Timeline.make(problem.space, doc)
     g = doc["segments"][1]
     text = tl.describe(0.5 * (g["t0"] + g["t1"]))
@@ -230,9 +232,10 @@ def test_view_rejects_bad_input(tmp_path, capsys):
 class Chromium:
     """Headless Chromium driven over the DevTools protocol (websockets, a viser dependency)."""
 
-    FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--remote-debugging-port=0"]
+    FLAGS: ClassVar[list[str]] = [
+        "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--remote-debugging-port=0"]
 
     def __init__(self, width=1280, height=800, timeout=30.0):
         from websockets.sync.client import connect
@@ -283,10 +286,8 @@ class Chromium:
         return base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
 
     def close(self):
-        try:
+        with contextlib.suppress(Exception):
             self.ws.close()
-        except Exception:  # noqa: BLE001
-            pass
         if self.proc.poll() is None:
             self.proc.terminate()
             try:

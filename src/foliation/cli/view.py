@@ -1,7 +1,10 @@
 """``foliation view``: serve the web viewer for a problem, optionally playing a path.
 
-``foliation view PROBLEM [--path FILE] [--port N] [--frame NAME] [--collision]`` starts a
-viser server on 127.0.0.1, prints its address on stdout and runs until Ctrl-C (exit 0).
+``foliation view PROBLEM [--path FILE] [--port N] [--frame NAME] [--collision]
+[--allow-origin ORIGIN]...`` starts a viser server on 127.0.0.1, prints its address on
+stdout and runs until Ctrl-C (exit 0). Only the viewer's own page may connect to it: a
+WebSocket client of another web origin is refused at the handshake (HTTP 403), unless
+``--allow-origin`` names that origin (``http://HOST:PORT``; ``*``: any).
 ``--path`` takes a path file (``foliation solve -o``; its roadmap is shown when it was
 written with ``--roadmap``) or a trajectory file (``foliation solve --trajectory``,
 ``.json`` or ``.csv``), played in real time. A problem with a constraint graph also shows
@@ -31,6 +34,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "(default: the last frame of the first robot)")
     p.add_argument("--collision", action="store_true", help="start with collision geometry shown")
     p.add_argument("--paused", action="store_true", help="do not start playing the path")
+    p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                   help="also accept the WebSocket clients of the web pages of ORIGIN "
+                   "(http://HOST:PORT; '*' for any, which lets every web page open in the "
+                   "browser read and drive the viewer); repeatable. By default only the "
+                   "viewer's own page may connect")
     return p
 
 
@@ -60,14 +68,20 @@ def _read_item(problem, file: str):
 def run(args) -> int:
     from foliation.problems.problem import load_problem, resolve_problem
     from foliation.viewer import Viewer
+    from foliation.viewer.guard import OriginPolicy
 
     if not 0 < args.port < 65536:
         raise FoliationError(f"--port must be in 1..65535, got {args.port}")
+    try:
+        OriginPolicy.make(args.allow_origin)
+    except FoliationError as exc:
+        raise FoliationError(f"--allow-origin: {exc}") from None
     import logging
     import signal
     if not args.verbose:  # the server's chatter (and benign handshake failures) stay quiet
         logging.getLogger("viser").setLevel(logging.WARNING)
         logging.getLogger("websockets").setLevel(logging.CRITICAL)
+        logging.getLogger("foliation.viewer.server").setLevel(logging.WARNING)
 
     def stop(signum, frame):
         raise KeyboardInterrupt
@@ -82,7 +96,7 @@ def run(args) -> int:
     problem = spec.build()
     item, roadmap = (None, None) if args.path is None else _read_item(problem, args.path)
     viewer = Viewer(problem.robot, problem.space, port=args.port, show_collision=args.collision,
-                    frame=args.frame)
+                    frame=args.frame, allow_origins=args.allow_origin)
     try:
         graph = problem.graph
         if graph is not None:
@@ -92,7 +106,7 @@ def run(args) -> int:
         if item is not None:
             viewer.play(item, start=not args.paused)
         if roadmap is not None:
-            viewer.show_roadmap(*roadmap, visible=False)
+            viewer.show_roadmap(roadmap[0], roadmap[1], visible=False)
         try:  # a Ctrl-C right after the address is printed also stops cleanly
             print(f"foliation: viewer of {spec.name} at {viewer.url} (Ctrl-C to stop)", flush=True)
             viewer.wait()

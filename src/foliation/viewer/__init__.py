@@ -9,4 +9,4 @@ from foliation.viewer.geometry import DisplayMesh, display_meshes
 from foliation.viewer.timeline import SegmentLabel, Timeline
 from foliation.viewer.viewer import Viewer, default_frame
 
-__all__ = ["Viewer", "Timeline", "SegmentLabel", "DisplayMesh", "display_meshes", "default_frame"]
+__all__ = ["DisplayMesh", "SegmentLabel", "Timeline", "Viewer", "default_frame", "display_meshes"]

@@ -99,6 +99,6 @@ def display_meshes(geometry_model: pin.GeometryModel) -> list[DisplayMesh]:
         if mesh is None:
             log.info("geometry %s of type %s is not displayed", go.name, type(go.geometry).__name__)
             continue
-        color = tuple(float(x) for x in np.clip(np.asarray(go.meshColor, dtype=float), 0, 1))
-        out.append(DisplayMesh(go.name, i, mesh[0], mesh[1], color, type(go.geometry).__name__))
+        r, g, b, a = (float(x) for x in np.clip(np.asarray(go.meshColor, dtype=float), 0, 1))
+        out.append(DisplayMesh(go.name, i, mesh[0], mesh[1], (r, g, b, a), type(go.geometry).__name__))
     return out

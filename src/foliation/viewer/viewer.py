@@ -18,6 +18,12 @@ Example::
     v.show_graph(graph)               # a constraint graph, current state highlighted
     v.wait()                          # until Ctrl-C
 
+Only the viewer's own page may connect (WebSocket clients of another ``Origin`` are
+refused at the handshake, see :mod:`foliation.viewer.guard`; ``allow_origins`` widens
+this). Values from the GUI are checked (a joint outside its bounds, a speed or time that is
+not a finite number in the slider's range are refused and the widget reset to the last good
+value); an error in a GUI handler is logged once, its repeats counted.
+
 Not thread-safe beyond what it does itself: the viewer owns its pinocchio Data and
 serializes its own callbacks with a lock.
 """
@@ -32,25 +38,38 @@ import re
 import threading
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from foliation.configuration.space import ConfigurationSpace
-from foliation.errors import MissingExtraError
+from foliation.errors import FoliationError, MissingExtraError
 from foliation.model.composite import CompositeRobot
 from foliation.viewer.geometry import display_meshes
+from foliation.viewer.guard import (
+    OnceFilter,
+    OnceLog,
+    OriginPolicy,
+    hook_viser_serve,
+    origin_guard,
+)
 from foliation.viewer.timeline import Timeline
+
+if TYPE_CHECKING:
+    from foliation.manipulation.graph import ConstraintGraph
 
 __all__ = ["Viewer", "default_frame"]
 
 log = logging.getLogger(__name__)
+server_log = logging.getLogger("foliation.viewer.server")
+"""Where the websockets server of the viewer logs (instead of ``websockets.server``)."""
 
 _COLLISION_RGB = (255, 140, 30)
 _TRACE_RGB = (30, 110, 230)
 _ROADMAP_RGB = (40, 170, 90)
 _FPS = 30.0
+_SPEED = (0.1, 4.0)  # range of the speed slider
 
 
 def _viser():
@@ -92,17 +111,28 @@ class Viewer:
             :func:`default_frame`).
         camera_position, camera_target: initial camera of new browser tabs (m, world);
             default: looking at the joints of the neutral configuration from the front left.
+        allow_origins: web origins (``http://HOST:PORT``, ``https://HOST[:PORT]``) whose pages
+            may connect besides the viewer's own; ``"*"`` accepts every origin. By default
+            only the viewer's own page (and programs that send no ``Origin``) may connect.
 
     Raises:
         MissingExtraError: viser is not installed (``pip install 'foliation[viewer]'``).
         UnknownNameError: ``frame`` is not a frame of the robot.
+        FoliationError: an entry of ``allow_origins`` is not an origin, or the installed
+            viser serves in a way the Origin check cannot hook (the viewer then does not
+            start).
     """
 
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace | None = None, *,
                  host: str = "127.0.0.1", port: int = 8080, show_collision: bool = False,
                  frame: str | None = None, camera_position: Sequence[float] | None = None,
-                 camera_target: Sequence[float] | None = None):
+                 camera_target: Sequence[float] | None = None,
+                 allow_origins: Sequence[str] | str = ()):
+        policy = OriginPolicy.make(allow_origins, host)
         viser = _viser()
+        if policy.any_origin:
+            log.warning("viewer: every origin allowed: any web page open in the browser can read "
+                        "and drive this viewer")
         self.robot = robot
         self.space = space or ConfigurationSpace(robot.model)
         self.frame = frame or default_frame(robot)
@@ -115,17 +145,30 @@ class Viewer:
         self._time = 0.0
         self._playing = False
         self._closed = threading.Event()
-        self._graph = None
+        self._graph: ConstraintGraph | None = None
         self._graph_stats: dict | None = None
         self._graph_svgs: dict[str | None, str] = {}
         self._graph_html = None
         self._graph_state: str | None = ""
+        self._errors = OnceLog(log, logging.ERROR)  # errors in handlers
+        self._refused = OnceLog(log, logging.WARNING)  # refused clients and values
+        self._good: dict[int, float] = {}  # id(slider) -> last value accepted
+        if not any(isinstance(f, OnceFilter) for f in server_log.filters):
+            server_log.addFilter(OnceFilter(OnceLog(server_log)))
         banner = io.StringIO()  # viser prints its address banner on stdout: keep stdout clean
-        with contextlib.redirect_stdout(banner):
+        with contextlib.redirect_stdout(banner), \
+                hook_viser_serve(origin_guard(policy, self._refused), server_log) as hooked:
             self._server = viser.ViserServer(host=host, port=port, verbose=False)
         log.debug("viser: %s", banner.getvalue().strip())
         self._thread = None
         try:
+            if not hooked:
+                raise FoliationError(
+                    f"viser {getattr(viser, '__version__', '?')} does not start its server the "
+                    "way foliation hooks to check the Origin of WebSocket clients; install "
+                    "viser 1.1.1 (pip install 'viser==1.1.1')")
+            # errors of message handlers on viser's event loop: once, not per message
+            self._server.get_event_loop().set_exception_handler(self._on_loop_error)
             self._server.scene.set_up_direction("+z")
             self._geoms: list[tuple[pin.GeometryModel, pin.GeometryData, list]] = []
             self._boxes: list[tuple[int, np.ndarray, str]] = []  # visual mesh boxes, for the camera
@@ -180,8 +223,8 @@ class Viewer:
             if not robots or owner in robots:
                 M = gd.oMg[i]
                 pts.append(corners @ np.array(M.rotation).T + np.array(M.translation))
-        pts = np.vstack(pts)
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        box = np.vstack(pts)
+        lo, hi = box.min(axis=0), box.max(axis=0)
         centre = 0.5 * (lo + hi)
         radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.3)
         direction = np.array([-0.25, -1.0, 0.55])
@@ -192,7 +235,7 @@ class Viewer:
         root = scene.add_frame(f"/{group}", show_axes=False, visible=visible)
         handles = []
         for m in display_meshes(gm):
-            color = rgb or tuple(int(round(255 * c)) for c in m.color[:3])
+            color = rgb or tuple(round(255 * c) for c in m.color[:3])
             opacity = 0.55 if rgb else (m.color[3] if m.color[3] < 1 else None)
             h = scene.add_mesh_simple(f"/{group}/{_node(m.name)}", m.vertices.astype(np.float32),
                                       m.faces, color=color, opacity=opacity,
@@ -235,23 +278,33 @@ class Viewer:
                                               hint=f"positions of {self.frame} along the path")
             self._cb_roadmap = gui.add_checkbox("roadmap", False, disabled=True,
                                                 hint=f"roadmap nodes: positions of {self.frame}")
-        self._cb_visual.on_update(lambda _: setattr(self._visual_root, "visible", self._cb_visual.value))
-        self._cb_collision.on_update(
-            lambda _: setattr(self._collision_root, "visible", self._cb_collision.value))
-        self._cb_trace.on_update(lambda _: self._set_visible("_trace", self._cb_trace.value))
-        self._cb_roadmap.on_update(lambda _: self._set_visible("_roadmap", self._cb_roadmap.value))
+        self._on(self._cb_visual, "visual geometry",
+                 lambda: self._set_visible("_visual_root", self._cb_visual.value))
+        self._on(self._cb_collision, "collision geometry",
+                 lambda: self._set_visible("_collision_root", self._cb_collision.value))
+        self._on(self._cb_trace, "path trace", lambda: self._set_visible("_trace", self._cb_trace.value))
+        self._on(self._cb_roadmap, "roadmap",
+                 lambda: self._set_visible("_roadmap", self._cb_roadmap.value))
         self._trace = None
         self._roadmap = None
         with gui.add_folder("Path"):
             self._play_button = gui.add_button("play", icon=None, disabled=True)
             self._time_slider = gui.add_slider("time", 0.0, 1.0, 0.001, 0.0, disabled=True)
-            self._speed = gui.add_slider("speed", 0.1, 4.0, 0.1, 1.0,
+            self._speed = gui.add_slider("speed", *_SPEED, 0.1, 1.0,
                                          hint="playback rate: path parameter units or seconds per second")
             self._loop = gui.add_checkbox("loop", True)
             self._label = gui.add_markdown("no path loaded")
-        self._play_button.on_click(lambda _: self.pause() if self._playing else self.resume())
-        self._time_slider.on_update(self._on_time)
+        self._speed_value = 1.0  # the speed played at: the slider's last good value
+        self._loop_value = True
+        self._good[id(self._speed)] = self._speed_value
+        self._good[id(self._time_slider)] = 0.0
+        self._play_button.on_click(self._guarded("play button",
+                                                 lambda: self.pause() if self._playing else self.resume()))
+        self._on(self._time_slider, "time slider", self._on_time)
+        self._on(self._speed, "speed slider", self._on_speed)
+        self._on(self._loop, "loop", self._on_loop)
         self._joint_sliders: list[tuple[int, Any]] = []
+        self._bounds: dict[int, tuple[float, float, str]] = {}  # id(slider) -> range, label
         with gui.add_folder("Configuration", expand_by_default=False):
             lo, hi = self.space.lower, self.space.upper
             for ji in self.space.joints:
@@ -265,30 +318,99 @@ class Viewer:
                         continue
                     s = gui.add_slider(label, float(a), float(b), float((b - a) / 1000),
                                        float(np.clip(self._q[idx], a, b)))
-                    s.on_update(lambda ev, i=idx, h=s: self._on_joint(i, h))
+                    self._on(s, f"joint slider {label}", lambda i=idx, h=s: self._on_joint(i, h))
                     self._joint_sliders.append((idx, s))
+                    self._bounds[id(s)] = (float(a), float(b), label)
+                    self._good[id(s)] = float(s.value)
+
+    def _guarded(self, name: str, fn):
+        """A GUI callback running ``fn()``: an error is logged once (then counted), never
+        raised into viser, which would print it for every message."""
+        def callback(_event=None) -> None:
+            try:
+                fn()
+            except Exception as exc:
+                self._errors.report(f"GUI handler {name!r}", "viewer: GUI handler %r failed: %s",
+                                    name, exc, exc_info=exc)
+        return callback
+
+    def _on(self, handle, name: str, fn) -> None:
+        handle.on_update(self._guarded(name, fn))
+
+    def _on_loop_error(self, loop, context: dict) -> None:
+        """Exception handler of viser's event loop (an error in a message handler)."""
+        exc = context.get("exception")
+        kind = type(exc).__name__ if exc is not None else "error"
+        self._errors.report(f"message handler ({kind})", "viewer: a client message failed: %s",
+                            exc if exc is not None else context.get("message"), exc_info=exc)
+
+    def _accept(self, handle, name: str, lo: float, hi: float) -> float | None:
+        """The slider's value if it is a finite number in ``[lo, hi]``; else ``None``, and the
+        slider is reset to its last good value."""
+        value = handle.value
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = math.nan
+        if math.isfinite(v) and lo <= v <= hi:
+            self._good[id(handle)] = v
+            return v
+        self._refused.report(f"refused {name} values", "viewer: refused %s value %r (not a "
+                             "number in %g..%g)", name, value, lo, hi)
+        good = self._good.get(id(handle))
+        if good is not None:
+            handle.value = good  # tells every client; its callback sees a good value again
+        return None
 
     def _set_visible(self, attr: str, value: bool) -> None:
-        h = getattr(self, attr)
+        h = getattr(self, attr, None)
         if h is not None:
-            h.visible = value
+            h.visible = bool(value)
 
     def _on_joint(self, idx: int, handle) -> None:
         with self._lock:
-            if abs(handle.value - self._q[idx]) < 1e-12:
-                return  # echo of a programmatic update
+            lo, hi, label = self._bounds[id(handle)]
+            v = self._accept(handle, f"joint {label}", lo, hi)
+            if v is None or abs(v - self._q[idx]) < 1e-12:
+                return  # refused, or the echo of a programmatic update
             q = self._q.copy()
-            q[idx] = handle.value
+            q[idx] = v
             self._playing = False
             self._play_button.label = "play"
             self._apply(q, sync_sliders=False)
 
-    def _on_time(self, _event) -> None:
+    def _on_time(self) -> None:
         with self._lock:
-            v = float(self._time_slider.value)
-            if self._timeline is None or abs(v - self._time) < 1e-9:
+            T = self._timeline.duration if self._timeline is not None else 0.0
+            v = self._accept(self._time_slider, "time", 0.0, max(T, 1e-6))
+            if v is None or self._timeline is None or abs(v - self._time) < 1e-9:
                 return
             self._set_time(v, sync_slider=False)
+
+    def _on_speed(self) -> None:
+        with self._lock:
+            v = self._accept(self._speed, "speed", *_SPEED)
+            if v is not None:
+                self._speed_value = v
+
+    def _on_loop(self) -> None:
+        with self._lock:
+            self._loop_value = bool(self._loop.value)
+
+    @property
+    def speed(self) -> float:
+        """The playback speed (the speed slider's last good value)."""
+        return self._speed_value
+
+    @property
+    def errors(self) -> dict[str, int]:
+        """Errors in GUI and message handlers so far, by kind (each logged once)."""
+        return self._errors.counts
+
+    @property
+    def refused(self) -> dict[str, int]:
+        """Connections and GUI values refused so far, by kind (each logged once)."""
+        return self._refused.counts
 
     # -- public API -----------------------------------------------------------------------
     def show(self, q) -> None:
@@ -336,13 +458,17 @@ class Viewer:
         return self._graph_state or None
 
     def _state_of(self, q: np.ndarray) -> str | None:
+        if self._graph is None:
+            return None
         try:
             return self._graph.state_of(q).name
-        except Exception:  # noqa: BLE001 - a configuration in no state highlights nothing
+        except Exception:
             return None
 
     def _timeline_state(self, t: float) -> str | None:
         tl = self._timeline
+        if tl is None:
+            return None
         st = tl.state_at(t)
         if st is None:
             i = tl.segment_index(t)
@@ -354,6 +480,7 @@ class Viewer:
         if svg is None:
             from foliation.manipulation.export import to_svg
 
+            assert self._graph is not None  # show_graph() set it before drawing
             svg = to_svg(self._graph, self._graph_stats, highlight=state)
             svg = svg[svg.find("<svg"):]  # no XML prologue inside the page
 
@@ -375,8 +502,10 @@ class Viewer:
         self._update_scene(self._q)
         if sync_sliders:
             for idx, s in self._joint_sliders:
-                v = float(np.clip(self._q[idx], s.min, s.max))
-                if abs(s.value - v) > 1e-12:
+                lo, hi, _ = self._bounds[id(s)]
+                v = float(np.clip(self._q[idx], lo, hi))
+                self._good[id(s)] = v
+                if not abs(s.value - v) <= 1e-12:  # also when the slider holds a refused value
                     s.value = v
 
     def play(self, path: Any, *, step: float = 0.01, start: bool = True) -> Timeline:
@@ -454,17 +583,22 @@ class Viewer:
             self._play_button.label = "pause"
 
     def seek(self, t: float) -> None:
-        """Show the loaded path at ``t`` (its time or parameter)."""
+        """Show the loaded path at ``t`` (its time or parameter; clamped to the path)."""
+        if not math.isfinite(float(t)):
+            raise ValueError(f"seek: the time must be a finite number, got {t!r}")
         with self._lock:
             if self._timeline is not None:
                 self._set_time(t)
 
     def _set_time(self, t: float, sync_slider: bool = True) -> None:
         tl = self._timeline
+        if tl is None:
+            return
         t = min(max(float(t), 0.0), tl.duration)
         self._time = t
         self._apply(tl.at(t))
-        if sync_slider and abs(self._time_slider.value - t) > 1e-9:
+        self._good[id(self._time_slider)] = t
+        if sync_slider and not abs(self._time_slider.value - t) <= 1e-9:
             self._time_slider.value = t
         self._label.content = tl.describe(t)
         if self._graph is not None:
@@ -479,9 +613,9 @@ class Viewer:
                 if not self._playing or self._timeline is None:
                     continue
                 T = self._timeline.duration
-                t = self._time + elapsed * float(self._speed.value)
+                t = self._time + elapsed * self._speed_value
                 if t >= T:
-                    if self._loop.value and T > 0:
+                    if self._loop_value and T > 0:
                         t = 0.0 if self._time >= T else T
                     else:
                         t = T
@@ -489,9 +623,10 @@ class Viewer:
                         self._play_button.label = "play"
                 try:
                     self._set_time(t)
-                except Exception:  # noqa: BLE001 - keep the server alive; log the cause
-                    log.exception("viewer playback failed")
+                except Exception as exc:
+                    self._errors.report("playback", "viewer: playback failed: %s", exc, exc_info=exc)
                     self._playing = False
+                    self._play_button.label = "play"
 
     def wait(self) -> None:
         """Block until :meth:`close` (or Ctrl-C, which raises KeyboardInterrupt)."""
@@ -499,7 +634,8 @@ class Viewer:
             pass
 
     def close(self) -> None:
-        """Stop playback and the server."""
+        """Stop playback and the server (and log how many repeated errors were not logged)."""
+        first = not self._closed.is_set()
         self._closed.set()
         if (self._thread is not None and self._thread.is_alive()
                 and self._thread is not threading.current_thread()):
@@ -507,8 +643,11 @@ class Viewer:
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # viser prints "Server stopped"
                 self._server.stop()
-        except Exception:  # noqa: BLE001 - closing twice or a server already gone
+        except Exception:
             pass
+        if first:
+            self._errors.summary()
+            self._refused.summary()
 
     def __enter__(self) -> Viewer:
         return self
