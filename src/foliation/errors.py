@@ -20,6 +20,7 @@ __all__ = [
     "ModelError",
     "PathFileError",
     "PlanningError",
+    "InputError",
     "ProblemFileError",
     "UnknownNameError",
     "close_matches",
@@ -79,8 +80,9 @@ class BoundsError(FoliationError, ValueError):
     size."""
 
 
-class ProblemFileError(FoliationError):
-    """A problem file is malformed: unknown key, wrong type, missing file.
+class InputError(FoliationError):
+    """An input document (a problem, path or trajectory file) is malformed: unknown key,
+    wrong type, missing file; or a command-line value is out of range.
 
     Attributes:
         message: what is wrong, without the location.
@@ -93,7 +95,7 @@ class ProblemFileError(FoliationError):
     """
 
     def __init__(self, message: str, file: str | None = None, key_path: tuple[str | int, ...] = (),
-                 errors: tuple[ProblemFileError, ...] = (), more: int = 0):
+                 errors: tuple[InputError, ...] = (), more: int = 0):
         self.message = message
         self.file = file
         self.key_path = tuple(key_path)
@@ -102,11 +104,11 @@ class ProblemFileError(FoliationError):
         super().__init__(str(self))
 
     @classmethod
-    def many(cls, errors: Iterable[ProblemFileError], limit: int | None = None) -> ProblemFileError:
+    def many(cls, errors: Iterable[InputError], limit: int | None = None) -> InputError:
         """One error standing for several (the first ``limit`` of them listed)."""
         found = list(errors)
         if not found:
-            raise ValueError("ProblemFileError.many needs at least one error")
+            raise ValueError("InputError.many needs at least one error")
         shown = found if limit is None else found[:limit]
         if len(found) == 1:
             return found[0]
@@ -133,16 +135,20 @@ class ProblemFileError(FoliationError):
         return "\n".join(lines)
 
 
+class ProblemFileError(InputError):
+    """A problem file is malformed: unknown key, wrong type, missing file."""
+
+
+class PathFileError(InputError):
+    """A path or trajectory file is malformed or does not match its problem."""
+
+
 def format_key_path(key_path: Iterable[str | int]) -> str:
     """``("models", 1, "urdf")`` as ``models[1].urdf``."""
     out = ""
     for k in key_path:
         out += f"[{k}]" if isinstance(k, int) else (f".{k}" if out else str(k))
     return out
-
-
-class PathFileError(FoliationError):
-    """A path or trajectory file is malformed or does not match its problem."""
 
 
 class ConstraintError(FoliationError, ValueError):

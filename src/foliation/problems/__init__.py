@@ -1,5 +1,6 @@
 """Problem files (strict, versioned YAML), path files (JSON) and bundled examples."""
 
+from foliation.inputs import MAX_ERRORS
 from foliation.planners.problem import Problem
 from foliation.problems.check import CheckResult, check_path
 from foliation.problems.pathfile import (
@@ -20,7 +21,7 @@ from foliation.problems.problem import (
     parse_problem,
     resolve_problem,
 )
-from foliation.problems.sections import MAX_ERRORS, ProblemFile, problem_json_schema, validate_document
+from foliation.problems.sections import ProblemFile, problem_json_schema, validate_document
 
 __all__ = [
     "MAX_ERRORS",

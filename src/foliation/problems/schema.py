@@ -12,8 +12,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from foliation.errors import FoliationError, ProblemFileError
-from foliation.problems.sections import MAX_ERRORS
+from foliation.errors import FoliationError, InputError, ProblemFileError
+from foliation.inputs import MAX_ERRORS
 
 __all__ = ["Errors", "Where"]
 
@@ -53,7 +53,7 @@ class Errors:
     """
 
     def __init__(self) -> None:
-        self.found: list[ProblemFileError] = []
+        self.found: list[InputError] = []
 
     @contextmanager
     def at(self, where: Where) -> Iterator[None]:

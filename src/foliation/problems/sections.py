@@ -18,26 +18,34 @@ every default).
 from __future__ import annotations
 
 import math
-import reprlib
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    ConfigDict,
-    Discriminator,
-    Field,
-    Tag,
-    ValidationError,
-    WithJsonSchema,
-    model_validator,
-)
+from pydantic import AfterValidator, Field, WithJsonSchema, model_validator
 from pydantic_core import PydanticCustomError
 
 from foliation.errors import ProblemFileError, close_matches
+from foliation.inputs import (
+    MAX_ERRORS,
+    Bit,
+    Finite,
+    Name,
+    NonNegativeFinite,
+    NonNegativeInt,
+    Number,
+    PositiveFinite,
+    PositiveInt,
+    PositiveNumber,
+    Probability,
+    Section,
+    check_document,
+    either,
+    fail,
+    fixed_length,
+    show,
+)
 
 __all__ = [
     "MAX_ERRORS", "SCHEMA_VERSION", "ConstraintSection", "ContactEntry", "FactorySection",
@@ -49,9 +57,6 @@ __all__ = [
 
 SCHEMA_VERSION = 1
 """The version of the problem-file format this library reads and writes."""
-
-MAX_ERRORS = 20
-"""Errors of one file reported at most (the count of the others is given)."""
 
 # Kept in step with the library's own tables (a test checks the agreement) so that this
 # module, loaded by `import foliation`, does not import pinocchio.
@@ -72,90 +77,12 @@ QUATERNION_TOLERANCE = 1e-6
 """How far from 1 the norm of a quaternion in a problem file may be."""
 
 
-# -- leaf types ----------------------------------------------------------------------------
-def _not_nan(x: float) -> float:
-    if math.isnan(x):
-        raise PydanticCustomError("nan", "expected a number, got NaN")
-    return x
-
-
-def _finite(x: float) -> float:
-    if not math.isfinite(x):
-        raise PydanticCustomError("finite", "expected a finite number, got {value}", {"value": _show(x)})
-    return x
-
-
-Number = Annotated[float, AfterValidator(_not_nan)]
-"""A number (an integer is one too); ``.inf`` allowed, NaN refused."""
-Finite = Annotated[float, AfterValidator(_finite)]
-"""A finite number."""
-PositiveNumber = Annotated[float, Field(gt=0), AfterValidator(_not_nan)]
-PositiveFinite = Annotated[float, Field(gt=0), AfterValidator(_finite)]
-NonNegativeFinite = Annotated[float, Field(ge=0), AfterValidator(_finite)]
-def _probability(x: float) -> float:
-    if not 0.0 <= x <= 1.0:
-        raise PydanticCustomError("probability", "expected a probability in [0, 1], got {value}",
-                                  {"value": _show(x)})
-    return x
-
-
-Probability = Annotated[float, AfterValidator(_probability),
-                        Field(json_schema_extra={"minimum": 0, "maximum": 1})]
-NonNegativeInt = Annotated[int, Field(ge=0)]
-PositiveInt = Annotated[int, Field(ge=1)]
-Name = Annotated[str, Field(min_length=1)]
-
-
-def _length(base: Any, n: int, what: str) -> Any:
-    """``base`` (a list type) of exactly ``n`` items; else the error "expected ``what``"."""
-    def check(v: list) -> list:
-        if len(v) != n:
-            raise PydanticCustomError("length", "expected {what}, got {value}",
-                                      {"what": what, "value": _show(v)})
-        return v
-    return Annotated[base, AfterValidator(check), Field(json_schema_extra={"minItems": n, "maxItems": n})]
-
-
 def _unit_pose(v: list[float]) -> list[float]:
     if abs(math.sqrt(sum(x * x for x in v[3:])) - 1.0) > QUATERNION_TOLERANCE:
         raise PydanticCustomError(
             "pose", "expected [x, y, z, qx, qy, qz, qw] with a unit quaternion, got {value}",
-            {"value": _show(v)})
+            {"value": show(v)})
     return v
-
-
-
-
-def _bit(v: Any) -> bool:
-    if isinstance(v, bool) or (type(v) is int and v in (0, 1)):
-        return bool(v)
-    raise PydanticCustomError("bit", "expected 0, 1, true or false, got {value}", {"value": _show(v)})
-
-
-Bit = Annotated[Any, AfterValidator(_bit),
-                WithJsonSchema({"anyOf": [{"type": "boolean"}, {"enum": [0, 1]}]})]
-"""A row of a mask: 0, 1, true or false."""
-
-
-def _shape_tag(v: Any) -> str | None:
-    if isinstance(v, list):
-        return "<list>"
-    if isinstance(v, Mapping):
-        return "<mapping>"
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return "<number>"
-    if isinstance(v, str):
-        return "<string>"
-    return None
-
-
-def _either(what: str, **members: Any) -> Any:
-    """A union told apart by the shape of the value (list, mapping, number, string), with
-    one message naming ``what`` when the value has none of the shapes."""
-    tagged = [Annotated[t, Tag(f"<{k}>")] for k, t in members.items()]
-    return Annotated[
-        typing.Union[tuple(tagged)],  # noqa: UP007 - built from a tuple
-        Discriminator(_shape_tag, custom_error_type="shape", custom_error_message=f"expected {what}")]
 
 
 if typing.TYPE_CHECKING:  # what the validators below return
@@ -166,72 +93,25 @@ if typing.TYPE_CHECKING:  # what the validators below return
     Configuration = list[float] | dict[str, JointValue]
     Comparisons = Comparison | list[Comparison]
 else:
-    Pose = Annotated[_length(list[Finite], 7, "[x, y, z, qx, qy, qz, qw]"), AfterValidator(_unit_pose)]
+    Pose = Annotated[fixed_length(list[Finite], 7, "[x, y, z, qx, qy, qz, qw]"), AfterValidator(_unit_pose)]
     """``[x, y, z, qx, qy, qz, qw]``, the quaternion of norm 1."""
-    Mask6 = _length(list[Bit], 6, "six booleans (0/1: x y z rx ry rz)")
-    Vector3 = _length(list[Finite], 3, "3 numbers [x, y, z]")
-    JointValue = _either("a number or a list of numbers", number=Finite, list=list[Finite])
-    Configuration = _either("a list of numbers or a mapping joint -> value",
+    Mask6 = fixed_length(list[Bit], 6, "six booleans (0/1: x y z rx ry rz)")
+    Vector3 = fixed_length(list[Finite], 3, "3 numbers [x, y, z]")
+    JointValue = either("a number or a list of numbers", number=Finite, list=list[Finite])
+    Configuration = either("a list of numbers or a mapping joint -> value",
                             list=list[Finite], mapping=dict[str, JointValue])
     """A configuration: a vector in the layout order, or joint name -> value (a list for
     joints of several coordinates; unnamed joints take their neutral value)."""
-    Comparisons = _either("one of = >= <= or a list of them, one per row",
+    Comparisons = either("one of = >= <= or a list of them, one per row",
                           string=Comparison, list=list[Comparison])
 
-
-def _fail(kind: str, message: str, at: tuple[str | int, ...] = (), **context: Any) -> PydanticCustomError:
-    """An error of one of our validators; ``at``: its key path below the validated value."""
-    return PydanticCustomError(kind, message, {**context, "at": at})
 
 
 def _explicit(v: Any) -> bool | str:
     if isinstance(v, bool) or v == "auto":
         return v
     raise PydanticCustomError("explicit", "expected true, false or auto, got {value}",
-                              {"value": _show(v)})
-
-
-# -- sections ------------------------------------------------------------------------------
-class Section(BaseModel):
-    """A mapping of a problem file: strict types, no unknown key, frozen.
-
-    A key given as ``null`` takes its default unless the field accepts ``None``."""
-
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, populate_by_name=True,
-                              use_attribute_docstrings=True, validate_default=False)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _null_is_default(cls, data: Any) -> Any:
-        if not isinstance(data, Mapping):
-            return data
-        out = {}
-        for key, value in data.items():
-            field = cls._field_of(key)
-            if value is None and field is not None and not _accepts_none(field.annotation):
-                continue
-            out[key] = value
-        return out
-
-    @classmethod
-    def _field_of(cls, key: Any):
-        for name, f in cls.model_fields.items():
-            if key == (f.alias or name):
-                return f
-        return None
-
-    @classmethod
-    def file_keys(cls) -> list[str]:
-        """The keys of this section, as written in files."""
-        return [f.alias or name for name, f in cls.model_fields.items()]
-
-    def given(self) -> dict[str, Any]:
-        """The keys the file gives, by field name."""
-        return {k: getattr(self, k) for k in self.model_fields_set}
-
-
-def _accepts_none(annotation: Any) -> bool:
-    return annotation is type(None) or type(None) in typing.get_args(annotation)
+                              {"value": show(v)})
 
 
 class ModelSection(Section):
@@ -355,8 +235,8 @@ class ConstraintSection(Section):
                 "needs", "a {kind} constraint needs `frame2` (and optionally `frame1`)", {"kind": self.type})
         n = 6 if self.type == "transformation" else 3
         if self.mask is not None and len(self.mask) != n:
-            raise _fail("mask", "expected {n} booleans (0/1), got {value}", ("mask",),
-                        n=n, value=_show(self.mask))
+            raise fail("mask", "expected {n} booleans (0/1), got {value}", ("mask",),
+                        n=n, value=show(self.mask))
         return self
 
     @property
@@ -420,7 +300,7 @@ class GraphSection(Section):
                 v = getattr(t, key)
                 if v is not None and v not in names:
                     hint = close_matches(v, names)
-                    raise _fail("state", "unknown state {name}{hint}", ("transitions", i, key.rstrip("_")),
+                    raise fail("state", "unknown state {name}{hint}", ("transitions", i, key.rstrip("_")),
                                 name=repr(v), hint=f"; did you mean {hint[0]!r}?" if hint
                                 else f"; states: {', '.join(names)}")
         return self
@@ -574,16 +454,16 @@ class ProblemFile(Section):
         if self.graph is not None and self.factory is not None:
             raise PydanticCustomError("both", "a problem has either `graph` or `factory`, not both")
         if not self.goals and self.goal_state is None:
-            raise _fail("goals", "expected a non-empty list of goal configurations", ("goals",))
+            raise fail("goals", "expected a non-empty list of goal configurations", ("goals",))
         if manipulation and self.path_constraints:
-            raise _fail("graph", "a problem with a graph puts its constraints in the graph "
+            raise fail("graph", "a problem with a graph puts its constraints in the graph "
                         "(graph.constraints)", ("path_constraints",))
         for key in ("project_initial", "project_goals", "goal_state"):
             if getattr(self, key) is not None and not manipulation:
-                raise _fail("states", "only a problem with a `graph` or a `factory` has states", (key,))
+                raise fail("states", "only a problem with a `graph` or a `factory` has states", (key,))
         given = [k for k in ("leaf_sampling", "local_targets") if getattr(self.planner, k) is not None]
         if given and not manipulation:
-            raise _fail("planner", "is a setting of the Manipulation RRT: the problem needs a graph "
+            raise fail("planner", "is a setting of the Manipulation RRT: the problem needs a graph "
                         "or a factory section", ("planner", given[0]))
         return self
 
@@ -594,154 +474,9 @@ class ProblemFile(Section):
             goals = data.get("goals")
             if (isinstance(goals, list) and goals
                     and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in goals)):
-                raise _fail("single_goal", "expected a list of configurations (a list of lists); "
+                raise fail("single_goal", "expected a list of configurations (a list of lists); "
                             "wrap a single goal in brackets", ("goals",))
         return data
-
-
-# -- errors --------------------------------------------------------------------------------
-_SHOW = reprlib.Repr()
-_SHOW.maxstring = 60
-_SHOW.maxlist = 8
-_SHOW.maxdict = 6
-_SHOW.maxother = 60
-
-
-def _show(v: Any) -> str:
-    """A value as the user wrote it, shortened (``True`` as ``true``, ``None`` as ``null``)."""
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return ".nan"
-        return ".inf" if v == math.inf else "-.inf" if v == -math.inf else repr(v)
-    if isinstance(v, (list, tuple)):
-        items = [_show(x) for x in v[:_SHOW.maxlist]]
-        return "[" + ", ".join(items) + (", ..." if len(v) > _SHOW.maxlist else "") + "]"
-    if isinstance(v, Mapping):
-        return "a mapping {" + ", ".join(repr(str(k)) for k in list(v)[:_SHOW.maxdict]) + "}"
-    if isinstance(v, (int, str)):
-        return _SHOW.repr(v)
-    return f"a {type(v).__name__} {_SHOW.repr(v)}"
-
-
-_EXPECTED = {
-    "float_type": "a number", "int_type": "an integer", "bool_type": "true or false",
-    "string_type": "a string", "list_type": "a list", "dict_type": "a mapping",
-    "model_type": "a mapping", "model_attributes_type": "a mapping",
-}
-
-
-def _model_at(root: type[BaseModel], loc: Sequence[str | int]) -> type[BaseModel] | None:
-    """The section class at a key path (union tags ``<...>`` included), or ``None``."""
-    tp: Any = root
-    for key in loc:
-        tp = _unwrap(tp, key)
-        if tp is None:
-            return None
-    tp = _unwrap(tp, None)
-    return tp if isinstance(tp, type) and issubclass(tp, BaseModel) else None
-
-
-def _unwrap(tp: Any, key: str | int | None) -> Any:
-    """The type one key below ``tp`` (``key=None``: ``tp`` without Annotated/Optional)."""
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is Annotated:
-            tp = typing.get_args(tp)[0]
-        elif origin is typing.Union or (origin is not None and str(origin) == "<class 'types.UnionType'>"):
-            args = [a for a in typing.get_args(tp) if a is not type(None)]
-            if isinstance(key, str) and key.startswith("<"):
-                tagged = [a for a in args if _tag(a) == key]
-                return tagged[0] if tagged else None
-            models = [a for a in args if isinstance(_unwrap(a, None), type)]
-            if len(args) == 1:
-                tp = args[0]
-            elif models:
-                tp = models[0]
-            else:
-                return tp
-        else:
-            break
-    if key is None:
-        return tp
-    if isinstance(tp, type) and issubclass(tp, BaseModel):
-        field = tp._field_of(key) if issubclass(tp, Section) else tp.model_fields.get(str(key))
-        return field.annotation if field is not None else None
-    origin = typing.get_origin(tp)
-    if origin is list and isinstance(key, int):
-        return typing.get_args(tp)[0]
-    if origin is dict and isinstance(key, str):
-        return typing.get_args(tp)[1]
-    return None
-
-
-def _tag(tp: Any) -> str | None:
-    if typing.get_origin(tp) is Annotated:
-        for m in typing.get_args(tp)[1:]:
-            if isinstance(m, Tag):
-                return m.tag
-    return None
-
-
-def _message(err: Mapping[str, Any], root: type[BaseModel]) -> tuple[tuple[str | int, ...], str]:
-    """``(key path, message)`` of one pydantic error, union tags dropped from the path."""
-    loc = tuple(err["loc"])
-    kind, value, ctx = err["type"], err.get("input"), err.get("ctx") or {}
-    path = tuple(k for k in loc if not (isinstance(k, str) and k.startswith("<")))
-    if kind == "missing":
-        return path[:-1], f"missing required key {path[-1]!r}"
-    if kind == "extra_forbidden":
-        model = _model_at(root, loc[:-1])
-        valid = model.file_keys() if model is not None and issubclass(model, Section) else []
-        key = str(loc[-1])
-        hint = close_matches(key, valid)
-        msg = f"unknown key {key!r}"
-        if hint:
-            msg += f"; did you mean {hint[0]!r}?"
-        elif valid:
-            msg += f"; valid keys: {', '.join(valid)}"
-        return path[:-1], msg
-    if kind in _EXPECTED:
-        what = _EXPECTED[kind]
-        if kind in ("model_type", "model_attributes_type"):
-            model = _model_at(root, loc)
-            if model is not None and issubclass(model, Section):
-                what = f"a mapping with keys among {', '.join(model.file_keys())}"
-        return path, f"expected {what}, got {_show(value)}"
-    if kind == "literal_error":
-        expected = str(ctx.get("expected", ""))
-        options = [o.strip().strip("'") for o in expected.replace(" or ", ", ").split(",")]
-        msg = f"expected one of {', '.join(options)}, got {_show(value)}"
-        hint = close_matches(str(value), options) if isinstance(value, str) else []
-        return path, msg + (f"; did you mean {hint[0]!r}?" if hint else "")
-    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
-              "less_than_equal": "<="}[kind]
-        bound = next(iter(ctx.values()))
-        return path, f"expected a number {op} {bound:g}, got {_show(value)}"
-    if kind in ("too_short", "too_long"):
-        lo, hi = ctx.get("min_length"), ctx.get("max_length")
-        n = ctx.get("actual_length", len(value) if isinstance(value, (list, str, dict)) else "?")
-        if kind == "too_short" and ctx.get("min_length") is not None and (hi is None or hi != lo):
-            want = f"at least {lo}"
-        elif kind == "too_long" and (lo is None or lo != hi):
-            want = f"at most {hi}"
-        else:
-            want = f"{ctx.get('min_length', ctx.get('max_length'))}"
-        what = "characters" if isinstance(value, str) else "items"
-        if kind == "too_short" and lo == 1:
-            return path, f"expected a non-empty {'string' if isinstance(value, str) else 'list'}"
-        return path, f"expected {want} {what}, got {n}: {_show(value)}"
-    if kind == "string_pattern_mismatch":
-        return path, f"expected a name without '/', got {_show(value)}"
-    if kind == "shape":
-        return path, f"{err['msg']}, got {_show(value)}"
-    if kind == "value_error":
-        return path, str(ctx.get("error", err["msg"]))
-    return (*path, *ctx.get("at", ())), str(err["msg"])
 
 
 def validate_document(doc: Any, source: str | Path | None = None) -> ProblemFile:
@@ -749,26 +484,9 @@ def validate_document(doc: Any, source: str | Path | None = None) -> ProblemFile
 
     Raises:
         ProblemFileError: with one entry in ``errors`` per problem (up to
-            :data:`MAX_ERRORS`), each naming the file and the key path.
+            :data:`~foliation.inputs.MAX_ERRORS`), each naming the file and the key path.
     """
-    try:
-        return ProblemFile.model_validate(doc)
-    except ValidationError as exc:
-        raise errors_of(exc, ProblemFile, source) from None
-
-
-def errors_of(exc: ValidationError, root: type[BaseModel], source: str | Path | None) -> ProblemFileError:
-    """The :class:`ProblemFileError` of a pydantic validation error of ``root``."""
-    file = str(source) if source is not None else None
-    found: list[ProblemFileError] = []
-    seen = set()
-    for err in exc.errors(include_url=False):
-        path, message = _message(err, root)
-        if (path, message) in seen:
-            continue
-        seen.add((path, message))
-        found.append(ProblemFileError(message, file=file, key_path=path))
-    return ProblemFileError.many(found, MAX_ERRORS)
+    return check_document(ProblemFile, doc, source, ProblemFileError)
 
 
 def problem_json_schema() -> dict[str, Any]:
