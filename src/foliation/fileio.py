@@ -4,6 +4,7 @@ the old one, or the complete new one."""
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import re
 import tempfile
@@ -12,7 +13,12 @@ from typing import Any
 
 import yaml
 
-__all__ = ["load_yaml", "read_text", "write_text_atomic"]
+__all__ = ["MAX_DEPTH", "MAX_INT_DIGITS", "load_json", "load_yaml", "read_text", "write_text_atomic"]
+
+MAX_DEPTH = 32
+"""Deepest nesting of lists and mappings an input document may have."""
+MAX_INT_DIGITS = 40
+"""Most digits an integer of an input document may have."""
 
 
 class _Loader(yaml.SafeLoader):
@@ -39,6 +45,16 @@ class _Loader(yaml.SafeLoader):
         return super().construct_mapping(node, deep)
 
 
+    def construct_yaml_int(self, node):
+        digits = sum(c.isdigit() for c in str(node.value))
+        if digits > MAX_INT_DIGITS:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"an integer of {digits} digits (at most {MAX_INT_DIGITS})", node.start_mark)
+        return super().construct_yaml_int(node)
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
+
 # floats without a dot (1e-4, 5E3), which YAML 1.1 reads as strings
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789"))
@@ -48,7 +64,9 @@ def load_yaml(text: str, path: str | Path, error: type[Exception]) -> Any:
     """The document of the YAML ``text`` read from ``path``, or ``error`` naming the file
     and the line."""
     try:
-        return yaml.load(text, Loader=_Loader)
+        doc = yaml.load(text, Loader=_Loader)
+    except RecursionError:
+        raise error(f"{path}: invalid YAML: nested deeper than {MAX_DEPTH} levels") from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         at = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
@@ -56,6 +74,46 @@ def load_yaml(text: str, path: str | Path, error: type[Exception]) -> Any:
         raise error(f"{path}: invalid YAML: {at}{what}") from None
     except yaml.YAMLError as exc:
         raise error(f"{path}: invalid YAML: {' '.join(str(exc).split())}") from None
+    _check_depth(doc, path, "YAML", error)
+    return doc
+
+
+def load_json(text: str, path: str | Path, error: type[Exception]) -> Any:
+    """The document of the JSON ``text`` read from ``path``, or ``error`` naming the file:
+    invalid JSON, nesting deeper than :data:`MAX_DEPTH`, an integer of more than
+    :data:`MAX_INT_DIGITS` digits, or a duplicate key."""
+    def integer(s: str) -> int:
+        digits = len(s.lstrip("-"))
+        if digits > MAX_INT_DIGITS:
+            raise ValueError(f"an integer of {digits} digits (at most {MAX_INT_DIGITS})")
+        return int(s)
+
+    def mapping(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in pairs:
+            if k in out:
+                raise ValueError(f"duplicate key {k!r}")
+            out[k] = v
+        return out
+
+    try:
+        doc = json.loads(text, parse_int=integer, object_pairs_hook=mapping)
+    except RecursionError:
+        raise error(f"{path}: invalid JSON: nested deeper than {MAX_DEPTH} levels") from None
+    except ValueError as exc:
+        raise error(f"{path}: invalid JSON: {exc}") from None
+    _check_depth(doc, path, "JSON", error)
+    return doc
+
+
+def _check_depth(doc: Any, path: str | Path, what: str, error: type[Exception]) -> None:
+    stack = [(doc, 1)]
+    while stack:
+        obj, depth = stack.pop()
+        if isinstance(obj, (dict, list)):
+            if depth > MAX_DEPTH:
+                raise error(f"{path}: invalid {what}: nested deeper than {MAX_DEPTH} levels")
+            stack.extend((v, depth + 1) for v in (obj.values() if isinstance(obj, dict) else obj))
 
 
 def read_text(path: str | Path, what: str, error: type[Exception]) -> str:

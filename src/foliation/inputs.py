@@ -35,7 +35,7 @@ from pydantic_core import PydanticCustomError
 from foliation.errors import InputError, close_matches
 
 __all__ = [
-    "MAX_ERRORS", "Bit", "Finite", "Name", "NonNegativeFinite", "NonNegativeInt", "Number",
+    "MAX_ERRORS", "Bit", "Finite", "LayoutEntry", "Name", "NonNegativeFinite", "NonNegativeInt", "Number",
     "PositiveFinite", "PositiveInt", "PositiveNumber", "Probability", "Section", "check_document",
     "either", "fail", "fixed_length", "input_errors", "show",
 ]
@@ -147,7 +147,8 @@ class Section(BaseModel):
         out = {}
         for key, value in data.items():
             field = cls._field_of(key)
-            if value is None and field is not None and not _accepts_none(field.annotation):
+            if (value is None and field is not None and not field.is_required()
+                    and not _accepts_none(field.annotation)):
                 continue
             out[key] = value
         return out
@@ -172,6 +173,16 @@ class Section(BaseModel):
 def _accepts_none(annotation: Any) -> bool:
     return annotation is type(None) or type(None) in typing.get_args(annotation)
 
+
+
+class LayoutEntry(Section):
+    """A joint of the configuration layout of a path or trajectory file."""
+
+    name: str
+    type: str | None
+    q_offset: NonNegativeInt
+    nq: PositiveInt
+    nv: PositiveInt
 
 
 # -- errors --------------------------------------------------------------------------------

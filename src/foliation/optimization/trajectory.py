@@ -64,13 +64,16 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
-from typing import Any, TypeGuard
+from typing import Annotated, Any, Literal, TypeGuard
 
 import numpy as np
+from pydantic import AfterValidator, ConfigDict, Field
+from pydantic_core import PydanticCustomError
 
 from foliation.configuration.space import COORDINATE_SUFFIXES, ConfigurationSpace
 from foliation.errors import MissingExtraError, PathFileError
-from foliation.fileio import read_text, write_text_atomic
+from foliation.fileio import load_json, read_text, write_text_atomic
+from foliation.inputs import Finite, LayoutEntry, Section, check_document
 from foliation.paths.path import Path, PathVector, StraightPath
 
 __all__ = [
@@ -84,6 +87,8 @@ log = logging.getLogger(__name__)
 
 TRAJECTORY_SCHEMA = 1
 TRAJECTORY_FORMAT = "foliation-trajectory"
+MAX_TRAJECTORY_SAMPLES = 1_000_000
+"""Most samples a trajectory file may hold (and ``retime`` may produce)."""
 RETIMING_METHODS = ("auto", "toppra", "trapezoid")
 
 _BIG = 1e300  # pinocchio marks "no limit" with DBL_MAX
@@ -769,12 +774,63 @@ def _array(doc, key, shape, source, fill_none=None) -> np.ndarray:
     return a
 
 
+class _Limits(Section):
+    velocity: list[Finite | None] | None = None
+    acceleration: list[Finite | None] | None = None
+    position_lower: list[Finite | None] | None = None
+    position_upper: list[Finite | None] | None = None
+
+
+class _Segment(Section):
+    t0: Finite
+    t1: Finite
+    s0: Finite
+    s1: Finite
+    transition: str | None = None
+
+
+def _trajectory_schema(v: int) -> int:
+    if v != TRAJECTORY_SCHEMA:
+        raise PydanticCustomError("schema", "unsupported trajectory schema {value}; this version of "
+                                  "foliation reads schema {version}",
+                                  {"value": v, "version": TRAJECTORY_SCHEMA})
+    return v
+
+
+class TrajectoryFile(Section):
+    """The JSON document of a trajectory file (:func:`trajectory_document`); keys it does
+    not name are ignored."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    schema_: Annotated[int, AfterValidator(_trajectory_schema)] = Field(alias="schema")
+    format: Literal["foliation-trajectory"]
+    problem: str | None = None
+    layout: list[LayoutEntry]
+    method: str | None = None
+    dt: Finite | None = None
+    duration: Finite | None = None
+    limits: _Limits = _Limits()
+    segments: Annotated[list[_Segment], Field(max_length=MAX_TRAJECTORY_SAMPLES)]
+    t: Annotated[list[Finite], Field(max_length=MAX_TRAJECTORY_SAMPLES)]
+    s: Annotated[list[Finite | None], Field(max_length=MAX_TRAJECTORY_SAMPLES)]
+    q: Annotated[list[list[Finite]], Field(max_length=MAX_TRAJECTORY_SAMPLES)]
+    v: Annotated[list[list[Finite]], Field(max_length=MAX_TRAJECTORY_SAMPLES)]
+    a: Annotated[list[list[Finite]], Field(max_length=MAX_TRAJECTORY_SAMPLES)]
+    stats: dict[str, Any] = {}  # noqa: RUF012 - pydantic copies defaults
+
+
 def trajectory_from_document(doc: Any, source: str = "trajectory file") -> Trajectory:
     """Inverse of :func:`trajectory_document`.
 
     Raises:
-        PathFileError: wrong schema or format, missing key, wrong shapes.
+        PathFileError: wrong schema or format, missing key, wrong types or shapes; every
+            error of the document, each naming the file and the key.
     """
+    if isinstance(doc, dict) and doc.get("format") != TRAJECTORY_FORMAT:
+        raise PathFileError(f"not a trajectory file (format {doc.get('format')!r}, expected "
+                            f"{TRAJECTORY_FORMAT!r})", file=source, key_path=("format",))
+    check_document(TrajectoryFile, doc, source, PathFileError)
     if not isinstance(doc, dict):
         raise PathFileError(f"{source}: expected a JSON object")
     if doc.get("format") != TRAJECTORY_FORMAT:
@@ -876,6 +932,12 @@ def trajectory_from_csv(text: str, source: str = "trajectory CSV") -> Trajectory
         raise PathFileError(f"{source}: {exc}") from None
     if data.size == 0:
         data = data.reshape(0, len(head))
+    if data.shape[0] > MAX_TRAJECTORY_SAMPLES:
+        raise PathFileError(f"{source}: {data.shape[0]} rows (at most {MAX_TRAJECTORY_SAMPLES})")
+    bad = np.argwhere(~np.isfinite(data))
+    if len(bad):
+        raise PathFileError(f"{source}: row {int(bad[0][0]) + 2}, column {head[int(bad[0][1])]!r}: "
+                            f"non-finite number (NaN and infinities are refused)")
     if data.shape[1] != len(head):
         raise PathFileError(f"{source}: rows must have {len(head)} columns")
     nq, nv = len(qn), len(vn)
@@ -904,8 +966,4 @@ def read_trajectory(path: str | os.PathLike) -> Trajectory:
     text = read_text(p, "trajectory file", PathFileError)
     if p.suffix.lower() == ".csv":
         return trajectory_from_csv(text, str(p))
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PathFileError(f"{p}: not a JSON trajectory file: {exc}") from None
-    return trajectory_from_document(doc, str(p))
+    return trajectory_from_document(load_json(text, p, PathFileError), str(p))

@@ -34,7 +34,7 @@ import numpy as np
 
 from foliation.errors import FoliationError, PathFileError
 from foliation.paths.sampling import CONSTRAINT_TOLERANCE, straight_fractions
-from foliation.problems.pathfile import path_from_document, segment_pieces
+from foliation.problems.pathfile import checked_path_document, path_from_document, segment_pieces
 from foliation.validation.result import FailureReason
 from foliation.validation.validators import CertifiedValidator
 
@@ -69,7 +69,8 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
     Raises:
         PathFileError: the file is malformed or does not match the problem's layout.
     """
-    if not doc.get("solved"):
+    doc = checked_path_document(doc, source)
+    if not doc["solved"]:
         return CheckResult(False, "the path file holds no solution (solved: false)", 0)
     path = path_from_document(problem.space, doc, source)
     n = len(path)

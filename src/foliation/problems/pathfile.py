@@ -34,13 +34,24 @@ import itertools
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
+from pydantic import AfterValidator, ConfigDict, Field
+from pydantic_core import PydanticCustomError
 
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import PathFileError
-from foliation.fileio import read_text, write_text_atomic
+from foliation.fileio import load_json, read_text, write_text_atomic
+from foliation.inputs import (
+    Finite,
+    LayoutEntry,
+    NonNegativeInt,
+    PositiveFinite,
+    Section,
+    check_document,
+    fixed_length,
+)
 from foliation.paths.path import Path as GeoPath
 from foliation.paths.path import PathVector, StraightPath
 from foliation.planners.result import PlanningResult
@@ -51,11 +62,84 @@ __all__ = [
     "path_document",
     "path_from_document",
     "read_path_file",
+    "checked_path_document",
+    "PathFile",
+    "MAX_SAMPLES",
     "segment_pieces",
     "write_path_file",
 ]
 
 PATH_SCHEMA = 1
+
+MAX_SAMPLES = 1_000_000
+"""Most samples (and waypoints, and roadmap nodes) a path file may hold."""
+
+
+if TYPE_CHECKING:
+    Pair = list[int]
+else:
+    Pair = fixed_length(list[NonNegativeInt], 2, "[first, last] indices")
+
+
+class SegmentEntry(Section):
+    """A segment of the path: its parameter range; for a manipulation path its
+    transition, containing state and waypoint range."""
+
+    t0: Finite
+    t1: Finite
+    transition: str | None = None
+    state: str | None = None
+    reversed: bool | None = None
+    waypoints: Pair | None = None
+    """``[first, last]`` waypoint indices."""
+
+
+Configurations = Annotated[list[list[Finite]], Field(max_length=MAX_SAMPLES)]
+
+
+class Samples(Section):
+    """Points of the path, every ``step`` in path parameter (claims, checked)."""
+
+    step: PositiveFinite | None = None
+    t: Annotated[list[Finite], Field(max_length=MAX_SAMPLES)] = []
+    q: Configurations = []
+    states: Annotated[list[str | None], Field(max_length=MAX_SAMPLES)] | None = None
+
+
+class RoadmapEntry(Section):
+    """The planner's roadmap (written with ``--roadmap``)."""
+
+    nodes: Configurations
+    edges: Annotated[list[Pair], Field(max_length=MAX_SAMPLES)]
+
+
+def _path_schema(v: int) -> int:
+    if v != PATH_SCHEMA:
+        raise PydanticCustomError("schema", "unsupported path file schema {value}; this version of "
+                                  "foliation reads schema {version}", {"value": v, "version": PATH_SCHEMA})
+    return v
+
+
+class PathFile(Section):
+    """A path file (``schema: 1``; module docstring). Keys it does not name are ignored
+    (other tools may add theirs)."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    schema_: Annotated[int, AfterValidator(_path_schema)] = Field(alias="schema")
+    problem: str | None = None
+    problem_file: str | None = None
+    solved: bool
+    seed: int | None = None
+    layout: list[LayoutEntry]
+    q_init: list[Finite]
+    q_goals: Annotated[list[list[Finite]], Field(max_length=MAX_SAMPLES)]
+    waypoints: Configurations
+    segments: Annotated[list[SegmentEntry], Field(max_length=MAX_SAMPLES)]
+    length: Finite | None = None
+    samples: Samples
+    stats: dict[str, Any] = {}
+    roadmap: RoadmapEntry | None = None
 
 
 def layout_of(space: ConfigurationSpace) -> list[dict[str, Any]]:
@@ -144,46 +228,26 @@ def write_path_file(doc: dict[str, Any], path: str | Path) -> None:
 
 
 def read_path_file(path: str | Path) -> dict[str, Any]:
-    """Read and structurally check a path file.
+    """Read and check a path file: its structure, types and sizes (:class:`PathFile`), every
+    error at once.
 
     Raises:
-        PathFileError: missing file, invalid JSON, unknown schema, missing keys.
+        PathFileError: missing file, invalid JSON, unknown schema, a missing key, a value
+            of the wrong type, a non-finite number; each error names the file and the key.
     """
     p = Path(path)
-    text = read_text(p, "path file", PathFileError)
-    try:
-        doc = json.loads(text)
-    except ValueError as exc:
-        raise PathFileError(f"{p}: not a readable JSON path file: {exc}") from None
-    except RecursionError:
-        raise PathFileError(f"{p}: not a readable JSON path file: nested too deep") from None
-    if not isinstance(doc, dict):
-        raise PathFileError(f"{p}: expected a JSON object")
-    where = _non_finite(doc)
-    if where is not None:
-        raise PathFileError(f"{p}: {where}: non-finite number (NaN and infinities are refused)")
-    if doc.get("schema") != PATH_SCHEMA:
-        raise PathFileError(f"{p}: unsupported path file schema {doc.get('schema')!r} "
-                            f"(expected {PATH_SCHEMA})")
-    for key in ("layout", "q_init", "q_goals", "waypoints", "segments", "samples", "solved"):
-        if key not in doc:
-            raise PathFileError(f"{p}: missing key {key!r}")
+    doc = load_json(read_text(p, "path file", PathFileError), p, PathFileError)
+    return checked_path_document(doc, p)
+
+
+def checked_path_document(doc: Any, source: str | Path | None = None) -> dict[str, Any]:
+    """``doc`` checked as a path file document (:class:`PathFile`), returned as it is.
+
+    Raises:
+        PathFileError: every error of the document, each naming the file and the key.
+    """
+    check_document(PathFile, doc, source, PathFileError)
     return doc
-
-
-def _non_finite(doc: Any) -> str | None:
-    """The key path (``waypoints[3][2]``) of the first non-finite number in ``doc``, or None."""
-    stack: list[tuple[Any, str]] = [(doc, "")]
-    while stack:
-        obj, at = stack.pop()
-        if isinstance(obj, float):
-            if not np.isfinite(obj):
-                return at or "the document"
-        elif isinstance(obj, dict):
-            stack.extend((v, f"{at}.{k}" if at else str(k)) for k, v in reversed(list(obj.items())))
-        elif isinstance(obj, list):
-            stack.extend((v, f"{at}[{i}]") for i, v in reversed(list(enumerate(obj))))
-    return None
 
 
 def path_from_document(space: ConfigurationSpace, doc: dict[str, Any], source: str = "path file"
