@@ -347,7 +347,7 @@ def _with_absolute_paths(src):
 
 def test_factory_and_graph_are_exclusive(tmp_path):
     d = _with_absolute_paths(resolve_problem("grasp-ball-factory"))
-    d["graph"] = {"states": [{"name": "a"}], "transitions": []}
+    d["graph"] = {"states": [{"name": "a"}], "transitions": [{"name": "t", "from": "a", "to": "a"}]}
     p = tmp_path / "p.yaml"
     p.write_text(yaml.safe_dump(d))
     with pytest.raises(ProblemFileError, match="either `graph` or `factory`"):

@@ -24,6 +24,7 @@ __all__ = [
     "ProblemFileError",
     "UnknownNameError",
     "close_matches",
+    "show_numbers",
     "format_key_path",
 ]
 
@@ -170,6 +171,11 @@ class MissingExtraError(FoliationError, ImportError):
             f"this feature needs the optional module {module!r}: "
             f"install it with `pip install 'foliation[{extra}]'`"
         )
+
+
+def show_numbers(values: Iterable) -> str:
+    """Numbers for a message: ``[1, 2.5, -0.1]`` (never ``np.float64(1.0)``)."""
+    return "[" + ", ".join(f"{float(x):.12g}" for x in values) + "]"
 
 
 def close_matches(name: str, valid: Iterable[str], n: int = 3) -> list[str]:

@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from foliation.errors import BoundsError, ConfigurationError, UnknownNameError
+from foliation.errors import BoundsError, ConfigurationError, UnknownNameError, show_numbers
 
 __all__ = ["JointInfo", "ConfigurationSpace", "JOINT_TYPES", "QUATERNION_SLACK", "COORDINATE_SUFFIXES",
            "TangentBlock", "joint_group", "tangent_blocks", "to_space_tangent"]
@@ -408,7 +408,7 @@ class ConfigurationSpace:
                 f"joint {joint!r} ({ji.type}) takes {' or '.join(str(a) for a in sorted(allowed))} "
                 f"bounds as [min, max, ...] pairs, got {b.size}")
         if np.any(np.isnan(b)):
-            raise BoundsError(f"joint {joint!r}: bounds contain NaN: {list(b)}")
+            raise BoundsError(f"joint {joint!r}: bounds contain NaN: {show_numbers(b)}")
         lo, hi = b[0::2], b[1::2]
         bad = np.nonzero(lo > hi)[0]
         if bad.size:
@@ -434,7 +434,8 @@ class ConfigurationSpace:
     def _check_weights(self, w) -> np.ndarray:
         w = np.asarray(w, dtype=float).reshape(-1)
         if w.shape != (self.nv,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
-            raise ConfigurationError(f"weights must be {self.nv} finite positive numbers, got {list(w)}")
+            raise ConfigurationError(f"weights must be {self.nv} finite positive numbers, "
+                                     f"got {show_numbers(w)}")
         return w.copy()
 
     def set_weights(self, weights: ArrayLike) -> None:

@@ -59,7 +59,7 @@ from foliation.configuration.space import (
     tangent_blocks,
     to_space_tangent,
 )
-from foliation.errors import ConstraintError, UnknownNameError
+from foliation.errors import ConstraintError, UnknownNameError, show_numbers
 
 __all__ = [
     "ConstraintError",
@@ -102,10 +102,11 @@ def _se3(M) -> pin.SE3:
         return pin.SE3(M)
     a = np.asarray(M, dtype=float).reshape(-1)
     if a.shape != (7,):
-        raise ConstraintError(f"a pose is a pinocchio.SE3 or [x, y, z, qx, qy, qz, qw], got {list(a)}")
+        raise ConstraintError(f"a pose is a pinocchio.SE3 or [x, y, z, qx, qy, qz, qw], "
+                              f"got {show_numbers(a)}")
     n = np.linalg.norm(a[3:])
     if abs(n - 1.0) > 1e-6:
-        raise ConstraintError(f"quaternion of pose {list(a)} is not normalized (norm {n:.6g})")
+        raise ConstraintError(f"quaternion of pose {show_numbers(a)} is not normalized (norm {n:.6g})")
     return pin.XYZQUATToSE3(a)
 
 
@@ -264,7 +265,8 @@ _MASK_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 def _check_mask(mask, n: int) -> np.ndarray:
     m = np.asarray(mask, dtype=bool).reshape(-1)
     if m.shape != (n,):
-        raise ConstraintError(f"mask must have {n} booleans, got {list(np.asarray(mask).reshape(-1))}")
+        raise ConstraintError(f"mask must have {n} booleans, "
+                              f"got {show_numbers(np.asarray(mask).reshape(-1))}")
     return m
 
 
@@ -653,7 +655,7 @@ class LockedJoint(DifferentiableFunction):
         v = np.asarray(value, dtype=float).reshape(-1)
         if v.shape != (self.joint.nq,) or not np.all(np.isfinite(v)):
             raise ConstraintError(f"locked value of joint {self.joint.name!r} must be {self.joint.nq} "
-                                  f"finite numbers, got {list(v)}")
+                                  f"finite number(s), got {show_numbers(v)}")
         v = v.copy()
         ji = self.joint
         if ji.has_unit_coordinates:

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from foliation.constraints.functions import ConstraintError, DifferentiableFunction
+from foliation.errors import show_numbers
 
 __all__ = ["ComparisonType", "ImplicitConstraint", "DEFAULT_TOLERANCE"]
 
@@ -138,10 +139,11 @@ class ImplicitConstraint:
         r = np.asarray(rhs, dtype=float).reshape(-1)
         if r.shape != (self.m,) or not np.all(np.isfinite(r)):
             raise ConstraintError(f"right-hand side of {self.name!r} must be {self.m} finite numbers, "
-                                  f"got {list(np.asarray(rhs).reshape(-1))}")
+                                  f"got {show_numbers(np.asarray(rhs).reshape(-1))}")
         if np.any(r[self.equal_to_zero] != 0.0):
             raise ConstraintError(f"right-hand side of {self.name!r} must be 0 on EQUAL_TO_ZERO rows "
-                                  f"{list(np.nonzero(self.equal_to_zero)[0])}, got {list(r)}")
+                                  f"{[int(i) for i in np.nonzero(self.equal_to_zero)[0]]}, "
+                                  f"got {show_numbers(r)}")
         return r.copy()
 
     def set_rhs(self, rhs: Sequence[float]) -> None:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from foliation.errors import ModelError, UnknownNameError
+from foliation.errors import ModelError, UnknownNameError, show_numbers
 from foliation.model.resources import package_dirs, resolve
 from foliation.model.srdf import read_disabled_collisions
 
@@ -50,10 +50,10 @@ def as_se3(value, what: str = "placement") -> pin.SE3:
     p = np.asarray(value, dtype=float).reshape(-1)
     if p.shape != (7,) or not np.all(np.isfinite(p)):
         raise ModelError(f"a {what} is a pinocchio.SE3 or [x, y, z, qx, qy, qz, qw] (7 finite numbers), "
-                         f"got {list(p)}")
+                         f"got {show_numbers(p)}")
     n = np.linalg.norm(p[3:])
     if abs(n - 1.0) > 1e-6:
-        raise ModelError(f"the quaternion of {what} {list(p)} is not normalized (norm {n:.6g})")
+        raise ModelError(f"the quaternion of {what} {show_numbers(p)} is not normalized (norm {n:.6g})")
     p[3:] /= n
     return pin.XYZQUATToSE3(p)
 

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from foliation.errors import ModelError, UnknownNameError
+from foliation.errors import ModelError, UnknownNameError, show_numbers
 from foliation.model.composite import as_se3
 from foliation.model.srdf import parse_srdf
 
@@ -80,7 +80,7 @@ def _check_frame_fields(obj, kind: str) -> None:
 def _mask(m, what: str) -> tuple[bool, ...]:
     vals = tuple(m)
     if len(vals) != 6 or not all(isinstance(x, (bool, np.bool_)) or x in (0, 1) for x in vals):
-        raise ModelError(f"{what} is six booleans (x y z rx ry rz), got {list(vals)}")
+        raise ModelError(f"{what} is six booleans (x y z rx ry rz), got {show_numbers(vals)}")
     return tuple(bool(x) for x in vals)
 
 
@@ -151,7 +151,7 @@ class Handle:
         d = np.asarray(self.approaching_direction, dtype=float).reshape(-1)
         if d.shape != (3,) or not np.linalg.norm(d) > 0:
             raise ModelError(f"handle {self.name!r}: approaching_direction is a non-zero 3-vector, "
-                             f"got {list(d)}")
+                             f"got {show_numbers(d)}")
         object.__setattr__(self, "approaching_direction", tuple(float(x) for x in d / np.linalg.norm(d)))
 
     @property
@@ -192,10 +192,10 @@ class ContactSurface:
             raise ModelError(f"contact {self.name!r} has no polygon")
         for poly in polys:
             if len(poly) < 3 or any(not 0 <= i < len(p) for i in poly):
-                raise ModelError(f"contact {self.name!r}: polygon {list(poly)} needs at least 3 "
+                raise ModelError(f"contact {self.name!r}: polygon {show_numbers(poly)} needs at least 3 "
                                  f"vertex indices in [0, {len(p)})")
             if not np.linalg.norm(self._normal(p[list(poly)])) > 1e-12:
-                raise ModelError(f"contact {self.name!r}: polygon {list(poly)} is degenerate")
+                raise ModelError(f"contact {self.name!r}: polygon {show_numbers(poly)} is degenerate")
         object.__setattr__(self, "polygons", polys)
         if not self.model:
             object.__setattr__(self, "model", self.name.split("/")[0] if "/" in self.name else "")
@@ -326,7 +326,7 @@ def parse_position(el: ET.Element | None, where: str = "<position>") -> pin.SE3:
         q = np.array([qx, qy, qz, qw])
         n = np.linalg.norm(q)
         if abs(n - 1) > 1e-3:
-            raise ModelError(f"{where}: quaternion (w x y z) {list(v[3:])} is not normalized")
+            raise ModelError(f"{where}: quaternion (w x y z) {show_numbers(v[3:])} is not normalized")
         return pin.XYZQUATToSE3(np.concatenate([v[:3], q / n]))
     xyz = _floats(el.get("xyz", "0 0 0"), where)
     if xyz.shape != (3,):
@@ -347,7 +347,7 @@ def parse_position(el: ET.Element | None, where: str = "<position>") -> pin.SE3:
         w, x, y, z = a if given[0] == "wxyz" else (a[3], a[0], a[1], a[2])
         quat = pin.Quaternion(w, x, y, z)
         if abs(quat.norm() - 1) > 1e-3:
-            raise ModelError(f"{where}: quaternion {list(a)} is not normalized")
+            raise ModelError(f"{where}: quaternion {show_numbers(a)} is not normalized")
         quat.normalize()
         R = quat.matrix()
     return pin.SE3(R, xyz)

@@ -71,7 +71,7 @@ from pydantic import AfterValidator, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
 from foliation.configuration.space import COORDINATE_SUFFIXES, ConfigurationSpace
-from foliation.errors import MissingExtraError, PathFileError
+from foliation.errors import MissingExtraError, PathFileError, show_numbers
 from foliation.fileio import load_json, read_text, write_text_atomic
 from foliation.inputs import Finite, LayoutEntry, Section, check_document
 from foliation.paths.path import Path, PathVector, StraightPath
@@ -152,7 +152,7 @@ class RetimingOptions:
             if v is not None:
                 a = np.asarray(v, dtype=float).reshape(-1)
                 if not (np.all(np.isfinite(a)) and np.all(a > 0)):
-                    raise ValueError(f"{name} must be finite positive numbers, got {list(a)}")
+                    raise ValueError(f"{name} must be finite positive numbers, got {show_numbers(a)}")
                 object.__setattr__(self, name, tuple(float(x) for x in a))
 
 

@@ -147,6 +147,10 @@ def build_factory_graph(robot, space, constraints: Mapping[str, Constraint], sec
             possible_grasps=section.possible_grasps, placements=placements,
             preplacement_distance=section.preplacement_distance, pregrasp=section.pregrasp,
             graph_constraints=graph_constraints, graph_options=options)
+        if not factory.handles or not factory.grippers:
+            missing = "handle (no object to grasp)" if not factory.handles else "gripper"
+            raise where.error(f"the models declare no {missing}: the factory has no grasp to make; "
+                              "a problem without grasps needs no factory")
         graph = factory.build()
     except FoliationError as exc:
         raise where.located(exc) from None

@@ -48,7 +48,7 @@ from foliation.inputs import (
 )
 
 __all__ = [
-    "MAX_ERRORS", "SCHEMA_VERSION", "ConstraintSection", "ContactEntry", "FactorySection",
+    "MAX_ERRORS", "MAX_GOALS", "SCHEMA_VERSION", "ConstraintSection", "ContactEntry", "FactorySection",
     "GraphSection", "GripperEntry", "HandleEntry", "ModelSection", "OptimizationSection",
     "PlacementSection", "PlannerSection", "ProblemFile", "ProjectorSection", "RuleSection",
     "Section", "SemanticsSection", "SolverSection", "StateSection", "TransitionSection",
@@ -73,6 +73,8 @@ ROOT_JOINT_NAMES = typing.get_args(RootJoint)
 MODEL_KIND_NAMES = typing.get_args(ModelKind)
 LINE_SEARCH_NAMES = typing.get_args(LineSearchName)
 CONSTRAINT_TYPES = typing.get_args(ConstraintType)
+MAX_GOALS = 1000
+"""Most goal configurations a problem file may give."""
 QUATERNION_TOLERANCE = 1e-6
 """How far from 1 the norm of a quaternion in a problem file may be."""
 
@@ -288,7 +290,8 @@ class GraphSection(Section):
     """Graph-wide constraints."""
     states: Annotated[list[StateSection], Field(min_length=1)]
     """States, membership tested in this order."""
-    transitions: list[TransitionSection] = []
+    transitions: Annotated[list[TransitionSection], Field(min_length=1)]
+    """Transitions (at least one)."""
     membership_tolerance: PositiveFinite = 1e-3
     """A configuration is in a state when its worst residual row is at most this."""
 
@@ -420,8 +423,8 @@ class ProblemFile(Section):
     """Joint name -> distance weights of its tangent coordinates."""
     initial: Configuration
     """Initial configuration."""
-    goals: list[Configuration]
-    """Goal configurations."""
+    goals: Annotated[list[Configuration], Field(max_length=MAX_GOALS)]
+    """Goal configurations (at most :data:`MAX_GOALS`)."""
     planner: PlannerSection = PlannerSection()
     validation: ValidationSection = ValidationSection()
     optimization: OptimizationSection = OptimizationSection()
@@ -461,6 +464,11 @@ class ProblemFile(Section):
         for key in ("project_initial", "project_goals", "goal_state"):
             if getattr(self, key) is not None and not manipulation:
                 raise fail("states", "only a problem with a `graph` or a `factory` has states", (key,))
+        name = self.planner.name
+        if name is not None and manipulation != (name == "manipulation-rrt"):
+            raise fail("planner", "a problem {which} is solved by {valid}, not {name}", ("planner", "name"),
+                       which="with a graph" if manipulation else "without a graph",
+                       valid="manipulation-rrt" if manipulation else "birrt, diffusing or prm", name=repr(name))
         given = [k for k in ("leaf_sampling", "local_targets") if getattr(self.planner, k) is not None]
         if given and not manipulation:
             raise fail("planner", "is a setting of the Manipulation RRT: the problem needs a graph "
