@@ -124,7 +124,8 @@ def either(what: str, **members: Any) -> Any:
 
 
 
-def fail(error_type: str, message: str, at: tuple[str | int, ...] = (), /, **context: Any) -> PydanticCustomError:
+def fail(error_type: str, message: str, at: tuple[str | int, ...] = (), /,
+         **context: Any) -> PydanticCustomError:
     """An error of one of our validators; ``at``: its key path below the validated value."""
     return PydanticCustomError(error_type, message, {**context, "at": at})
 

@@ -468,7 +468,8 @@ class ProblemFile(Section):
         if name is not None and manipulation != (name == "manipulation-rrt"):
             raise fail("planner", "a problem {which} is solved by {valid}, not {name}", ("planner", "name"),
                        which="with a graph" if manipulation else "without a graph",
-                       valid="manipulation-rrt" if manipulation else "birrt, diffusing or prm", name=repr(name))
+                       valid="manipulation-rrt" if manipulation else "birrt, diffusing or prm",
+                       name=repr(name))
         given = [k for k in ("leaf_sampling", "local_targets") if getattr(self.planner, k) is not None]
         if given and not manipulation:
             raise fail("planner", "is a setting of the Manipulation RRT: the problem needs a graph "
