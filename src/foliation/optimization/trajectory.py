@@ -757,21 +757,21 @@ def trajectory_document(traj: Trajectory) -> dict[str, Any]:
     }
 
 
-def _array(doc, key, shape, source, fill_none=None) -> np.ndarray:
+def _array(doc, key, shape, source, fill_none=None, at: tuple = ()) -> np.ndarray:
     """``doc[key]`` as a float array of ``shape``; ``None`` entries of a vector become
     ``fill_none``."""
-    value = doc[key]
-    if len(shape) == 1 and isinstance(value, list):
+    value = doc[key]  # numbers, lists of numbers (TrajectoryFile)
+    if len(shape) == 1:
         value = [fill_none if x is None else x for x in value]
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise PathFileError(f"{source}: {key!r} must be numbers of shape {shape}") from None
-    if a.size == 0:
-        a = a.reshape((0, *shape[1:]))
-    if a.shape != tuple(shape):
-        raise PathFileError(f"{source}: {key!r} has shape {a.shape}, expected {tuple(shape)}")
-    return a
+    elif any(len(row) != shape[1] for row in value):
+        i = next(i for i, row in enumerate(value) if len(row) != shape[1])
+        raise PathFileError(f"expected {shape[1]} numbers, got {len(value[i])}", file=source,
+                            key_path=(*at, key, i))
+    if len(value) != shape[0]:
+        raise PathFileError(f"expected {shape[0]} entries (one per entry of t), got {len(value)}",
+                            file=source, key_path=(*at, key))
+    a = np.array(value, dtype=float)
+    return a.reshape(tuple(shape))
 
 
 class _Limits(Section):
@@ -831,22 +831,8 @@ def trajectory_from_document(doc: Any, source: str = "trajectory file") -> Traje
         raise PathFileError(f"not a trajectory file (format {doc.get('format')!r}, expected "
                             f"{TRAJECTORY_FORMAT!r})", file=source, key_path=("format",))
     check_document(TrajectoryFile, doc, source, PathFileError)
-    if not isinstance(doc, dict):
-        raise PathFileError(f"{source}: expected a JSON object")
-    if doc.get("format") != TRAJECTORY_FORMAT:
-        raise PathFileError(f"{source}: not a trajectory file (format {doc.get('format')!r}, "
-                            f"expected {TRAJECTORY_FORMAT!r})")
-    if doc.get("schema") != TRAJECTORY_SCHEMA:
-        raise PathFileError(f"{source}: unsupported trajectory schema {doc.get('schema')!r} "
-                            f"(expected {TRAJECTORY_SCHEMA})")
-    for key in ("layout", "t", "s", "q", "v", "a", "segments", "limits"):
-        if key not in doc:
-            raise PathFileError(f"{source}: missing key {key!r}")
-    try:
-        layout = tuple({"name": str(j["name"]), "type": j["type"], "q_offset": int(j["q_offset"]),
-                        "nq": int(j["nq"]), "nv": int(j["nv"])} for j in doc["layout"])
-    except (KeyError, TypeError, ValueError):
-        raise PathFileError(f"{source}: malformed 'layout'") from None
+    layout = tuple({"name": j["name"], "type": j["type"], "q_offset": j["q_offset"], "nq": j["nq"],
+                    "nv": j["nv"]} for j in doc["layout"])
     nq = sum(j["nq"] for j in layout)
     nv = sum(j["nv"] for j in layout)
     n = len(doc["t"]) if isinstance(doc["t"], list) else -1
@@ -859,13 +845,14 @@ def trajectory_from_document(doc: Any, source: str = "trajectory file") -> Traje
     out = {}
     for key, size, fill in (("velocity", nv, math.inf), ("acceleration", nv, math.inf),
                             ("position_lower", nq, -math.inf), ("position_upper", nq, math.inf)):
-        out[key] = None if lims.get(key) is None else _array(lims, key, (size,), f"{source}: limits", fill)
-    try:
-        segments = tuple(TrajectorySegment(float(g["t0"]), float(g["t1"]), float(g["s0"]),
-                                           float(g["s1"]), g.get("transition"))
-                         for g in doc["segments"])
-    except (KeyError, TypeError, ValueError):
-        raise PathFileError(f"{source}: malformed 'segments'") from None
+        out[key] = None if lims.get(key) is None else _array(lims, key, (size,), source, fill, ("limits",))
+    segments = tuple(TrajectorySegment(float(g["t0"]), float(g["t1"]), float(g["s0"]),
+                                       float(g["s1"]), g.get("transition"))
+                     for g in doc["segments"])
+    if np.any(np.diff(t) < 0):
+        i = int(np.argmax(np.diff(t) < 0)) + 1
+        raise PathFileError(f"times decrease at sample {i} ({t[i - 1]:g} then {t[i]:g})", file=source,
+                            key_path=("t", i))
     return Trajectory(layout, t, s, q, v, a, segments, out["velocity"], out["acceleration"],
                       out["position_lower"], out["position_upper"], doc.get("method"),
                       doc.get("problem"), dict(doc.get("stats") or {}))

@@ -104,10 +104,7 @@ def _check_segment_parameters(groups, source: str) -> list[tuple[float, float]]:
     seg_bounds = []
     for i, (s, pieces) in enumerate(groups):
         t0, t1 = t_start, t_start + sum(p.length for p in pieces)
-        try:
-            a, b = float(s["t0"]), float(s["t1"])
-        except (KeyError, TypeError, ValueError):
-            raise PathFileError(f"{source}: segment {i} needs numbers t0 and t1") from None
+        a, b = s["t0"], s["t1"]  # finite numbers (PathFile)
         if abs(a - t0) > _TOL * max(1.0, t1) or abs(b - t1) > _TOL * max(1.0, t1):
             raise _Refused(f"segment {i}: [t0, t1] = [{a:.9g}, {b:.9g}] does not match the "
                            f"waypoints ([{t0:.9g}, {t1:.9g}])")
@@ -118,20 +115,19 @@ def _check_segment_parameters(groups, source: str) -> list[tuple[float, float]]:
 
 def _check_sample_claims(space, path, doc: dict, source: str) -> None:
     """The file's samples are claims about the path: each must hold."""
-    smp = doc["samples"]
-    try:
-        step = float(smp["step"])
-        ts = np.asarray(smp["t"], dtype=float)
-        qs = np.asarray(smp["q"], dtype=float)
-    except (KeyError, TypeError, ValueError):
-        raise PathFileError(f"{source}: samples need step, t and q") from None
-    if not (np.isfinite(step) and step > 0):
-        raise PathFileError(f"{source}: samples.step must be a positive finite number, got {step}")
-    if ts.ndim != 1 or ts.size == 0 or qs.shape != (ts.size, space.nq):
-        raise PathFileError(f"{source}: samples.q must hold one configuration of {space.nq} "
-                            f"numbers per samples.t entry")
-    if not (np.all(np.isfinite(ts)) and np.all(np.isfinite(qs))):
-        raise PathFileError(f"{source}: samples hold a non-finite number")
+    smp = doc["samples"]  # finite numbers (PathFile)
+    step = smp.get("step")
+    if step is None:
+        raise PathFileError("a solved path's samples need their step", file=source, key_path=("samples",))
+    if not smp["t"] or len(smp["q"]) != len(smp["t"]):
+        raise PathFileError(f"expected one configuration per entry of samples.t ({len(smp['t'])}), "
+                            f"got {len(smp['q'])}", file=source, key_path=("samples", "q"))
+    for i, q in enumerate(smp["q"]):
+        if len(q) != space.nq:
+            raise PathFileError(f"expected a configuration of {space.nq} numbers, got {len(q)}",
+                                file=source, key_path=("samples", "q", i))
+    ts = np.asarray(smp["t"], dtype=float)
+    qs = np.asarray(smp["q"], dtype=float)
     if np.any(np.diff(ts) < 0):
         raise _Refused("sample parameters are not increasing")
     if abs(ts[0]) > _TOL or abs(ts[-1] - path.length) > _TOL * max(1.0, path.length):
@@ -156,7 +152,7 @@ def _segment_motions(problem, groups, source: str) -> list:
         try:
             out.append(problem.motion_of(s.get("transition")))
         except FoliationError as exc:  # no or unknown transition name, with close matches
-            raise PathFileError(f"{source}: segment {k}: {exc}") from None
+            raise PathFileError(str(exc), file=source, key_path=("segments", k, "transition")) from None
     return out
 
 

@@ -41,7 +41,7 @@ from pydantic import AfterValidator, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
 from foliation.configuration.space import ConfigurationSpace
-from foliation.errors import PathFileError
+from foliation.errors import FoliationError, PathFileError
 from foliation.fileio import load_json, read_text, write_text_atomic
 from foliation.inputs import (
     Finite,
@@ -259,18 +259,19 @@ def path_from_document(space: ConfigurationSpace, doc: dict[str, Any], source: s
     """
     layout = layout_of(space)
     if doc["layout"] != layout:
-        names = [j["name"] for j in doc["layout"]] if isinstance(doc["layout"], list) else doc["layout"]
-        raise PathFileError(f"{source}: its layout ({names}) does not match the problem's "
-                            f"({[j['name'] for j in layout]})")
+        names = [j["name"] for j in doc["layout"]]
+        raise PathFileError(f"the file's layout ({names}) does not match the problem's "
+                            f"({[j['name'] for j in layout]})", file=source, key_path=("layout",))
     wps = doc["waypoints"]
     if len(wps) < 2:
-        raise PathFileError(f"{source}: a solved path needs at least 2 waypoints, got {len(wps)}")
+        raise PathFileError(f"a solved path needs at least 2 waypoints, got {len(wps)}", file=source,
+                            key_path=("waypoints",))
     qs = []
     for i, w in enumerate(wps):
         try:
-            qs.append(space.check(w, f"waypoint {i}"))
-        except Exception as exc:
-            raise PathFileError(f"{source}: {exc}") from None
+            qs.append(space.check(w, "waypoint"))
+        except FoliationError as exc:
+            raise PathFileError(str(exc), file=source, key_path=("waypoints", i)) from None
     return PathVector(space, [StraightPath(space, a, b) for a, b in itertools.pairwise(qs)])
 
 
@@ -287,18 +288,18 @@ def segment_pieces(doc: dict[str, Any], path: PathVector, source: str = "path fi
     if all("waypoints" in s for s in segs):
         expected = 0
         for i, s in enumerate(segs):
-            try:
-                i0, i1 = (int(x) for x in s["waypoints"])
-            except (TypeError, ValueError):
-                raise PathFileError(f"{source}: segment {i}: waypoints must be [first, last]") from None
+            i0, i1 = s["waypoints"]  # two integers >= 0 (PathFile)
             if i0 != expected or not i0 < i1 <= len(pieces):
-                raise PathFileError(f"{source}: segment {i}: waypoint range {[i0, i1]} does not "
-                                    f"continue the previous segment")
+                raise PathFileError(f"waypoint range {[i0, i1]} does not continue the previous segment "
+                                    f"(expected [{expected}, ...] within {len(pieces)} intervals)",
+                                    file=source, key_path=("segments", i, "waypoints"))
             out.append((s, pieces[i0:i1]))
             expected = i1
         if expected != len(pieces):
-            raise PathFileError(f"{source}: segments cover {expected} of {len(pieces)} waypoint intervals")
+            raise PathFileError(f"the segments cover {expected} of {len(pieces)} waypoint intervals",
+                                file=source, key_path=("segments",))
         return out
     if len(segs) != len(pieces):
-        raise PathFileError(f"{source}: {len(segs)} segments listed for {len(pieces)} waypoint intervals")
+        raise PathFileError(f"{len(segs)} segments listed for {len(pieces)} waypoint intervals",
+                            file=source, key_path=("segments",))
     return [(s, [p]) for s, p in zip(segs, pieces, strict=True)]
