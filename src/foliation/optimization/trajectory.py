@@ -929,6 +929,8 @@ def trajectory_from_csv(text: str, source: str = "trajectory CSV") -> Trajectory
         raise PathFileError(f"{source}: rows must have {len(head)} columns")
     nq, nv = len(qn), len(vn)
     t = data[:, 0]
+    if np.any(np.diff(t) < 0):
+        raise PathFileError(f"{source}: row {int(np.argmax(np.diff(t) < 0)) + 3}: times decrease")
     return Trajectory(layout, t, np.full(len(t), math.nan), data[:, 1:1 + nq],
                       data[:, 1 + nq:1 + nq + nv], data[:, 1 + nq + nv:])
 

@@ -116,9 +116,7 @@ def _check_segment_parameters(groups, source: str) -> list[tuple[float, float]]:
 def _check_sample_claims(space, path, doc: dict, source: str) -> None:
     """The file's samples are claims about the path: each must hold."""
     smp = doc["samples"]  # finite numbers (PathFile)
-    step = smp.get("step")
-    if step is None:
-        raise PathFileError("a solved path's samples need their step", file=source, key_path=("samples",))
+    step = smp["step"]  # present on a solved path (PathFile)
     if not smp["t"] or len(smp["q"]) != len(smp["t"]):
         raise PathFileError(f"expected one configuration per entry of samples.t ({len(smp['t'])}), "
                             f"got {len(smp['q'])}", file=source, key_path=("samples", "q"))

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
-from pydantic import AfterValidator, ConfigDict, Field
+from pydantic import AfterValidator, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
 
 from foliation.configuration.space import ConfigurationSpace
@@ -50,6 +50,7 @@ from foliation.inputs import (
     PositiveFinite,
     Section,
     check_document,
+    fail,
     fixed_length,
 )
 from foliation.paths.path import Path as GeoPath
@@ -140,6 +141,12 @@ class PathFile(Section):
     samples: Samples
     stats: dict[str, Any] = {}
     roadmap: RoadmapEntry | None = None
+
+    @model_validator(mode="after")
+    def _solved_has_samples(self) -> PathFile:
+        if self.solved and self.samples.step is None:
+            raise fail("samples", "a solved path's samples need their step", ("samples", "step"))
+        return self
 
 
 def layout_of(space: ConfigurationSpace) -> list[dict[str, Any]]:
