@@ -13,12 +13,14 @@ from typing import Any
 
 import yaml
 
-__all__ = ["MAX_DEPTH", "MAX_INT_DIGITS", "load_json", "load_yaml", "read_text", "write_text_atomic"]
+__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "load_json", "load_yaml", "read_text", "write_text_atomic"]
 
 MAX_DEPTH = 32
 """Deepest nesting of lists and mappings an input document may have."""
 MAX_INT_DIGITS = 40
 """Most digits an integer of an input document may have."""
+MAX_FILE_BYTES = 256 * 2**20
+"""Largest input file read (256 MiB)."""
 
 
 class _Loader(yaml.SafeLoader):
@@ -118,10 +120,15 @@ def _check_depth(doc: Any, path: str | Path, what: str, error: type[Exception]) 
 
 def read_text(path: str | Path, what: str, error: type[Exception]) -> str:
     """The text of the input file ``path`` (UTF-8), or ``error`` with a message naming the
-    file and ``what`` it is (``"problem file"``): missing, unreadable or not text."""
+    file and ``what`` it is (``"problem file"``): missing, unreadable, not text, or larger
+    than :data:`MAX_FILE_BYTES`."""
     p = Path(path)
     try:
-        return p.read_text(encoding="utf-8")
+        with p.open("rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise error(f"{p}: {what} larger than {MAX_FILE_BYTES // 2**20} MiB")
+        return data.decode("utf-8")
     except FileNotFoundError:
         raise error(f"{p}: {what} not found") from None
     except UnicodeDecodeError as exc:
