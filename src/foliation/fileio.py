@@ -13,7 +13,8 @@ from typing import Any
 
 import yaml
 
-__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "load_json", "load_yaml", "read_text", "write_text_atomic"]
+__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "load_json", "load_yaml", "read_text",
+           "write_text_atomic"]
 
 MAX_DEPTH = 32
 """Deepest nesting of lists and mappings an input document may have."""
