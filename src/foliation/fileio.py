@@ -7,13 +7,18 @@ import contextlib
 import json
 import os
 import re
+import signal
+import stat
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-__all__ = ["MAX_DEPTH", "MAX_INT_DIGITS", "load_json", "load_yaml", "read_text", "write_text_atomic"]
+from foliation.errors import FoliationError
+
+__all__ = ["MAX_DEPTH", "MAX_INT_DIGITS", "OutputError", "file_kind", "load_json", "load_yaml", "read_text",
+           "write_bytes_atomic", "write_text_atomic"]
 
 MAX_DEPTH = 32
 """Deepest nesting of lists and mappings an input document may have."""
@@ -130,22 +135,96 @@ def read_text(path: str | Path, what: str, error: type[Exception]) -> str:
         raise error(f"{p}: cannot read {what}: {exc}") from None
 
 
-def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+class OutputError(FoliationError, OSError):
+    """An output that must not or cannot be written: the name is taken by something that
+    is not a regular file (a folder, a symbolic link, a FIFO, a device, a socket), or its
+    folder cannot take a new file."""
+
+
+def file_kind(mode: int) -> str:
+    """What a ``stat`` mode says the file is: ``"regular file"``, ``"folder"``,
+    ``"symbolic link"``, ``"FIFO"``, ``"character device"``, ``"block device"``,
+    ``"socket"`` (or ``"special file"``)."""
+    for test, kind in ((stat.S_ISREG, "regular file"), (stat.S_ISDIR, "folder"),
+                       (stat.S_ISLNK, "symbolic link"), (stat.S_ISFIFO, "FIFO"),
+                       (stat.S_ISCHR, "character device"), (stat.S_ISBLK, "block device"),
+                       (stat.S_ISSOCK, "socket")):
+        if test(mode):
+            return kind
+    return "special file"
+
+
+def _refuse_non_regular(p: Path) -> None:
+    """Raise :class:`OutputError` unless ``p`` is absent or a regular file (a symbolic
+    link is not followed: it would be replaced, so it is refused)."""
     try:
+        mode = os.lstat(p).st_mode
+    except FileNotFoundError:
+        return
+    if not stat.S_ISREG(mode):
+        raise OutputError(f"{p}: is a {file_kind(mode)}; only a regular file is replaced")
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` (UTF-8) through a temporary file in the same folder and a
+    rename: the file is either the old one or the complete new one, and no temporary file
+    is left behind, whatever happens (an error, Ctrl-C).
+
+    Only a regular file is replaced: ``path`` naming a folder, a symbolic link, a FIFO, a
+    device or a socket raises :class:`OutputError` (checked before writing and again just
+    before the rename). A missing folder is created.
+
+    Raises:
+        OutputError: ``path`` is not a regular file, or its folder cannot take a new file.
+        OSError: the write itself failed (disk full, ...); the old file stays whole.
+    """
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` as :func:`write_text_atomic` writes text."""
+    p = Path(path)
+    _refuse_non_regular(p)
+    fd, tmp = -1, None
+    try:
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            with _signals_held():  # a Ctrl-C cannot fall between creating and naming the temporary
+                fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+        except OSError as exc:
+            raise OutputError(f"{p}: cannot create a file in folder {str(p.parent)!r}: "
+                              f"{exc.strerror or exc}") from None
         os.fchmod(fd, 0o666 & ~_umask())  # the mode a plain open() would give, not mkstemp's 0600
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            fd = -1  # closed by the file object from now on
+            f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        _refuse_non_regular(p)  # again: something may have taken the name meanwhile
         os.replace(tmp, p)
     except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+        if fd >= 0:
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        if tmp is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
         raise
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back (delivered on leaving) where the platform allows."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    except (AttributeError, OSError, ValueError):  # no pthread_sigmask (Windows)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _umask() -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 
-from foliation.cli.common import EXIT_OK, check_writable
+from foliation.cli.common import EXIT_OK, check_output, write_output
 from foliation.errors import FoliationError
 
 __all__ = ["add_parser", "run"]
@@ -17,6 +17,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     g = sub.add_parser("graph", help="picture of a problem's constraint graph (DOT, SVG or HTML)")
     g.add_argument("problem", help="problem file or bundled example name (with a graph)")
     g.add_argument("-o", "--output", required=True, help="FILE.dot, FILE.svg or FILE.html")
+    g.add_argument("--force", action="store_true",
+                   help="write through a symbolic link (to its target), into a FIFO or a device")
     g.add_argument("--stats", help="path file whose per-transition statistics to show")
     g.add_argument("--highlight", help="state to highlight")
     g.add_argument("--no-dot", action="store_true", help="never use Graphviz's dot (pure Python layout)")
@@ -29,6 +31,10 @@ def run(args) -> int:
     from foliation.problems.pathfile import read_path_file
     from foliation.problems.problem import load_problem, resolve_problem
 
+    out = args.output
+    if not out.endswith((".dot", ".svg", ".html")):
+        raise FoliationError(f"{out}: the output must end with .dot, .svg or .html")
+    check_output(out, "output file", args.force)
     spec = load_problem(resolve_problem(args.problem))
     if not spec.is_manipulation:
         raise FoliationError(f"problem {spec.name!r} has no constraint graph")
@@ -38,21 +44,14 @@ def run(args) -> int:
     stats = None
     if args.stats:
         stats = read_path_file(args.stats).get("stats", {}).get("transitions")
-    out = args.output
     if out.endswith(".dot"):
         text = to_dot(graph, stats, args.highlight)
     elif out.endswith(".svg"):
         text = to_svg(graph, stats, args.highlight, use_dot=not args.no_dot)
-    elif out.endswith(".html"):
+    else:
         text = to_html(graph, stats, args.highlight, title=f"{spec.name}: constraint graph",
                        use_dot=not args.no_dot)
-    else:
-        raise FoliationError(f"{out}: the output must end with .dot, .svg or .html")
-    check_writable(out, "output file")
-    try:
-        write_text_atomic(out, text)
-    except OSError as exc:
-        raise FoliationError(f"cannot write {out!r}: {exc}") from None
+    write_output(out, "output file", args.force, lambda p: write_text_atomic(p, text))
     log.info("%s: %d states, %d transitions, %d chains -> %s", spec.name, len(graph.states),
              len(graph.transitions), len(graph.chains), out)
     return EXIT_OK

@@ -3,21 +3,24 @@
 Subcommands, one module each: ``solve``, ``check``, ``examples``, ``graph``, ``view`` (web
 viewer, extra ``viewer``), ``plot`` (trajectory plots, extra ``plot``), ``schema`` (the JSON
 Schema of problem files). Exit codes: 0
-solved (or valid), 1 not solved within the budget (or invalid path), 2 bad input. Results
-go to stdout or to the ``--output`` file, logs and progress to stderr.
+solved (or valid), 1 not solved within the budget (or invalid path), 2 bad input, 130
+interrupted by Ctrl-C (SIGINT; 143 for SIGTERM). Results go to stdout or to the
+``--output`` file, logs and progress to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import re
+import signal
 import sys
 
 from foliation.cli import check, examples, graph, plot, schema, solve, view
-from foliation.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from foliation.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from foliation.errors import FoliationError
 
-__all__ = ["main", "entry_point", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
+__all__ = ["main", "entry_point", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
 
 log = logging.getLogger("foliation")
 
@@ -29,7 +32,17 @@ SUBCOMMANDS = {"solve": solve, "check": check, "examples": examples, "graph": gr
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # exit 2 with usage, as argparse does, but never a traceback
         self.print_usage(sys.stderr)
-        raise _BadInput(f"{self.prog}: error: {message}")
+        raise _BadInput(f"foliation: error: {_flag_first(message)}")
+
+
+def _flag_first(message: str) -> str:
+    """``argument --output/-o: expected ...`` -> ``--output: expected ...``."""
+    m = re.match(r"argument (\S+): ", message)
+    if m is None:
+        return message
+    names = m.group(1).split("/")
+    name = next((n for n in names if n.startswith("--")), names[0])
+    return f"{name}: {message[m.end():]}"
 
 
 class _BadInput(Exception):
@@ -65,9 +78,10 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # a file that cannot be read or written
         print(f"foliation: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("foliation: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or the signals `solve` turns into Interrupted
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"foliation: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return EXIT_INTERRUPTED if signum == signal.SIGINT else 128 + signum
 
 
 def entry_point() -> None:

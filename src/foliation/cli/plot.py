@@ -10,18 +10,23 @@ labelled with the segment's transition when it has one. Needs the ``plot`` extra
 from __future__ import annotations
 
 import argparse
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 
+from foliation.cli.common import EXIT_OK, check_output, number, write_output
 from foliation.configuration.space import JOINT_TYPES, JointInfo
 from foliation.errors import FoliationError, MissingExtraError
+from foliation.fileio import write_bytes_atomic
 from foliation.optimization.trajectory import Trajectory, read_trajectory
 
-__all__ = ["plot_trajectory", "add_parser", "run"]
+__all__ = ["plot_trajectory", "add_parser", "run", "MAX_DPI"]
 
 _MAX_ROWS = 16  # beyond that, joints share rows
+MAX_DPI = 600
+"""Highest ``--dpi``: a figure of 16 rows is then about 100 megapixels."""
 
 
 class PlotError(FoliationError):
@@ -53,7 +58,9 @@ def _joint_rows(traj: Trajectory) -> list[tuple[str, list[int], list[int]]]:
 
 
 def plot_trajectory(traj: Trajectory, output: str | Path, title: str | None = None, dpi: int = 100) -> None:
-    """Plot positions and velocities of ``traj`` to ``output`` (format from the suffix).
+    """Plot positions and velocities of ``traj`` to ``output`` (format from the suffix),
+    written atomically (:func:`foliation.fileio.write_bytes_atomic`: only a regular file is
+    replaced).
 
     Raises:
         MissingExtraError: matplotlib is not installed (extra ``plot``).
@@ -112,9 +119,10 @@ def plot_trajectory(traj: Trajectory, output: str | Path, title: str | None = No
                  + (f", {traj.method}" if traj.method else ""), fontsize=10)
     fig.tight_layout()
     out = Path(output)
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=dpi)
+    try:  # rendered in memory, then written atomically: never a half-written image
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=dpi, format=out.suffix[1:] or None)
+        write_bytes_atomic(out, buf.getvalue())
     except (OSError, ValueError) as exc:
         raise PlotError(f"{out}: cannot write the plot: {exc}") from None
     finally:
@@ -125,13 +133,18 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser("plot", help="plot a trajectory file (needs the plot extra)")
     p.add_argument("trajectory", help="trajectory file (.json or .csv) from `solve --trajectory`")
     p.add_argument("--output", "-o", required=True, help="image to write (.png, .svg, .pdf)")
+    p.add_argument("--force", action="store_true",
+                   help="write through a symbolic link (to its target), into a FIFO or a device")
     p.add_argument("--title", help="figure title")
-    p.add_argument("--dpi", type=int, default=100, help="resolution of raster images (default 100)")
+    p.add_argument("--dpi", type=number(int, at_least=1, at_most=MAX_DPI), default=100,
+                   help=f"resolution of raster images, 1 to {MAX_DPI} (default 100)")
     return p
 
 
 def run(args) -> int:
+    check_output(args.output, "output file", args.force)
     traj = read_trajectory(args.trajectory)
-    plot_trajectory(traj, args.output, args.title, args.dpi)
+    write_output(args.output, "output file", args.force,
+                 lambda p: plot_trajectory(traj, p, args.title, args.dpi))
     print(f"{args.output}: {traj.duration:.3f} s, {len(traj.t)} samples")
-    return 0
+    return EXIT_OK
