@@ -105,7 +105,8 @@ def test_a_dt_beyond_the_trajectory_limit_is_refused_after_retiming(tmp_path, ca
     out, tf = tmp_path / "p.json", tmp_path / "t.json"
     assert main(["solve", "ur5-obstacles", "--trajectory", str(tf), "-o", str(out), "-q"]) == 2
     err = capsys.readouterr().err
-    assert "foliation: error: --dt: 0.01 s gives the trajectory" in err and "more than a trajectory" in err
+    assert "foliation: error: --dt: the trajectory sampled every dt = 0.01 s would have more than 50 " \
+           "samples" in err and "nothing written" in err
     assert _files(tmp_path) == []
 
 

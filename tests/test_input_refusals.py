@@ -71,6 +71,8 @@ PROBLEM_CASES = [
     ("ur5-obstacles", ("validation",), {"method": "discretized", "step": math.inf}, ("validation", "step"),
      "expected a finite number, got .inf"),
     ("grasp-ball", ("graph", "transitions"), [], ("graph", "transitions"), "expected a non-empty list"),
+    ("ur5-obstacles", ("validation",), {"method": "discretized", "step": 1e-9}, ("validation", "step"),
+     "expected a number >= 0.0001, got 1e-09"),
     ("ur5-obstacles", ("goals",), [[1.57, -1.57, -1.8, 0, 0.8, 0]] * 1001, ("goals",),
      "expected at most 1000 items, got 1001"),
 ]

@@ -59,7 +59,7 @@ def test_five_errors_are_reported_together(tmp_path):
         (("initial", 1), "expected a number, got 'x'"),
         (("planner", "name"), "expected one of birrt, diffusing, prm, manipulation-rrt, got 'birt'; "
                               "did you mean 'birrt'?"),
-        (("validation", "step"), "expected a number > 0, got -1"),
+        (("validation", "step"), "expected a number >= 0.0001, got -1"),
         (("optimization", "shortcut_iterations"), "expected an integer, got 1.5"),
     }
     assert all(e.file == file for e in exc.errors)
@@ -193,6 +193,9 @@ def test_section_tables_agree_with_the_library():
     assert sections.ROOT_JOINT_NAMES == ROOT_JOINTS and sections.MODEL_KIND_NAMES == MODEL_KINDS
     assert tuple(x.value for x in LineSearch) == sections.LINE_SEARCH_NAMES
     assert CLOCKS == ("cpu", "wall") and VALIDATION_METHODS == ("certified", "discretized")
+    from foliation.cli.solve import MIN_VALIDATION_STEP  # the CLI does not import pydantic at start
+
+    assert sections.MIN_VALIDATION_STEP == MIN_VALIDATION_STEP
     # the defaults the schema shows are the library's
     for section, obj in ((sections.PlannerSection(), PlannerOptions()),
                          (sections.ValidationSection(), ValidationSettings()),

@@ -356,3 +356,17 @@ def test_view_and_retime_example_runs(tmp_path):
     _assert_within_limits(traj)
     assert read_trajectory(tmp_path / "traj.csv").q.shape == traj.q.shape
     assert (tmp_path / "traj.png").stat().st_size > 10_000
+
+
+
+def test_retime_refuses_more_samples_than_a_trajectory_holds(planned, monkeypatch):
+    import foliation.optimization.trajectory as trajectory
+
+    problem, path = planned
+    space = problem.space
+    full = retime(path, space, RetimingOptions(dt=0.01, method="trapezoid"))
+    monkeypatch.setattr(trajectory, "MAX_TRAJECTORY_SAMPLES", len(full.t) - 1)
+    with pytest.raises(trajectory.SampleLimitError, match=f"more than {len(full.t) - 1} samples"):
+        retime(path, space, RetimingOptions(dt=0.01, method="trapezoid"))
+    monkeypatch.setattr(trajectory, "MAX_TRAJECTORY_SAMPLES", len(full.t))
+    assert len(retime(path, space, RetimingOptions(dt=0.01, method="trapezoid")).t) == len(full.t)

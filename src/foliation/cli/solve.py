@@ -289,7 +289,7 @@ def _retime(args, spec, problem, sol, retiming):
     """Retime the solution's validated path itself (``--trajectory``), refusing (bad
     input) a ``--dt`` that gives more samples than a trajectory file holds: before
     retiming from a lower bound of the duration, after it from the samples."""
-    from foliation.optimization.trajectory import MAX_TRAJECTORY_SAMPLES, retime
+    from foliation.optimization.trajectory import MAX_TRAJECTORY_SAMPLES, SampleLimitError, retime
 
     limit = f"more than a trajectory file holds ({MAX_TRAJECTORY_SAMPLES}, " \
             f"foliation.optimization.trajectory.MAX_TRAJECTORY_SAMPLES); nothing written"
@@ -300,12 +300,11 @@ def _retime(args, spec, problem, sol, retiming):
             f"{at_least / args.dt + 1:.3g} samples, {limit}; use --dt "
             f"{_ceil3(at_least / (MAX_TRAJECTORY_SAMPLES - 1))} or more")
     logging.getLogger("toppra").setLevel(logging.DEBUG if args.verbose else logging.WARNING)
-    traj = retime(sol.path, problem.space, retiming, sol.piece_transitions(), problem=spec.name)
-    if len(traj.t) > MAX_TRAJECTORY_SAMPLES:
-        raise FoliationError(
-            f"--dt: {args.dt:g} s gives the trajectory ({traj.duration:.4g} s long) {len(traj.t)} "
-            f"samples, {limit}; use --dt {_ceil3(traj.duration / (MAX_TRAJECTORY_SAMPLES - 1))} or more")
-    return traj
+    try:
+        return retime(sol.path, problem.space, retiming, sol.piece_transitions(), problem=spec.name)
+    except SampleLimitError as exc:
+        raise FoliationError(f"--dt: {exc} (foliation.optimization.trajectory.MAX_TRAJECTORY_SAMPLES); "
+                             "nothing written; use a larger --dt") from None
 
 
 def _retiming_options(args, nv: int):

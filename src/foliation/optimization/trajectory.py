@@ -81,6 +81,7 @@ __all__ = [
     "TrajectorySegment", "Trajectory", "velocity_limits", "acceleration_limits", "retime",
     "coordinate_names", "trajectory_document", "trajectory_from_document", "trajectory_csv",
     "trajectory_from_csv", "write_trajectory", "read_trajectory", "toppra_available",
+    "MAX_TRAJECTORY_SAMPLES", "SampleLimitError", "TrajectoryFile",
 ]
 
 log = logging.getLogger(__name__)
@@ -89,6 +90,10 @@ TRAJECTORY_SCHEMA = 1
 TRAJECTORY_FORMAT = "foliation-trajectory"
 MAX_TRAJECTORY_SAMPLES = 1_000_000
 """Most samples a trajectory file may hold (and ``retime`` may produce)."""
+
+
+class SampleLimitError(ValueError):
+    """A trajectory would have more than :data:`MAX_TRAJECTORY_SAMPLES` samples."""
 RETIMING_METHODS = ("auto", "toppra", "trapezoid")
 
 _BIG = 1e300  # pinocchio marks "no limit" with DBL_MAX
@@ -565,6 +570,8 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
     Raises:
         MissingExtraError: ``method="toppra"`` without the ``toppra`` package.
         ValueError: limits of the wrong size, or ``transitions`` of the wrong length.
+        SampleLimitError: more than :data:`MAX_TRAJECTORY_SAMPLES` samples at
+            ``options.dt`` (raised before they are computed).
 
     Example:
         >>> traj = retime(path, options=RetimingOptions(dt=0.01))  # doctest: +SKIP
@@ -599,7 +606,8 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
             continue
         geom, prof, fell_back = _segment_profile(space, run, method, vmax, amax, opts, i)
         fallbacks += fell_back
-        n, samples, a_first, slow = _segment_samples(geom, prof, L, vmax, amax, dt)
+        n, samples, a_first, slow = _segment_samples(geom, prof, L, vmax, amax, dt,
+                                                     MAX_TRAJECTORY_SAMPLES - len(ts) + (1 if ts else 0))
         slowed += slow
         first = 0 if not ts else 1   # the shared boundary sample is written once
         for j in range(first, n + 1):
@@ -659,14 +667,23 @@ def _segment_profile(space: ConfigurationSpace, run: list[Path], method: str, vm
         return geom, _trapezoid(space, run[0], vmax, amax, opts), 1
 
 
-def _segment_samples(geom, prof: _Profile, L: float, vmax: np.ndarray, amax: np.ndarray, dt: float):
+def _segment_samples(geom, prof: _Profile, L: float, vmax: np.ndarray, amax: np.ndarray, dt: float,
+                     room: int):
     """Samples ``(s, v, a)`` of a segment of length ``L`` every ``dt``, its duration rounded
     up to a multiple of ``dt`` and slowed down uniformly until every sample is within the
-    limits: ``(n intervals, samples, acceleration at the start, slow-downs)``."""
+    limits: ``(n intervals, samples, acceleration at the start, slow-downs)``.
+
+    Raises:
+        ValueError: more than ``room`` samples (the trajectory would exceed
+            :data:`MAX_TRAJECTORY_SAMPLES`), before any is computed.
+    """
     scale = 1.0
     slowed = 0
     for _ in range(8):  # slow down uniformly until every sample is within the limits
         n = max(math.ceil(scale * prof.duration / dt - 1e-9), 1)
+        if n + 1 > room:
+            raise SampleLimitError(f"the trajectory sampled every dt = {dt:g} s would have more than "
+                                   f"{MAX_TRAJECTORY_SAMPLES} samples")
         k = prof.duration / (n * dt)  # time scale <= 1/scale: slower by less than dt
         samples = []
         for j in range(n + 1):

@@ -65,20 +65,23 @@ class Planner(abc.ABC):
                 the constraints, in no state).
         """
         pb = self.problem
+        budget = Budget(self.options)  # the queries' checks and first connections count too
         self._prepare()
         pb.check_queries()
         calls0 = self._collision_calls()
-        budget = Budget(self.options)
         rm = self.roadmap
         self.init_node = self._add_query(pb.q_init)
         self.goal_nodes = [self._add_query(g) for g in pb.q_goals]
         goal = self._reached()
+        status = None
         if goal is None:
             for gn in self.goal_nodes:
+                status = budget.exhausted()
+                if status is not None:
+                    break
                 self._connect(self.init_node, gn)
             goal = self._reached()
-        status = None
-        while goal is None:
+        while goal is None and status is None:
             status = budget.exhausted()
             if status is not None:
                 break

@@ -73,6 +73,8 @@ ROOT_JOINT_NAMES = typing.get_args(RootJoint)
 MODEL_KIND_NAMES = typing.get_args(ModelKind)
 LINE_SEARCH_NAMES = typing.get_args(LineSearchName)
 CONSTRAINT_TYPES = typing.get_args(ConstraintType)
+MIN_VALIDATION_STEP = 1e-4
+"""Finest discretized validation step (path parameter)."""
 MAX_GOALS = 1000
 """Most goal configurations a problem file may give."""
 QUATERNION_TOLERANCE = 1e-6
@@ -170,8 +172,9 @@ class ValidationSection(Section):
     method: Literal["certified", "discretized"] = "certified"
     """``certified``: continuous, proven collision free; ``discretized``: configurations
     every ``step``."""
-    step: PositiveFinite = 0.05
-    """Discretization step (path parameter) of ``discretized``."""
+    step: Annotated[Finite, Field(ge=MIN_VALIDATION_STEP)] = 0.05
+    """Discretization step (path parameter) of ``discretized``, at least 1e-4 (a finer step
+    can make one validation outlast any time limit)."""
     min_clearance: PositiveFinite = 1e-4
     """Distance (m) under which certified validation refuses a path."""
 
