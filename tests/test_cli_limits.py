@@ -260,12 +260,14 @@ def test_a_missing_or_unusable_folder_is_named(tmp_path, capsys, monkeypatch):
     assert _files(tmp_path) == ["file"]
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
 def test_a_read_only_folder_is_named(tmp_path, capsys, monkeypatch):
     _refuses_before_planning(monkeypatch)
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
+    if os.geteuid() == 0:  # root may write anywhere: the folder answers as it would to a user
+        real = os.access
+        monkeypatch.setattr(os, "access", lambda p, mode, **k: False if str(p) == str(ro) else real(p, mode, **k))
     try:
         assert main(["solve", "ur5-obstacles", "-o", str(ro / "p.json"), "-q"]) == 2
         assert f"folder {str(ro)!r} is not writable" in capsys.readouterr().err
