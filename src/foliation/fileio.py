@@ -60,6 +60,17 @@ class _Loader(yaml.SafeLoader):
         return super().construct_yaml_int(node)
 
 
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep)
+        except (ValueError, IndexError, KeyError, AttributeError, TypeError, OverflowError) as exc:
+            # a scalar that its tag's constructor cannot read: `2001-02-30` (a date),
+            # `!!float ''`, `!!int 0x`, `!!bool maybe`, `!!timestamp x`; the mark names the line
+            raise yaml.constructor.ConstructorError(
+                None, None, f"cannot read {str(node.value)[:40]!r} as {node.tag.rsplit(':', 1)[-1]}: {exc}",
+                node.start_mark) from None
+
+
 _Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
 
 # floats without a dot (1e-4, 5E3), which YAML 1.1 reads as strings

@@ -591,6 +591,12 @@ class ConfigurationSpace:
         q[free] = np.clip(q[free], self._lower[free], self._upper[free])
         return q
 
+    def unbounded_joints(self) -> list[str]:
+        """The joints with a coordinate that :meth:`random` samples uniformly (all but the
+        unit-norm ones) and whose bounds are infinite: sampling them fails."""
+        bad = ~self._unit_mask & ~(np.isfinite(self._lower) & np.isfinite(self._upper))
+        return [ji.name for ji in self.joints if np.any(bad[ji.q_slice])]
+
     def random(self, rng: np.random.Generator, max_tries: int = 100) -> np.ndarray:
         """A configuration drawn uniformly within bounds.
 

@@ -65,7 +65,7 @@ def resolve(location: str | Path, base: str | Path | None = None,
         else:
             candidates = [d / pkg / sub for d in package_dirs(extra_package_dirs)]
         for c in candidates:
-            if c.is_file():
+            if _is_file(c):
                 return c.resolve()
         where = ", ".join(str(c) for c in candidates) or "no package folder"
         hint = ""
@@ -78,7 +78,7 @@ def resolve(location: str | Path, base: str | Path | None = None,
     p = Path(loc).expanduser()
     if not p.is_absolute():
         p = Path(base if base is not None else Path.cwd()) / p
-    if not p.is_file():
+    if not _is_file(p):
         raise ModelError(f"{what} {str(location)!r} not found (looked for {p}){_close_files([p])}")
     return p.resolve()
 
@@ -98,3 +98,12 @@ def _close_files(candidates) -> str:
             for m in difflib.get_close_matches(Path(c).name, pool, n=3, cutoff=0.6):
                 names[m] = None
     return f"; close matches: {', '.join(names)}" if names else ""
+
+
+def _is_file(p: Path) -> bool:
+    """Whether ``p`` is a file; ``False`` for a name the system cannot even look up (too
+    long, a NUL byte)."""
+    try:
+        return p.is_file()
+    except (OSError, ValueError):
+        return False

@@ -117,9 +117,7 @@ def _check_sample_claims(space, path, doc: dict, source: str) -> None:
     """The file's samples are claims about the path: each must hold."""
     smp = doc["samples"]  # finite numbers (PathFile)
     step = smp["step"]  # present on a solved path (PathFile)
-    if not smp["t"] or len(smp["q"]) != len(smp["t"]):
-        raise PathFileError(f"expected one configuration per entry of samples.t ({len(smp['t'])}), "
-                            f"got {len(smp['q'])}", file=source, key_path=("samples", "q"))
+    # t and one q per t, on a solved path (PathFile)
     for i, q in enumerate(smp["q"]):
         if len(q) != space.nq:
             raise PathFileError(f"expected a configuration of {space.nq} numbers, got {len(q)}",

@@ -146,6 +146,9 @@ class PathFile(Section):
     def _solved_has_samples(self) -> PathFile:
         if self.solved and self.samples.step is None:
             raise fail("samples", "a solved path's samples need their step", ("samples", "step"))
+        if self.solved and (not self.samples.t or len(self.samples.q) != len(self.samples.t)):
+            raise fail("samples", "a solved path's samples need t and one configuration q per t "
+                       "(got {nt} t and {nq} q)", ("samples",), nt=len(self.samples.t), nq=len(self.samples.q))
         return self
 
 

@@ -181,6 +181,9 @@ class ProblemSpec:
                             f"{ji.nv} weights, got {len(ws)}")
                     w[ji.v_slice] = np.asarray(ws, dtype=float)
             space.set_weights(w)
+        for joint in space.unbounded_joints():
+            errors.found.append((where / "bounds" / joint).error(
+                f"joint {joint} has infinite bounds, and planning samples it: give its bounds here"))
         errors.raise_any()
         return robot, space
 
