@@ -114,6 +114,25 @@ class RoadmapEntry(Section):
     edges: Annotated[list[Pair], Field(max_length=MAX_SAMPLES)]
 
 
+class TransitionStatsEntry(Section):
+    """What the planner did with one transition (``stats.transitions``)."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    chosen: NonNegativeInt = 0
+    success: NonNegativeInt = 0
+    leaf_sampled: NonNegativeInt = 0
+    failures: dict[str, NonNegativeInt] = {}
+
+
+class StatsEntry(Section):
+    """The run's statistics; keys it does not name are kept unchecked."""
+
+    model_config = ConfigDict(extra="allow")
+
+    transitions: dict[str, TransitionStatsEntry] | None = None
+
+
 def _path_schema(v: int) -> int:
     if v != PATH_SCHEMA:
         raise PydanticCustomError("schema", "unsupported path file schema {value}; this version of "
@@ -139,7 +158,7 @@ class PathFile(Section):
     segments: Annotated[list[SegmentEntry], Field(max_length=MAX_SAMPLES)]
     length: Finite | None = None
     samples: Samples
-    stats: dict[str, Any] = {}
+    stats: StatsEntry = StatsEntry()
     roadmap: RoadmapEntry | None = None
 
     @model_validator(mode="after")
@@ -148,7 +167,8 @@ class PathFile(Section):
             raise fail("samples", "a solved path's samples need their step", ("samples", "step"))
         if self.solved and (not self.samples.t or len(self.samples.q) != len(self.samples.t)):
             raise fail("samples", "a solved path's samples need t and one configuration q per t "
-                       "(got {nt} t and {nq} q)", ("samples",), nt=len(self.samples.t), nq=len(self.samples.q))
+                       "(got {nt} t and {nq} q)", ("samples",), nt=len(self.samples.t),
+                       nq=len(self.samples.q))
         return self
 
 
