@@ -249,6 +249,9 @@ class ProblemSpec:
         except FoliationError as exc:
             raise where.located(exc) from None
         errors = Errors()
+        if self.goal_state is not None:
+            with errors.at(where / "goal_state"):
+                graph.state(self.goal_state)
         with errors.at(where / "project_initial"):
             q_init = _project(motions, q_init, self.project_initial, where / "project_initial")
         projected = []
