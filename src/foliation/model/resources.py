@@ -90,11 +90,11 @@ def _close_files(candidates) -> str:
     names: dict[str, None] = {}
     for c in candidates:
         folder = Path(c).parent
-        if folder.is_dir():
-            try:
-                pool = [f.name for f in folder.iterdir() if f.is_file()]
-            except OSError:
-                continue
+        try:
+            pool = [f.name for f in folder.iterdir() if _is_file(f)] if folder.is_dir() else []
+        except (OSError, ValueError):  # unreadable, or a name the system cannot look up
+            continue
+        if pool:
             for m in difflib.get_close_matches(Path(c).name, pool, n=3, cutoff=0.6):
                 names[m] = None
     return f"; close matches: {', '.join(names)}" if names else ""

@@ -73,6 +73,13 @@ ROOT_JOINT_NAMES = typing.get_args(RootJoint)
 MODEL_KIND_NAMES = typing.get_args(ModelKind)
 LINE_SEARCH_NAMES = typing.get_args(LineSearchName)
 CONSTRAINT_TYPES = typing.get_args(ConstraintType)
+MAX_SHORTCUT_ITERATIONS = 100_000
+"""Most random (and partial) shortcut attempts a problem file may ask for."""
+MAX_NEWTON_ITERATIONS = 10_000
+"""Most Newton steps per projection a problem file may allow."""
+MAX_PATH_CHARACTERS = 4096
+"""Longest file name (path or URI) in a problem file."""
+FileName = Annotated[str, Field(min_length=1, max_length=MAX_PATH_CHARACTERS)]
 MIN_VALIDATION_STEP = 1e-4
 """Finest discretized validation step (path parameter)."""
 MAX_GOALS = 1000
@@ -123,9 +130,9 @@ class ModelSection(Section):
 
     name: Annotated[Name, Field(pattern=r"^[^/]+$")]
     """Prefix of the model's joint, frame and geometry names (no ``/``)."""
-    urdf: Name
+    urdf: FileName
     """URDF file: a path relative to the problem file, or a ``package://`` URI."""
-    srdf: Name | None = None
+    srdf: FileName | None = None
     """SRDF file (its ``disable_collisions`` apply; grippers, handles, contacts)."""
     root_joint: RootJoint = "anchor"
     """How the model's root moves: ``anchor``, ``freeflyer`` or ``planar``."""
@@ -182,9 +189,9 @@ class ValidationSection(Section):
 class OptimizationSection(Section):
     """How a solution is shortened."""
 
-    shortcut_iterations: NonNegativeInt = 50
+    shortcut_iterations: Annotated[int, Field(ge=0, le=MAX_SHORTCUT_ITERATIONS)] = 50
     """Random shortcut attempts (0: none)."""
-    partial_shortcut_iterations: NonNegativeInt = 30
+    partial_shortcut_iterations: Annotated[int, Field(ge=0, le=MAX_SHORTCUT_ITERATIONS)] = 30
     """Partial shortcut attempts, one joint group moved straight at a time (0: none)."""
 
 
@@ -193,7 +200,7 @@ class SolverSection(Section):
 
     error_threshold: PositiveFinite = 1e-4
     """Success when every residual row is at most this (metres, radians)."""
-    max_iterations: PositiveInt = 40
+    max_iterations: Annotated[int, Field(ge=1, le=MAX_NEWTON_ITERATIONS)] = 40
     """Newton steps allowed."""
     line_search: LineSearchName = "armijo"
     """Step schedule: ``armijo``, ``constant`` or ``increasing``."""
@@ -418,7 +425,7 @@ class ProblemFile(Section):
     description: str = ""
     models: Annotated[list[ModelSection], Field(min_length=1)]
     """The models, in configuration order."""
-    package_dirs: list[str] = []
+    package_dirs: list[FileName] = []
     """Extra folders for ``package://`` URIs (relative to the file)."""
     bounds: dict[str, list[Number]] = {}
     """Joint name -> interleaved ``[min, max, ...]`` bounds."""
