@@ -213,3 +213,17 @@ def test_a_document_built_in_python_names_no_file():
         parse_problem({"schema": 1, "models": [{"name": "a/b", "urdf": "x"}], "initial": [], "goals": [[]]})
     assert e.value.file is None and e.value.key_path == ("models", 0, "name")
     assert str(e.value) == "models[0].name: expected a name without '/', got 'a/b'"
+
+
+def test_json_schema_is_strict_json_and_reads_null_as_the_loader_does():
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    json.loads(SHIPPED_SCHEMA.read_text(), parse_constant=refuse)  # no Infinity, no NaN
+    validator = jsonschema.Draft202012Validator(problem_json_schema())
+    doc = _doc()
+    doc["planner"] = None                       # `planner:` left empty: the defaults
+    doc["validation"] = {"min_clearance": None}
+    assert [e.message for e in validator.iter_errors(doc)] == []
+    doc["goals"] = None                         # a required key has no default
+    assert [e.message for e in validator.iter_errors(doc)] != []

@@ -25,5 +25,5 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def run(args) -> int:
     from foliation.problems.sections import problem_json_schema
 
-    print(json.dumps(problem_json_schema(), indent=2))
+    print(json.dumps(problem_json_schema(), indent=2, allow_nan=False))
     return EXIT_OK

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, Field, WithJsonSchema, model_validator
+from pydantic.json_schema import GenerateJsonSchema
 from pydantic_core import PydanticCustomError
 
 from foliation.errors import ProblemFileError, close_matches
@@ -508,9 +509,36 @@ def validate_document(doc: Any, source: str | Path | None = None) -> ProblemFile
     return check_document(ProblemFile, doc, source, ProblemFileError)
 
 
+class _FileSchema(GenerateJsonSchema):
+    """JSON Schema as the loader reads files: a key with a default also accepts ``null``
+    (it takes its default); defaults that JSON cannot write (``.inf``) are left out."""
+
+    def default_schema(self, schema: Any) -> dict[str, Any]:
+        out = super().default_schema(schema)
+        default = out.pop("default", None)
+        finite = _json_finite(default)
+        if not any(x.get("type") == "null" for x in out.get("anyOf", [])):
+            inner = {k: v for k, v in out.items() if k not in ("title", "description")}
+            out = {**{k: out[k] for k in ("title", "description") if k in out},
+                   "anyOf": [inner, {"type": "null"}]}
+        if finite:
+            out["default"] = default
+        return out
+
+
+def _json_finite(value: Any) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, Mapping):
+        return all(_json_finite(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return all(_json_finite(v) for v in value)
+    return True
+
+
 def problem_json_schema() -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of problem files."""
-    schema = ProblemFile.model_json_schema(by_alias=True, mode="validation")
+    schema = ProblemFile.model_json_schema(by_alias=True, mode="validation", schema_generator=_FileSchema)
     return {"$schema": "https://json-schema.org/draft/2020-12/schema",
             "$id": "https://foliation.dev/schema/problem-1.json",
             **schema, "title": "foliation problem file (schema 1)"}
