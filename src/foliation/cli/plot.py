@@ -13,14 +13,14 @@ import argparse
 import io
 import math
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from foliation.cli.common import EXIT_OK, check_output, number, write_output
-from foliation.configuration.space import JOINT_TYPES, JointInfo
 from foliation.errors import FoliationError, MissingExtraError
 from foliation.fileio import write_bytes_atomic
-from foliation.optimization.trajectory import Trajectory, read_trajectory
+
+if TYPE_CHECKING:  # imported where used, so that the command line starts fast
+    from foliation.optimization.trajectory import Trajectory
 
 __all__ = ["plot_trajectory", "add_parser", "run", "MAX_DPI"]
 
@@ -35,6 +35,8 @@ class PlotError(FoliationError):
 
 def _joint_rows(traj: Trajectory) -> list[tuple[str, list[int], list[int]]]:
     """(label, q indices, v indices) per row; quaternions and (cos, sin) are left out."""
+    from foliation.configuration.space import JOINT_TYPES, JointInfo
+
     rows = []
     v_off = 0
     for j in traj.layout:
@@ -66,6 +68,8 @@ def plot_trajectory(traj: Trajectory, output: str | Path, title: str | None = No
         MissingExtraError: matplotlib is not installed (extra ``plot``).
         PlotError: the file cannot be written.
     """
+    import numpy as np
+
     try:
         import matplotlib
         matplotlib.use("Agg", force=True)
@@ -143,6 +147,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     check_output(args.output, "output file", args.force)
+    from foliation.optimization.trajectory import read_trajectory
+
     traj = read_trajectory(args.trajectory)
     write_output(args.output, "output file", args.force,
                  lambda p: plot_trajectory(traj, p, args.title, args.dpi))
