@@ -199,9 +199,9 @@ class _Doc:
         return node
 
     def set(self, path: tuple, value: Any) -> None:
-        if not path:
-            self.root = value
-            self._owned.add(id(value))
+        if not path:  # a copy: the value may be a constant of this module or a part of the base
+            self.root = _shallow(value)
+            self._owned = {id(self.root)}
             return
         self.owned(path[:-1])[path[-1]] = value
 
