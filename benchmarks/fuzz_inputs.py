@@ -33,6 +33,7 @@ import json
 import multiprocessing as mp
 import os
 import random
+import signal
 import sys
 import tempfile
 import time
@@ -86,6 +87,9 @@ def _args(argv=None) -> argparse.Namespace:
                    help="also exit 1 on messages without their file or key path")
     p.add_argument("--out", metavar="NAME",
                    help="also write results/NAME.json and results/NAME.md (grouped findings)")
+    p.add_argument("--log", metavar="FILE",
+                   help="append each result to FILE (JSON lines); the cases already in it are not "
+                   "run again, so that a stopped campaign goes on where it stopped")
     p.add_argument("--replay", metavar="KIND:INDEX",
                    help="write the mutated file of one case (problem:12, path:7) and run it here")
     p.add_argument("--replay-to", metavar="FILE", help="where --replay writes the file")
@@ -202,24 +206,51 @@ class _Slot:
             self.proc.join()
 
 
-def campaign(opts: argparse.Namespace) -> list[dict]:
-    """Run every case; the results in case order."""
+class _Stop(Exception):
+    """SIGTERM: stop, and summarize the cases run so far."""
+
+
+def _stop(signum, frame):
+    raise _Stop
+
+
+def campaign(opts: argparse.Namespace) -> tuple[list[dict], bool]:
+    """Run every case; ``(results in case order, whether all ran)``. With ``--log``, each
+    result is appended to the log as it comes, and the cases already in it are not run
+    again."""
+    results: list[dict] = []
+    done: set[tuple[str, int]] = set()
+    log = Path(opts.log) if opts.log else None
+    if log is not None and log.exists():
+        for line in log.read_text().splitlines():
+            try:
+                r = json.loads(line)
+            except ValueError:  # a line cut by a stop
+                continue
+            if (r["kind"], r["index"]) not in done:
+                done.add((r["kind"], r["index"]))
+                results.append(r)
     tasks = []
     for i in range(max(opts.problem_files, opts.path_files)):
-        if i < opts.problem_files:
+        if i < opts.problem_files and ("problem", i) not in done:
             tasks.append(("problem", i))
-        if i < opts.path_files:
+        if i < opts.path_files and ("path", i) not in done:
             tasks.append(("path", i))
     tasks.reverse()  # popped from the end
-    total = len(tasks)
+    total = len(tasks) + len(results)
+    if results:
+        print(f"fuzz: {len(results)} cases read from {log}, {len(tasks)} to run", file=sys.stderr)
     ctx = mp.get_context("spawn")
+    signal.signal(signal.SIGTERM, _stop)
     slots = [_Slot(ctx, opts) for _ in range(max(1, opts.jobs))]
     for s in slots:
         s.ready()
-    results: list[dict] = []
     bases = None
     t0 = time.monotonic()
     last_report = t0
+    ran = opts.resumed = len(results)
+    complete = False
+    logf = log.open("a") if log is not None else None
     try:
         for s in slots:
             if tasks:
@@ -264,21 +295,30 @@ def campaign(opts: argparse.Namespace) -> list[dict]:
                     slots[slots.index(s)] = s = _Slot(ctx, opts)
                     s.ready()
                 results.append(res)
+                if logf is not None:
+                    logf.write(json.dumps(res) + "\n")
+                    logf.flush()
                 s.task = None
                 if tasks:
                     s.give(tasks.pop())
             if time.monotonic() - last_report > 30:
                 last_report = time.monotonic()
                 n = len(results)
-                rate = n / (last_report - t0)
+                rate = (n - ran) / (last_report - t0)
                 bad = sum(1 for r in results for f in r["findings"] if f["category"] in FAILING)
                 print(f"fuzz: {n}/{total} cases, {rate:.1f}/s, {bad} failing findings", file=sys.stderr,
                       flush=True)
+        complete = True
+    except (_Stop, KeyboardInterrupt):
+        print(f"fuzz: stopped after {len(results)} of {total} cases", file=sys.stderr)
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         for s in slots:
             s.stop(kill=s.task is not None)
+        if logf is not None:
+            logf.close()
     results.sort(key=lambda r: (r["kind"], r["index"]))
-    return results
+    return results, complete
 
 
 # -- the summary ----------------------------------------------------------------------------
@@ -291,9 +331,12 @@ def summarize(results: list[dict], opts: argparse.Namespace, wall: float) -> tup
     lines = []
     kinds = Counter(r["kind"] for r in results)
     lines.append(f"# Fuzzing foliation's input files (seed {opts.seed})\n")
+    resumed = getattr(opts, "resumed", 0)
     lines.append(f"foliation: `{Path(foliation.__file__).parent}`; {kinds['problem']} problem files, "
-                 f"{kinds['path']} path files, {opts.jobs} job(s), {wall:.0f} s wall "
-                 f"({len(results) / max(wall, 1e-9):.1f} cases/s); commands "
+                 f"{kinds['path']} path files"
+                 + (f" ({resumed} read from the log of an earlier run)" if resumed else "")
+                 + f", {opts.jobs} job(s), {wall:.0f} s wall "
+                 f"({(len(results) - resumed) / max(wall, 1e-9):.1f} cases/s); commands "
                  f"{'as subprocesses' if opts.subprocess else 'in-process through main()'}"
                  f"{', no commands on problem files' if opts.no_solve else ''}.\n")
     lines.append("## Outcomes\n")
@@ -380,9 +423,12 @@ def main(argv=None) -> int:
     if opts.replay:
         return replay(opts)
     t0 = time.monotonic()
-    results = campaign(opts)
+    results, complete = campaign(opts)
     wall = time.monotonic() - t0
     table, payload, failed = summarize(results, opts, wall)
+    if not complete:
+        table += "\n\nINCOMPLETE: the campaign was stopped before its last case"
+        payload["complete"] = False
     print(table)
     if opts.out:
         from common import machine, write
