@@ -6,7 +6,7 @@ import argparse
 import logging
 
 from foliation.cli.common import EXIT_OK, check_output, write_output
-from foliation.errors import FoliationError
+from foliation.errors import FoliationError, ProblemFileError
 
 __all__ = ["add_parser", "run"]
 
@@ -37,7 +37,8 @@ def run(args) -> int:
     check_output(out, "output file", args.force)
     spec = load_problem(resolve_problem(args.problem))
     if not spec.is_manipulation:
-        raise FoliationError(f"problem {spec.name!r} has no constraint graph")
+        raise ProblemFileError("the problem has no constraint graph (neither a `graph` nor a `factory` "
+                               "section)", file=str(spec.source) if spec.source else None)
     graph = spec.build().graph
     if args.highlight is not None:
         graph.state(args.highlight)  # raises with close matches
