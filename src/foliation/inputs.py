@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import reprlib
+import types
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -238,7 +239,7 @@ def _unwrap(tp: Any, key: str | int | None) -> Any:
         origin = typing.get_origin(tp)
         if origin is Annotated:
             tp = typing.get_args(tp)[0]
-        elif origin is typing.Union or (origin is not None and str(origin) == "<class 'types.UnionType'>"):
+        elif origin is typing.Union or origin is types.UnionType:
             args = [a for a in typing.get_args(tp) if a is not type(None)]
             if isinstance(key, str) and key.startswith("<"):
                 tagged = [a for a in args if _tag(a) == key]
