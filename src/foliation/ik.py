@@ -97,9 +97,9 @@ class PoseTarget:
         Raises:
             UnknownNameError: the frame or the reference is not a frame of the model.
         """
-        for f in (self.frame, self.reference):
-            if f is not None and f != "world" and not space.model.existFrame(f):
-                raise UnknownNameError("frame", f, [fr.name for fr in space.model.frames])
+        for frame in (self.frame, self.reference):
+            if frame is not None and frame != "world" and not space.model.existFrame(frame):
+                raise UnknownNameError("frame", frame, [fr.name for fr in space.model.frames])
         f = RelativeTransformation(space, self.reference, self.frame, offset1=self.se3, mask=self.mask,
                                    name=name or f"pose of {self.frame}")
         return ImplicitConstraint(f, ComparisonType.EQUAL_TO_ZERO, name=name or f"pose of {self.frame}")
@@ -161,6 +161,8 @@ class ConstraintSampler:
             fingers); default the neutral configuration.
         options: Newton options (default :data:`DEFAULT_IK_OPTIONS`).
         accept: optional ``q -> None`` or a reason (a string) to reject ``q``.
+        randomized: bool ``(nq,)``: coordinates random starts draw in the bounds besides
+            those the constraints depend on (a robot free to end anywhere).
 
     Attributes:
         solver: the Newton solver holding the constraints.
@@ -168,9 +170,8 @@ class ConstraintSampler:
 
     def __init__(self, space: ConfigurationSpace, constraints: Sequence[Constraint], validate: Validate,
                  base: np.ndarray | None = None, options: SolverOptions | None = None,
-                 accept: Callable[[np.ndarray], str | None] | None = None):
-        if not constraints:
-            raise ConstraintError("a constraint sampler needs at least one constraint")
+                 accept: Callable[[np.ndarray], str | None] | None = None,
+                 randomized: np.ndarray | None = None):
         self.space = space
         imp = [c for c in constraints if isinstance(c, ImplicitConstraint)]
         exp = [c for c in constraints if isinstance(c, ExplicitPose)]
@@ -179,6 +180,8 @@ class ConstraintSampler:
         self.accept = accept
         self.base = space.check(base, "base configuration") if base is not None else space.neutral()
         self._random = self.solver.variables.copy()
+        if randomized is not None:
+            self._random |= np.asarray(randomized, dtype=bool)
 
     def random_start(self, rng: np.random.Generator) -> np.ndarray:
         """A start: the coordinates the constraints depend on drawn uniformly in the

@@ -131,6 +131,7 @@ def run(args) -> int:
 
 def _run(args, start: dict[str, float]) -> int:
     from foliation.optimization.solution import solution
+    from foliation.planners.problem import QueryError
     from foliation.problems.pathfile import path_document
     from foliation.problems.problem import load_problem, resolve_problem
 
@@ -157,6 +158,8 @@ def _run(args, start: dict[str, float]) -> int:
     log.debug("planning: %.3f s %s left after %.3f s of setup", opts.time_limit, opts.clock, setup)
     try:
         result = planner.solve(rng)
+    except QueryError as exc:  # no configuration could be drawn from the goal sets
+        raise FoliationError(f"{spec.source or spec.name}: {exc.key}: {exc}") from None
     finally:
         if progress:
             sys.stderr.write("\n")

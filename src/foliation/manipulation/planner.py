@@ -51,7 +51,7 @@ from foliation.planners.roadmap import Edge
 from foliation.validation.result import FailureReason
 from foliation.validation.validators import validate_configuration
 
-__all__ = ["ManipulationProblem", "ManipulationRRT", "ManipulationResult", "TransitionStats",
+__all__ = ["ManipulationProblem", "ManipulationRRT", "state_checker", "ManipulationResult", "TransitionStats",
            "SolutionSegment", "solution_segments"]
 
 log = logging.getLogger(__name__)
@@ -66,9 +66,10 @@ class ManipulationProblem(Problem):
         q_goals: goal configurations.
         goal_state: alternatively (or in addition), a state every configuration of which
             is a goal: the planner generates goal configurations by projecting samples
-            onto it.
+            onto it (it becomes one of :attr:`goal_sets`).
         name: for reports.
         motions: the graph's motions, if already built (default: built here).
+        goal_sets: goal sets (:class:`~foliation.goals.GoalSet`), sampled by the planner.
 
     Attributes:
         motions: the motions of the graph's transitions and the graph operations
@@ -79,7 +80,8 @@ class ManipulationProblem(Problem):
     graph: ConstraintGraph
 
     def __init__(self, graph: ConstraintGraph, q_init: np.ndarray, q_goals: Sequence[np.ndarray] = (),
-                 goal_state: str | None = None, name: str = "problem", motions: GraphMotions | None = None):
+                 goal_state: str | None = None, name: str = "problem", motions: GraphMotions | None = None,
+                 goal_sets: Sequence = ()):
         self.graph = graph
         self.robot = graph.robot
         self.space = graph.space
@@ -87,9 +89,28 @@ class ManipulationProblem(Problem):
         self.q_init = self.space.check(q_init, "initial configuration")
         self.q_goals = [self.space.check(g, f"goal configuration {i}") for i, g in enumerate(q_goals)]
         self.goal_state = graph.state(goal_state) if goal_state is not None else None
-        if not self.q_goals and self.goal_state is None:
-            raise PlanningError("a manipulation problem needs goal configurations or a goal state")
         self.motions = motions if motions is not None else GraphMotions(graph)
+        sets = list(goal_sets)
+        if self.goal_state is not None:
+            sets.append(self.state_goal(self.goal_state))
+        self.goal_sets = tuple(sets)
+        if not self.q_goals and not self.goal_sets:
+            raise PlanningError("a manipulation problem needs goal configurations, a goal state or goal sets")
+
+    def state_goal(self, state: State, constraints=(), randomized: np.ndarray | None = None,
+                   name: str | None = None):
+        """The goal set of the valid configurations of ``state`` that satisfy
+        ``constraints`` (collision semantics of the state's loops); random starts draw
+        every coordinate unless ``randomized`` says which."""
+        from foliation.goals import ConstraintGoal
+        from foliation.validation.validators import validate_configuration
+
+        checker = state_checker(self.graph, self.motions, state)
+        space = self.space
+        return ConstraintGoal(
+            space, constraints, lambda q: validate_configuration(space, checker, q), self.q_init,
+            np.ones(space.nq, dtype=bool) if randomized is None else randomized, self.graph, [state],
+            name=name or f"state {state.name!r}")
 
     def make_planner(self, name: str | None = None, options=None, progress=None, **settings):
         self._planner_name(name)
@@ -118,14 +139,20 @@ class ManipulationProblem(Problem):
 
     def state_checker(self, state: State):
         """Collision checker of a loop transition of ``state`` (its collision semantics),
-        else of any transition contained in it, else all pairs."""
-        g = self.graph
-        cands = [t for t in g.transitions if t.source is state and t.target is state] or \
-                [t for t in g.transitions if t.containing is state] or g.transitions
-        if cands:
-            return self.motions.collision_checker(cands[0])
-        from foliation.collision.checker import CollisionChecker
-        return CollisionChecker(self.robot)
+        else of any transition contained in it, else all pairs (:func:`state_checker`)."""
+        return state_checker(self.graph, self.motions, state)
+
+
+def state_checker(graph: ConstraintGraph, motions: GraphMotions, state: State):
+    """The collision checker of configurations of ``state``: a loop transition's of
+    ``state`` (its collision semantics), else that of any transition contained in it,
+    else every pair."""
+    cands = [t for t in graph.transitions if t.source is state and t.target is state] or \
+            [t for t in graph.transitions if t.containing is state] or graph.transitions
+    if cands:
+        return motions.collision_checker(cands[0])
+    from foliation.collision.checker import CollisionChecker
+    return CollisionChecker(graph.robot)
 
 
 @dataclass
@@ -248,8 +275,6 @@ class ManipulationRRT(Planner):
         connect the new nodes to the other components."""
         pb, g, rm = self.problem, self.graph, self.roadmap
         q_rand = pb.space.random(rng)
-        if pb.goal_state is not None and rng.random() < 0.05:
-            self._sample_goal(rng)
         new_nodes = []
         for cc in rm.components():
             tags = rm.tags_in_component(cc[0])
@@ -439,16 +464,6 @@ class ManipulationRRT(Planner):
 
     def _leg(self, t: Transition, q0: np.ndarray, q1: np.ndarray):
         return self.motions.valid_path_between(t, q0, q1)
-
-    def _sample_goal(self, rng) -> None:
-        """Project a random configuration onto the goal state and add it as a goal."""
-        g, pb = self.graph, self.problem
-        assert pb.goal_state is not None  # sampled only for a problem with a goal state
-        res = self.motions.project_onto_state(pb.space.random(rng), pb.goal_state)
-        if res.success and g.in_state(res.q, pb.goal_state):
-            f = validate_configuration(pb.space, pb.state_checker(pb.goal_state), res.q)
-            if f is None:
-                self.goal_nodes.append(self._add(res.q))
 
 
 @dataclass(frozen=True)

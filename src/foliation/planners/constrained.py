@@ -49,12 +49,12 @@ class ConstrainedPlanningProblem(PlanningProblem):
     """
 
     def __init__(self, robot, space, checker, validator, q_init, q_goals, *, solver: Solver,
-                 projector=None, name: str = "problem"):
+                 projector=None, name: str = "problem", goal_sets=()):
         motion = Motion(space, checker, validator, solver=solver,
                         projector=projector or ProgressiveProjector(solver, 0.05),
                         interleave=True, name=name)
         super().__init__(robot, space, checker, validator, q_init, q_goals, name=name, motion=motion,
-                         sampler=self._sample_projected)
+                         sampler=self._sample_projected, goal_sets=goal_sets)
         self.solver = solver
         self.projector = motion.projector
 
@@ -97,11 +97,11 @@ class ConstrainedPlanningProblem(PlanningProblem):
 def constrained_problem(robot, space, checker, validator, q_init, q_goals,
                         constraints: Sequence[ImplicitConstraint | ExplicitPose],
                         solver_options: SolverOptions | None = None, projector_step: float = 0.05,
-                        name: str = "problem") -> ConstrainedPlanningProblem:
+                        name: str = "problem", goal_sets=()) -> ConstrainedPlanningProblem:
     """A constrained planning problem from a list of constraints (constant right-hand sides)."""
     imp = [c for c in constraints if isinstance(c, ImplicitConstraint)]
     exp = [c for c in constraints if isinstance(c, ExplicitPose)]
     solver = Solver(space, imp, explicit=exp, options=solver_options)
     return ConstrainedPlanningProblem(robot, space, checker, validator, q_init, q_goals,
                                       solver=solver, projector=ProgressiveProjector(solver, projector_step),
-                                      name=name)
+                                      name=name, goal_sets=goal_sets)

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from foliation.paths.path import PathVector
-from foliation.planners.problem import PlanningProblem, Problem
+from foliation.planners.problem import PlanningProblem, Problem, QueryError
 from foliation.planners.result import (
     Budget,
     PlannerOptions,
@@ -27,12 +27,24 @@ from foliation.planners.result import (
 )
 from foliation.planners.roadmap import Roadmap
 
-__all__ = ["Planner", "MIN_EXTENSION"]
+__all__ = ["Planner", "MIN_EXTENSION", "GOAL_SAMPLING", "FIRST_GOAL_ATTEMPTS", "MAX_SAMPLED_GOALS"]
 
 log = logging.getLogger(__name__)
 
 MIN_EXTENSION = 1e-6
 """Extensions shorter than this (path parameter) add no node."""
+
+GOAL_SAMPLING = 0.05
+"""Probability, at each iteration, of drawing one more goal configuration from a goal
+set (:class:`~foliation.goals.GoalSet`)."""
+
+FIRST_GOAL_ATTEMPTS = 50
+"""Attempts at drawing a first configuration of each goal set before planning; a goal
+set with none is refused (:class:`~foliation.planners.problem.QueryError`) when no other
+goal is left."""
+
+MAX_SAMPLED_GOALS = 20
+"""Most configurations drawn from one goal set in a run."""
 
 
 class Planner(abc.ABC):
@@ -62,7 +74,8 @@ class Planner(abc.ABC):
 
         Raises:
             QueryError: the start or a goal is invalid (in collision, out of bounds, off
-                the constraints, in no state).
+                the constraints, in no state), or no goal configuration could be drawn
+                from any goal set (the reason says why).
         """
         pb = self.problem
         budget = Budget(self.options)  # the queries' checks and first connections count too
@@ -72,6 +85,7 @@ class Planner(abc.ABC):
         rm = self.roadmap
         self.init_node = self._add_query(pb.q_init)
         self.goal_nodes = [self._add_query(g) for g in pb.q_goals]
+        self._first_goals(rng, budget)
         goal = self._reached()
         status = None
         if goal is None:
@@ -86,18 +100,55 @@ class Planner(abc.ABC):
             if status is not None:
                 break
             budget.iterations += 1
+            if pb.goal_sets and rng.random() < GOAL_SAMPLING:
+                self._sample_goal(rng)
             self.iterate(rng)
             goal = self._reached()
             if self.progress is not None and budget.iterations % self.options.progress_every == 0:
                 self.progress(Progress(budget.iterations, len(rm), rm.n_components, budget.elapsed()))
         wall, cpu = budget.times()
         stats = PlanningStats(wall, cpu, budget.iterations, len(rm),
-                              self._collision_calls() - calls0, rm.n_components)
+                              self._collision_calls() - calls0, rm.n_components,
+                              sum(self._sampled_goals))
         if goal is None:
             assert status is not None  # the loop stops unsolved only when the budget is spent
             return self._result(status, None, None, stats, None)
         edges = rm.path_edges(self.init_node, self.goal_nodes[goal])
         return self._result(Status.SOLVED, self._solution_path(goal, edges), edges, stats, goal)
+
+    def _first_goals(self, rng: np.random.Generator, budget: Budget) -> None:
+        """A first configuration of each goal set (:data:`FIRST_GOAL_ATTEMPTS` attempts
+        each); raise :class:`QueryError` when there is no goal at all."""
+        pb = self.problem
+        self._sampled_goals = [0] * len(pb.goal_sets)
+        self._goal_turn = 0
+        reasons = []
+        for i, gs in enumerate(pb.goal_sets):
+            if budget.exhausted() is not None:
+                break
+            res = gs.find(rng, FIRST_GOAL_ATTEMPTS)
+            if res.success:
+                self._add_goal(i, res.solutions[0])
+            else:
+                reasons.append(f"{gs.name}: {res.reason}")
+        if not self.goal_nodes:
+            raise QueryError("no goal configuration: " + "; ".join(reasons or ["no time left"]), "goals")
+
+    def _sample_goal(self, rng: np.random.Generator) -> None:
+        """One more goal configuration from the goal sets, in turn (at most
+        :data:`MAX_SAMPLED_GOALS` each)."""
+        sets = self.problem.goal_sets
+        i = self._goal_turn % len(sets)
+        self._goal_turn += 1
+        if self._sampled_goals[i] >= MAX_SAMPLED_GOALS:
+            return
+        q = sets[i].sample(rng)
+        if q is not None:
+            self._add_goal(i, q)
+
+    def _add_goal(self, index: int, q: np.ndarray) -> None:
+        self._sampled_goals[index] += 1
+        self.goal_nodes.append(self._add_query(q))
 
     def _reached(self) -> int | None:
         for i, gn in enumerate(self.goal_nodes):

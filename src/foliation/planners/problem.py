@@ -52,7 +52,9 @@ class Problem(abc.ABC):
         robot: the composite robot.
         space: its configuration space.
         q_init: the initial configuration, shape ``(nq,)``.
-        q_goals: goal configurations (a manipulation problem may also have a goal state).
+        q_goals: goal configurations.
+        goal_sets: goal sets (:class:`~foliation.goals.GoalSet`): every valid
+            configuration satisfying some constraints is a goal; the planners sample them.
         name: for reports.
         planners: names of the planners that solve it (:meth:`make_planner`), the
             default first.
@@ -64,6 +66,7 @@ class Problem(abc.ABC):
     space: ConfigurationSpace
     q_init: np.ndarray
     q_goals: list[np.ndarray]
+    goal_sets: tuple = ()
     name: str
     planners: tuple[str, ...] = ()
     graph: Any = None  # a ConstraintGraph: manipulation is a higher layer, not imported here
@@ -81,6 +84,14 @@ class Problem(abc.ABC):
     def motion_of(self, transition: str | None) -> Motion:
         """The motion a path segment moves by: the problem's one motion, or the motion of
         the segment's transition (``transition`` names it in a manipulation path)."""
+
+    def is_goal(self, q: np.ndarray, tolerance: float = 1e-6) -> bool:
+        """Whether ``q`` reaches a goal: within ``tolerance`` (the space's distance) of a
+        goal configuration, or in a goal set (its constraints within the goal set's
+        tolerance)."""
+        if any(self.space.distance(q, g) <= tolerance for g in self.q_goals):
+            return True
+        return any(gs.contains(q) for gs in self.goal_sets)
 
     def _planner_name(self, name: str | None) -> str:
         if name is None:
@@ -115,7 +126,8 @@ class PlanningProblem(Problem):
         checker: collision checker (owned by this problem's motion; not thread-safe).
         validator: path validator using ``checker``.
         q_init: initial configuration.
-        q_goals: goal configurations (at least one).
+        q_goals: goal configurations (at least one, unless there are goal sets).
+        goal_sets: goal sets (:class:`~foliation.goals.GoalSet`), sampled by the planners.
         steer: function making the path between two configurations (default: straight).
         sampler: function drawing a configuration from an ``np.random.Generator``
             (default: uniform in bounds); a constrained problem projects the samples.
@@ -129,14 +141,15 @@ class PlanningProblem(Problem):
                  q_init: np.ndarray, q_goals: Sequence[np.ndarray],
                  steer: Callable[[np.ndarray, np.ndarray], Path] | None = None,
                  sampler: Callable[[np.random.Generator], np.ndarray | None] | None = None,
-                 name: str = "problem", motion: Motion | None = None):
+                 name: str = "problem", motion: Motion | None = None, goal_sets: Sequence = ()):
         self.robot = robot
         self.space = space
         self.name = name
         self.q_init = space.check(q_init, "initial configuration")
         goals = [space.check(g, f"goal configuration {i}") for i, g in enumerate(q_goals)]
-        if not goals:
-            raise PlanningError("a planning problem needs at least one goal configuration")
+        self.goal_sets = tuple(goal_sets)
+        if not goals and not self.goal_sets:
+            raise PlanningError("a planning problem needs at least one goal configuration or goal set")
         self.q_goals = goals
         self.motion = motion if motion is not None else Motion(space, checker, validator, steer=steer,
                                                                name=name)

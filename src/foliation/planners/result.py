@@ -81,6 +81,8 @@ class PlanningStats:
     nodes: int
     collision_checks: int
     components: int
+    goals_sampled: int = 0
+    """Goal configurations drawn from goal sets."""
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,8 @@ class PlanningResult:
         edges: the roadmap edges the solution travels (oriented), for labels.
         roadmap: the roadmap built.
         stats: times and counts.
-        goal_index: index of the goal reached.
+        goal_index: index of the goal reached: a goal configuration below
+            ``len(problem.q_goals)``, else a configuration drawn from a goal set.
     """
 
     status: Status

@@ -3,7 +3,9 @@
 The path is the straight pieces between the file's waypoints; :func:`check_path` certifies
 that path, never the file's claims about it:
 
-1. it starts at the problem's initial configuration and ends at one of its goals;
+1. it starts at the problem's initial configuration and ends at one of its goals (a goal
+   configuration, or a configuration satisfying the constraints of a goal set, in its
+   states: :meth:`Problem.is_goal <foliation.planners.problem.Problem.is_goal>`);
 2. segment parameters match the segment lengths;
 3. the file's ``samples`` are claims, verified as such: each lies on the path at its
    parameter, and consecutive ones are no further apart than the file's ``step``. They are
@@ -95,8 +97,9 @@ def _check_query(problem, path) -> None:
     space = problem.space
     if space.distance(path.initial, problem.q_init) > _TOL:
         raise _Refused("the path does not start at the problem's initial configuration")
-    if min(space.distance(path.end, g) for g in problem.q_goals) > _TOL:
-        raise _Refused("the path does not end at a goal configuration of the problem")
+    if not problem.is_goal(path.end, _TOL):
+        raise _Refused("the path does not end at a goal of the problem (a goal configuration, "
+                       "or a configuration of a goal set)")
 
 
 def _check_segment_parameters(groups, source: str) -> list[tuple[float, float]]:

@@ -42,6 +42,7 @@ from foliation.model.reach import geometry_reach
 from foliation.optimization.solution import OptimizationOptions
 from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import PlannerOptions
+from foliation.problems.goals_spec import GoalContext
 from foliation.problems.schema import Errors, Where
 from foliation.problems.sections import (
     SCHEMA_VERSION,
@@ -55,6 +56,7 @@ from foliation.problems.sections import (
 )
 from foliation.solver.newton import LineSearch, SolverOptions
 from foliation.validation.settings import ValidationSettings
+from foliation.validation.validators import validate_configuration
 
 __all__ = [
     "SCHEMA_VERSION", "PlannerSettings", "ProblemSpec", "ValidationSettings", "bundled_examples",
@@ -96,7 +98,9 @@ class ProblemSpec:
         name: problem name.
         models: the models, in configuration order.
         initial: initial configuration (vector or joint name -> value mapping).
-        goals: goal configurations.
+        goals: goals: configurations (vectors or mappings) and goal sections
+            (:class:`~foliation.problems.sections.PoseGoal`, ``ObjectGoal``,
+            ``ConstraintsGoal``).
         bounds: joint name -> interleaved ``[min, max, ...]`` bounds.
         weights: joint name -> distance weights of its tangent coordinates (override).
         planner: planner settings.
@@ -208,7 +212,7 @@ class ProblemSpec:
         q_init, q_goals = None, []
         with errors.at(where / "initial"):
             q_init = configuration_from(space, self.initial, where / "initial")
-        for i, g in enumerate(self.goals):
+        for i, g in self.goal_configurations:
             with errors.at(where / "goals" / i):
                 q_goals.append(configuration_from(space, g, where / "goals" / i))
         errors.raise_any()
@@ -217,16 +221,32 @@ class ProblemSpec:
             return self._manipulation_problem(robot, space, constraints, v, q_init, q_goals)
         checker = CollisionChecker(robot)
         validator = v.validator(robot, space, checker)
+        cs = constraint_refs(constraints, self.path_constraints, where / "path_constraints")
+        goal_sets = self._goal_sets(GoalContext(
+            robot, space, q_init, constraints, lambda q: validate_configuration(space, checker, q),
+            path_constraints=cs))
         try:
             if self.path_constraints:
                 from foliation.planners.constrained import constrained_problem
 
-                cs = constraint_refs(constraints, self.path_constraints, where / "path_constraints")
                 return constrained_problem(robot, space, checker, validator, q_init, q_goals, cs,
-                                           self.solver, name=self.name)
-            return PlanningProblem(robot, space, checker, validator, q_init, q_goals, name=self.name)
+                                           self.solver, name=self.name, goal_sets=goal_sets)
+            return PlanningProblem(robot, space, checker, validator, q_init, q_goals, name=self.name,
+                                   goal_sets=goal_sets)
         except FoliationError as exc:
             raise where.located(exc) from None
+
+    @property
+    def goal_configurations(self) -> list[tuple[int, Any]]:
+        """The goals that are configurations, with their index in ``goals``."""
+        return [(i, g) for i, g in enumerate(self.goals) if not isinstance(g, Section)]
+
+    def _goal_sets(self, context) -> list:
+        """The goal sets of the goals that are sections."""
+        from foliation.problems.goals_spec import build_goal_sets
+
+        sections = [(i, g) for i, g in enumerate(self.goals) if isinstance(g, Section)]
+        return build_goal_sets(context, sections, Where(self.source) / "goals") if sections else []
 
     def _manipulation_problem(self, robot, space, constraints, validation, q_init, q_goals) -> Problem:
         from foliation.manipulation.motions import GraphMotions
@@ -259,9 +279,11 @@ class ProblemSpec:
             with errors.at(where / "project_goals"):
                 projected.append(_project(motions, g, self.project_goals, where / "project_goals"))
         errors.raise_any()
+        goal_sets = self._goal_sets(GoalContext(robot, space, q_init, constraints, graph=graph,
+                                                motions=motions))
         try:
             return ManipulationProblem(graph, q_init, projected, self.goal_state, name=self.name,
-                                       motions=motions)
+                                       motions=motions, goal_sets=goal_sets)
         except FoliationError as exc:
             raise where.located(exc) from None
 
@@ -392,7 +414,7 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
         return dict(c) if isinstance(c, Mapping) else list(c)
 
     doc["initial"] = conf(spec.initial)
-    doc["goals"] = [conf(g) for g in spec.goals]
+    doc["goals"] = [_section_document(g) if isinstance(g, Section) else conf(g) for g in spec.goals]
     o = spec.planner.options
     doc["planner"] = {"name": spec.planner.name, "time_limit": o.time_limit,
                       "clock": o.clock, "max_iterations": o.max_iterations,

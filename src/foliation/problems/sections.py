@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, Field, WithJsonSchema, model_validator
+from pydantic import AfterValidator, Discriminator, Field, Tag, WithJsonSchema, model_validator
 from pydantic.json_schema import GenerateJsonSchema
 from pydantic_core import PydanticCustomError
 
@@ -49,7 +49,8 @@ from foliation.inputs import (
 )
 
 __all__ = [
-    "MAX_ERRORS", "MAX_GOALS", "SCHEMA_VERSION", "ConstraintSection", "ContactEntry", "FactorySection",
+    "MAX_ERRORS", "MAX_GOALS", "SCHEMA_VERSION", "ConstraintSection", "ConstraintsGoal", "ContactEntry",
+    "FactorySection", "GoalEntry", "ObjectGoal", "PoseGoal",
     "GraphSection", "GripperEntry", "HandleEntry", "ModelSection", "OptimizationSection",
     "PlacementSection", "PlannerSection", "ProblemFile", "ProjectorSection", "RuleSection",
     "Section", "SemanticsSection", "SolverSection", "StateSection", "TransitionSection",
@@ -117,6 +118,93 @@ else:
     Comparisons = either("one of = >= <= or a list of them, one per row",
                           string=Comparison, list=list[Comparison])
 
+
+
+def _object_position(v: list[float]) -> list[float]:
+    if len(v) not in (2, 3):
+        raise PydanticCustomError("length", "expected [x, y] or [x, y, z], got {value}", {"value": show(v)})
+    return v
+
+
+if typing.TYPE_CHECKING:
+    ObjectPosition = list[float]
+    GoalStates = str | list[str]
+    RobotGoal = str | dict[str, JointValue]
+else:
+    ObjectPosition = Annotated[list[Finite], AfterValidator(_object_position),
+                               Field(json_schema_extra={"minItems": 2, "maxItems": 3})]
+    GoalStates = either("a state name or a list of state names", string=Name,
+                        list=Annotated[list[Name], Field(min_length=1)])
+    RobotGoal = either("free, start or a mapping joint -> value of the robots' joints",
+                       string=Literal["free", "start"], mapping=dict[str, JointValue])
+
+
+class PoseGoal(Section):
+    """A goal: a frame at a pose, ``{frame: ur5/tool0, pose: [x, y, z, qx, qy, qz, qw]}``."""
+
+    frame: Name
+    """The frame to place."""
+    pose: Pose
+    """Target pose ``[x, y, z, qx, qy, qz, qw]`` of the frame in ``reference``."""
+    mask: Mask6 | None = None
+    """Rows that must hold, ``[x, y, z, rx, ry, rz]`` as 0/1 in the target frame (absent: all)."""
+    reference: Name | None = None
+    """Frame the pose is expressed in (absent or ``world``: the world)."""
+    state: GoalStates | None = None
+    """The state(s) the goal configurations lie in (absent: any state)."""
+
+
+class ObjectGoal(Section):
+    """A goal: objects at positions, ``{object: pokeball, position: [x, y]}``."""
+
+    object: Name | None = None
+    """The object (a model of kind ``object``)."""
+    position: ObjectPosition | None = None
+    """World position ``[x, y]`` or ``[x, y, z]`` of the object's root."""
+    objects: dict[str, ObjectPosition] = {}
+    """Several objects at once: name -> position."""
+    robot: RobotGoal = "free"
+    """``free`` (any configuration), ``start`` (the initial one) or joint -> value."""
+    state: GoalStates | None = None
+    """The state(s) the goal configurations lie in (absent: the states in which no goal
+    object is held)."""
+
+
+class ConstraintsGoal(Section):
+    """A goal: named constraints of the file, all satisfied, ``{constraints: [a, b]}``."""
+
+    constraints: Annotated[list[Name], Field(min_length=1)]
+    """Names of the file's ``constraints`` (constant right-hand sides)."""
+    state: GoalStates | None = None
+    """The state(s) the goal configurations lie in (absent: any state)."""
+
+
+def _goal_tag(v: Any) -> str | None:
+    if isinstance(v, list):
+        return "<list>"
+    if isinstance(v, Mapping):
+        for key, tag in (("frame", "<pose>"), ("object", "<object>"), ("objects", "<object>"),
+                         ("constraints", "<constraints>")):
+            if key in v:
+                return tag
+        return "<mapping>"
+    return None
+
+
+if typing.TYPE_CHECKING:
+    GoalEntry = list[float] | dict[str, JointValue] | PoseGoal | ObjectGoal | ConstraintsGoal
+else:
+    GoalEntry = Annotated[
+        typing.Union[  # noqa: UP007 - tagged members
+            Annotated[list[Finite], Tag("<list>")], Annotated[dict[str, JointValue], Tag("<mapping>")],
+            Annotated[PoseGoal, Tag("<pose>")], Annotated[ObjectGoal, Tag("<object>")],
+            Annotated[ConstraintsGoal, Tag("<constraints>")]],
+        Discriminator(_goal_tag, custom_error_type="shape",
+                      custom_error_message="expected a configuration (a list of numbers or a mapping "
+                                           "joint -> value) or a goal with frame, object, objects or "
+                                           "constraints")]
+    """A goal: a configuration, or a goal set (:class:`PoseGoal`, :class:`ObjectGoal`,
+    :class:`ConstraintsGoal`)."""
 
 
 def _explicit(v: Any) -> bool | str:
@@ -434,8 +522,9 @@ class ProblemFile(Section):
     """Joint name -> distance weights of its tangent coordinates."""
     initial: Configuration
     """Initial configuration."""
-    goals: Annotated[list[Configuration], Field(max_length=MAX_GOALS)]
-    """Goal configurations (at most :data:`MAX_GOALS`)."""
+    goals: Annotated[list[GoalEntry], Field(max_length=MAX_GOALS)]
+    """Goals, any of which is to be reached (at most :data:`MAX_GOALS`): configurations,
+    or goal sets (a frame pose, object positions, named constraints)."""
     planner: PlannerSection = PlannerSection()
     validation: ValidationSection = ValidationSection()
     optimization: OptimizationSection = OptimizationSection()
@@ -468,7 +557,7 @@ class ProblemFile(Section):
         if self.graph is not None and self.factory is not None:
             raise PydanticCustomError("both", "a problem has either `graph` or `factory`, not both")
         if not self.goals and self.goal_state is None:
-            raise fail("goals", "expected a non-empty list of goal configurations", ("goals",))
+            raise fail("goals", "expected a non-empty list of goals", ("goals",))
         if manipulation and self.path_constraints:
             raise fail("graph", "a problem with a graph puts its constraints in the graph "
                         "(graph.constraints)", ("path_constraints",))
