@@ -225,5 +225,5 @@ def test_json_schema_is_strict_json_and_reads_null_as_the_loader_does():
     doc["planner"] = None                       # `planner:` left empty: the defaults
     doc["validation"] = {"min_clearance": None}
     assert [e.message for e in validator.iter_errors(doc)] == []
-    doc["goals"] = None                         # a required key has no default
+    doc["initial"] = None                       # a required key has no default
     assert [e.message for e in validator.iter_errors(doc)] != []

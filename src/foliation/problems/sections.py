@@ -184,9 +184,9 @@ def _goal_tag(v: Any) -> str | None:
         return "<list>"
     if isinstance(v, Mapping):
         for key, tag in (("frame", "<pose>"), ("object", "<object>"), ("objects", "<object>"),
-                         ("constraints", "<constraints>")):
+                         ("constraints", "<constraints>"), ("pose", "<pose>"), ("position", "<object>")):
             if key in v:
-                return tag
+                return tag  # a goal with `pose` and no `frame` says that `frame` is missing
         return "<mapping>"
     return None
 
@@ -522,7 +522,7 @@ class ProblemFile(Section):
     """Joint name -> distance weights of its tangent coordinates."""
     initial: Configuration
     """Initial configuration."""
-    goals: Annotated[list[GoalEntry], Field(max_length=MAX_GOALS)]
+    goals: Annotated[list[GoalEntry], Field(max_length=MAX_GOALS)] = []
     """Goals, any of which is to be reached (at most :data:`MAX_GOALS`): configurations,
     or goal sets (a frame pose, object positions, named constraints)."""
     planner: PlannerSection = PlannerSection()
@@ -557,7 +557,7 @@ class ProblemFile(Section):
         if self.graph is not None and self.factory is not None:
             raise PydanticCustomError("both", "a problem has either `graph` or `factory`, not both")
         if not self.goals and self.goal_state is None:
-            raise fail("goals", "expected a non-empty list of goals", ("goals",))
+            raise fail("goals", "expected a non-empty list of goals (or a goal_state)", ("goals",))
         if manipulation and self.path_constraints:
             raise fail("graph", "a problem with a graph puts its constraints in the graph "
                         "(graph.constraints)", ("path_constraints",))
