@@ -17,7 +17,9 @@ configurations, the planner and the validation settings::
 
 Relative file paths are relative to the problem file. Configurations are vectors in the
 layout order, or mappings from joint name to value (a list for joints with several
-coordinates; unnamed joints take their neutral value). Quaternions are x, y, z, w.
+coordinates; unnamed joints take their neutral value). Quaternions are x, y, z, w. A goal
+is a configuration or a goal set: a frame pose, object positions or named constraints
+(:mod:`foliation.problems.goals_spec`).
 Unknown keys are errors. :func:`load_problem` and :func:`dump_problem` round-trip.
 """
 
