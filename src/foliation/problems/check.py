@@ -201,11 +201,7 @@ def _check_constraints(problem, groups, seg_bounds, source: str, tol: float) -> 
 
 def _violated(sol, q: np.ndarray, rhs: np.ndarray, tol: float) -> str:
     """Names of the constraints of ``sol`` that ``q`` violates, for messages."""
-    layout = sol.rhs_layout()
-    res = sol.residual(q, rhs)
-    names = [repr(name) for name, sl, _ in layout[:len(sol.constraints)] if not np.abs(res[sl]).max() <= tol]
-    if not names:  # an explicit constraint (an object's pose)
-        names = [repr(name) for name, _, _ in layout[len(sol.constraints):]]
+    names = [repr(name) for name, _ in sol.unsatisfied(q, tol, rhs)]
     return ("constraint " if len(names) == 1 else "constraints ") + ", ".join(names)
 
 

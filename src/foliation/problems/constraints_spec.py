@@ -103,6 +103,7 @@ def _build_one(space: ConfigurationSpace, name: str, c: ConstraintSection, w: Wh
         assert c.joint is not None  # checked by the section
         value = [c.value] if isinstance(c.value, float) else c.value
         lock = LockedJoint(space, c.joint, value)
+        _check_locked_value(space, c.joint, np.asarray(value, dtype=float), w / "value")
         return ImplicitConstraint(lock, ComparisonType.EQUAL_TO_ZERO if constant else ComparisonType.EQUALITY,
                                   constant_rhs=constant, name=name)
     f1 = _frame(space.model, c.frame1, w / "frame1")
@@ -136,6 +137,20 @@ def _build_one(space: ConfigurationSpace, name: str, c: ConstraintSection, w: Wh
             raise (w / "rhs").error(f"expected {m} numbers (one per row), got {len(c.rhs)}")
         rhs = np.asarray(c.rhs, dtype=float)
     return ImplicitConstraint(f, comparison, rhs=rhs, constant_rhs=constant, name=name)
+
+
+def _check_locked_value(space: ConfigurationSpace, joint: str, value: np.ndarray, w: Where) -> None:
+    """Refuse a locked joint value outside the joint's bounds (no configuration satisfies
+    the constraint)."""
+    ji = space.joint(joint)
+    lo, hi = space.joint_bounds(joint)
+    if value.shape != lo.shape:
+        return  # the constraint's own check names the size
+    bad = np.nonzero((value < lo - 1e-9) | (value > hi + 1e-9))[0]
+    if bad.size:
+        k = int(bad[0])
+        raise w.error(f"value {value[k]:.6g} of joint {joint} ({ji.type}) is outside its bounds "
+                      f"[{lo[k]:.6g}, {hi[k]:.6g}]: no configuration satisfies this constraint")
 
 
 def constraint_refs(constraints: Mapping[str, Constraint], names: Sequence[str] | None, where: Where

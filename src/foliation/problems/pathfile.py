@@ -20,7 +20,8 @@ z, w; path parameters ``t`` are in the weighted distance of the configuration sp
       "length": 1.93,
       "samples": {"step": 0.01, "t": [...], "q": [[...], ...]},   # first and last included
       "stats": {"wall_time_s": ..., "cpu_time_s": ..., "iterations": ..., "nodes": ...,
-                "collision_checks": ..., "components": ..., "length_before_optimization": ...},
+                "collision_checks": ..., "components": ..., "length_before_optimization": ...,
+                "goals_sampled": ...},  # goal configurations drawn from goal sets, if any
       "roadmap": {"nodes": [[...], ...], "edges": [[i, j], ...]}  # only with --roadmap
     }
 
@@ -242,6 +243,8 @@ def path_document(space: ConfigurationSpace, problem_name: str, result: Planning
         stats = {"status": result.status.value, "wall_time_s": s.wall_time_s,
                  "cpu_time_s": s.cpu_time_s, "iterations": s.iterations, "nodes": s.nodes,
                  "collision_checks": s.collision_checks, "components": s.components}
+        if s.goals_sampled:
+            stats["goals_sampled"] = s.goals_sampled
     if extra_stats:
         stats.update(extra_stats)
     doc["stats"] = stats

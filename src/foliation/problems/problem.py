@@ -118,6 +118,8 @@ class ProblemSpec:
         factory: a constraint graph generated from the models' semantics.
         project_initial, project_goals: states onto which the initial and goal
             configurations are projected.
+        projection_limits: ``(translation, rotation)``, how far (m, rad) those
+            projections may move a joint.
         goal_state: state to reach.
     """
 
@@ -139,6 +141,7 @@ class ProblemSpec:
     graph: GraphSection | None = None
     project_initial: str | None = None
     project_goals: str | None = None
+    projection_limits: tuple[float, float] = (0.01, 0.1)
     goal_state: str | None = None
     factory: FactorySection | None = None
 
@@ -274,12 +277,14 @@ class ProblemSpec:
         if self.goal_state is not None:
             with errors.at(where / "goal_state"):
                 graph.state(self.goal_state)
-        with errors.at(where / "project_initial"):
-            q_init = _project(motions, q_init, self.project_initial, where / "project_initial")
+        with errors.at(where / "initial"):
+            q_init = _project(motions, q_init, self.project_initial, where / "initial",
+                              self.projection_limits)
         projected = []
-        for g in q_goals:
-            with errors.at(where / "project_goals"):
-                projected.append(_project(motions, g, self.project_goals, where / "project_goals"))
+        for (i, _), g in zip(self.goal_configurations, q_goals, strict=True):
+            with errors.at(where / "goals" / i):
+                projected.append(_project(motions, g, self.project_goals, where / "goals" / i,
+                                          self.projection_limits))
         errors.raise_any()
         goal_sets = self._goal_sets(GoalContext(robot, space, q_init, constraints, graph=graph,
                                                 motions=motions))
@@ -290,14 +295,45 @@ class ProblemSpec:
             raise where.located(exc) from None
 
 
-def _project(motions, q, state: str | None, where: Where):
+def _project(motions, q, state: str | None, where: Where, limits: tuple[float, float]):
+    """``q`` (the configuration at ``where``) projected onto ``state``: refused out of
+    bounds (a projection would clamp it), when the projection fails, or when it moves a
+    joint further than ``limits`` (translation, rotation)."""
     if state is None:
         return q
-    res = motions.project_onto_state(q, state)
+    space = motions.space
+    key = "project_initial" if where.key_path[:1] == ("initial",) else "project_goals"
+    msg = space.bounds_violation(q)
+    if msg is not None:
+        raise where.error(f"the configuration is out of bounds: {msg}")
+    solver = motions.state_solver(state)
+    res = solver.solve(q)
+    unsatisfied = ", ".join(f"{n!r} (residual {r:.3g})" for n, r in solver.unsatisfied(q)) or "none"
     if not res.success:
-        raise where.error(f"could not project the configuration onto state {state!r} "
-                          f"({res.status.value}, residual {res.residual:.3g})")
+        raise where.error(f"{key}: could not project the configuration onto state {state!r} "
+                          f"({res.status.value}, residual {res.residual:.3g}); constraints "
+                          f"not satisfied where it starts: {unsatisfied}")
+    moves = _moves(space, q, res.q, limits)
+    if moves:
+        raise where.error(f"{key}: projecting onto state {state!r} would move {'; '.join(moves)} "
+                          f"(projection_limits: {limits[0]:g} m, {limits[1]:g} rad), to satisfy "
+                          f"{unsatisfied}: give a configuration closer to the state")
     return res.q
+
+
+def _moves(space: ConfigurationSpace, q0: np.ndarray, q1: np.ndarray, limits: tuple[float, float]
+           ) -> list[str]:
+    """The joints that move from ``q0`` to ``q1`` further than ``limits``, as text."""
+    v = space.difference(q0, q1)
+    out = []
+    for ji in space.joints:
+        t = float(np.linalg.norm(v[ji.v_translation]))
+        r = float(np.linalg.norm(v[ji.v_rotation]))
+        if t > limits[0]:
+            out.append(f"joint {ji.name} by {t:.3g} m")
+        if r > limits[1]:
+            out.append(f"joint {ji.name} by {r:.3g} rad")
+    return out
 
 
 def configuration_from(space: ConfigurationSpace, value: Any, where: Where) -> np.ndarray:
@@ -351,7 +387,8 @@ def spec_from_file(doc: ProblemFile, source: Path | None = None) -> ProblemSpec:
         solver=SolverOptions(**solver), description=doc.description, source=source,
         package_dirs=tuple(doc.package_dirs), constraints=dict(doc.constraints),
         path_constraints=tuple(doc.path_constraints), graph=doc.graph, factory=doc.factory,
-        project_initial=doc.project_initial, project_goals=doc.project_goals, goal_state=doc.goal_state)
+        project_initial=doc.project_initial, project_goals=doc.project_goals, goal_state=doc.goal_state,
+        projection_limits=(doc.projection_limits.translation, doc.projection_limits.rotation))
 
 
 def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
@@ -442,6 +479,8 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
     for key in ("project_initial", "project_goals", "goal_state"):
         if getattr(spec, key) is not None:
             doc[key] = getattr(spec, key)
+    if spec.projection_limits != (0.01, 0.1):
+        doc["projection_limits"] = dict(zip(("translation", "rotation"), spec.projection_limits, strict=True))
     return doc
 
 

@@ -52,7 +52,8 @@ __all__ = [
     "MAX_ERRORS", "MAX_GOALS", "SCHEMA_VERSION", "ConstraintSection", "ConstraintsGoal", "ContactEntry",
     "FactorySection", "GoalEntry", "ObjectGoal", "PoseGoal",
     "GraphSection", "GripperEntry", "HandleEntry", "ModelSection", "OptimizationSection",
-    "PlacementSection", "PlannerSection", "ProblemFile", "ProjectorSection", "RuleSection",
+    "PlacementSection", "PlannerSection", "ProblemFile", "ProjectionLimitsSection", "ProjectorSection",
+    "RuleSection",
     "Section", "SemanticsSection", "SolverSection", "StateSection", "TransitionSection",
     "ValidationSection", "problem_json_schema", "validate_document",
 ]
@@ -282,6 +283,19 @@ class OptimizationSection(Section):
     """Random shortcut attempts (0: none)."""
     partial_shortcut_iterations: Annotated[int, Field(ge=0, le=MAX_SHORTCUT_ITERATIONS)] = 30
     """Partial shortcut attempts, one joint group moved straight at a time (0: none)."""
+
+
+class ProjectionLimitsSection(Section):
+    """How far ``project_initial`` and ``project_goals`` may move a configuration: a
+    projection that moves a joint further is refused (the configuration given is not
+    where the user thinks it is)."""
+
+    translation: PositiveFinite = 0.01
+    """Largest move of a joint's translation (m): a prismatic joint, the position of a
+    free-flyer or planar joint."""
+    rotation: PositiveFinite = 0.1
+    """Largest rotation of a joint (rad): a revolute joint, the orientation of a
+    free-flyer or planar joint."""
 
 
 class SolverSection(Section):
@@ -541,6 +555,8 @@ class ProblemFile(Section):
     """State onto which the initial configuration is projected."""
     project_goals: Name | None = None
     """State onto which the goal configurations are projected."""
+    projection_limits: ProjectionLimitsSection = ProjectionLimitsSection()
+    """How far the projections of ``project_initial`` and ``project_goals`` may move."""
     goal_state: Name | None = None
     """State to reach (any configuration of it is a goal)."""
 

@@ -1110,6 +1110,29 @@ class Solver:
                 return False
         return True
 
+    def unsatisfied(self, q: np.ndarray, tol: float | None = None, rhs=None) -> list[tuple[str, float]]:
+        """The constraints ``q`` violates by more than ``tol`` (default
+        ``error_threshold``): ``(name, worst residual)`` per implicit constraint, then per
+        explicit one (its output pose against the pose its inputs give), in order."""
+        q = np.array(self.space.check(q), dtype=float)
+        r = self._rhs if rhs is None else self.parse_rhs(rhs)
+        tol = self.options.error_threshold if tol is None else tol
+        out = []
+        if self.m > 0:
+            res = self._evaluate(q, r, False)
+            for k, c in enumerate(self.constraints):
+                sl = self._constraint_rows[k]
+                worst = float(np.abs(res[sl]).max()) if sl.stop > sl.start else 0.0
+                if not worst <= tol:
+                    out.append((c.name, worst))
+        if self.explicit:
+            pin.framesForwardKinematics(self.model, self._data, q)
+            for e, T in zip(self.explicit, r.explicit, strict=True):
+                worst = float(np.abs(e.compute_residual(q, self._data, T)).max())
+                if not worst <= tol:
+                    out.append((e.name, worst))
+        return out
+
     def is_satisfied(self, q: np.ndarray, tol: float | None = None, rhs=None) -> bool:
         """Whether ``q`` satisfies every constraint within ``tol`` (default:
         ``error_threshold``)."""
