@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -29,11 +29,12 @@ from foliation.constraints.explicit import ExplicitPose
 from foliation.constraints.functions import RelativeTransformation
 from foliation.constraints.implicit import ComparisonType, ImplicitConstraint
 from foliation.errors import ConstraintError, PlanningError, UnknownNameError, show_numbers
-from foliation.solver.newton import Solver, SolverOptions
+from foliation.solver.newton import ProjectionResult, ProjectionStatus, Solver, SolverOptions
 from foliation.validation.result import FailureReason, ValidationFailure
 
 __all__ = ["PoseTarget", "IKResult", "ConstraintSampler", "solve_ik", "FULL_MASK",
-           "DEFAULT_RESTARTS"]
+           "DEFAULT_RESTARTS", "DEFAULT_IK_OPTIONS", "DEFAULT_START_CANDIDATES", "POLISH_OPTIONS",
+           "POLISH_RESIDUAL"]
 
 FULL_MASK = (True,) * 6
 """Every row of a pose: translation x, y, z and rotation rx, ry, rz."""
@@ -41,9 +42,25 @@ FULL_MASK = (True,) * 6
 DEFAULT_RESTARTS = 20
 """Random restarts :func:`solve_ik` tries after the current configuration."""
 
-DEFAULT_IK_OPTIONS = SolverOptions(max_iterations=100, min_predicted_decrease=0.0, damping=1e-3)
-"""Newton options of :func:`solve_ik`: a restart far from the target needs more steps
-than a projection from a nearby configuration, and a slow start is not abandoned."""
+DEFAULT_START_CANDIDATES = 4
+"""Random configurations drawn per restart; the start is the one with the smallest
+constraint error (a cheap first stage: an evaluation costs a few percent of a projection)."""
+
+DEFAULT_IK_OPTIONS = SolverOptions(max_iterations=30, min_predicted_decrease=0.0, damping=1e-3,
+                                   stall_iterations=8, stall_ratio=0.9)
+"""Newton options of :func:`solve_ik` and :class:`ConstraintSampler`. A random restart is
+far from the target: damping 1e-3 keeps the steps short near the singularities it crosses,
+no start is abandoned for a small predicted decrease, and a start that has not divided its
+error by 1.1 in 8 iterations (stuck near a singular configuration) is given up."""
+
+POLISH_OPTIONS = SolverOptions(max_iterations=10, min_predicted_decrease=0.0, damping=1e-8)
+"""Newton options of the second stage: a projection that ends within
+:data:`POLISH_RESIDUAL` of the constraints without converging (damping slows the last
+steps near a singular solution) continues from where it stopped with almost no damping."""
+
+POLISH_RESIDUAL = 2e-2
+"""Largest residual (inf norm, metres and radians) of a failed projection that the second
+stage (:data:`POLISH_OPTIONS`) continues."""
 
 Validate = Callable[[np.ndarray], "ValidationFailure | None"]
 Constraint = ImplicitConstraint | ExplicitPose
@@ -151,6 +168,22 @@ class ConstraintSampler:
     within the bounds (the solver's own check), then ``validate`` (bounds and
     collisions), then ``accept`` (any further test, returning a reason to reject).
 
+    How an attempt projects, beyond the plain :class:`~foliation.solver.Solver`:
+
+    * **Full-circle joints** (a revolute joint whose bounds span at least 2 pi, like the
+      [-pi, pi] of a UR5) are iterated without their bounds, then each angle is brought
+      back into its bounds by a multiple of 2 pi (the representative nearest to the
+      start's angle): the pose of every frame is the same. A solver that clamps them
+      stops at +-pi where the solution lies just beyond, across the seam of the circle.
+    * **Two stages**: a projection that stops within :data:`POLISH_RESIDUAL` of the
+      constraints without converging continues with :data:`POLISH_OPTIONS` (almost no
+      damping: quadratic convergence near a singular solution).
+    * **Starts** (:meth:`solve`, :meth:`sample`): the best of ``start_candidates``
+      uniform draws (:meth:`random_start`), by constraint error.
+
+    Every configuration returned satisfies the constraints within the solver's
+    ``error_threshold``, checked on the original bounds.
+
     Args:
         space: configuration space.
         constraints: implicit and explicit constraints (right-hand sides as given).
@@ -161,24 +194,39 @@ class ConstraintSampler:
             fingers); default the neutral configuration.
         options: Newton options (default :data:`DEFAULT_IK_OPTIONS`).
         accept: optional ``q -> None`` or a reason (a string) to reject ``q``.
+        start_candidates: uniform draws per random start, >= 1 (1: plain uniform starts).
+        polish: run the second stage (:data:`POLISH_OPTIONS`).
 
     Attributes:
-        solver: the Newton solver holding the constraints.
+        solver: the Newton solver holding the constraints, on ``space`` and its bounds (the
+            attempts iterate with a copy that leaves full-circle joints unbounded).
     """
 
     def __init__(self, space: ConfigurationSpace, constraints: Sequence[Constraint], validate: Validate,
                  base: np.ndarray | None = None, options: SolverOptions | None = None,
-                 accept: Callable[[np.ndarray], str | None] | None = None):
+                 accept: Callable[[np.ndarray], str | None] | None = None, *,
+                 start_candidates: int = DEFAULT_START_CANDIDATES, polish: bool = True):
         if not constraints:
             raise ConstraintError("a constraint sampler needs at least one constraint")
+        if not (isinstance(start_candidates, int) and start_candidates >= 1):
+            raise ConstraintError(f"start_candidates must be an integer >= 1, got {start_candidates!r}")
         self.space = space
         imp = [c for c in constraints if isinstance(c, ImplicitConstraint)]
         exp = [c for c in constraints if isinstance(c, ExplicitPose)]
-        self.solver = Solver(space, imp, explicit=exp, options=options or DEFAULT_IK_OPTIONS)
+        opts = options or DEFAULT_IK_OPTIONS
+        self.solver = Solver(space, imp, explicit=exp, options=opts)
         self.validate = validate
         self.accept = accept
+        self.start_candidates = start_candidates
         self.base = space.check(base, "base configuration") if base is not None else space.neutral()
         self._random = self.solver.variables.copy()
+        circle_space, self._circles = _unbounded_circles(space, self._random)
+        self._newton = (self.solver if circle_space is space else
+                        Solver(circle_space, imp, explicit=exp, options=opts))
+        self._polish = None
+        if polish:
+            popts = replace(POLISH_OPTIONS, error_threshold=opts.error_threshold)
+            self._polish = Solver(circle_space, imp, explicit=exp, options=popts)
 
     def random_start(self, rng: np.random.Generator) -> np.ndarray:
         """A start: the coordinates the constraints depend on drawn uniformly in the
@@ -188,10 +236,37 @@ class ConstraintSampler:
         q[self._random] = r[self._random]
         return q
 
+    def best_start(self, rng: np.random.Generator) -> np.ndarray:
+        """The :meth:`random_start` of smallest constraint error (inf norm) among
+        ``start_candidates`` draws."""
+        q = self.random_start(rng)
+        if self.start_candidates == 1:
+            return q
+        best = self._newton.error(q, checked=False)
+        for _ in range(self.start_candidates - 1):
+            c = self.random_start(rng)
+            e = self._newton.error(c, checked=False)
+            if e < best:
+                q, best = c, e
+        return q
+
+    def project(self, q_start: np.ndarray) -> ProjectionResult:
+        """Project ``q_start`` (both stages); a successful result's configuration has its
+        full-circle angles back in their bounds and satisfies the constraints."""
+        res = self._newton.solve(q_start)
+        if not res.success and self._polish is not None and res.residual <= POLISH_RESIDUAL:
+            res = self._polish.solve(res.q, checked=False)
+        if not res.success or not self._circles:
+            return res
+        q = _wrap_angles(res.q, q_start, self._circles)
+        if not self.solver.is_satisfied(q):  # the same poses up to rounding: never expected
+            return replace(res, status=ProjectionStatus.INFEASIBLE, q=q)
+        return replace(res, q=q)
+
     def attempt(self, q_start: np.ndarray) -> tuple[np.ndarray | None, str, ValidationFailure | None]:
         """Project ``q_start`` and test the result: ``(q, "ok", None)``, or ``(None,
         cause, failure)`` with the cause as counted by :class:`IKResult`."""
-        res = self.solver.solve(q_start)
+        res = self.project(q_start)
         if not res.success:
             return None, f"projection: {res.status.value}", None
         f = self.validate(res.q)
@@ -204,13 +279,14 @@ class ConstraintSampler:
         return res.q, "ok", None
 
     def sample(self, rng: np.random.Generator) -> np.ndarray | None:
-        """One attempt from a random start: a valid configuration or ``None``."""
-        return self.attempt(self.random_start(rng))[0]
+        """One attempt from a random start (:meth:`best_start`): a valid configuration or
+        ``None``."""
+        return self.attempt(self.best_start(rng))[0]
 
     def solve(self, rng: np.random.Generator, n_solutions: int = 1, restarts: int = DEFAULT_RESTARTS,
               q_start: np.ndarray | None = None, min_distance: float = 1e-3) -> IKResult:
         """Up to ``n_solutions`` distinct valid configurations: from ``q_start`` first
-        (when given), then from ``restarts`` random starts (:meth:`random_start`),
+        (when given), then from ``restarts`` random starts (:meth:`best_start`),
         stopping as soon as enough are found.
 
         Solutions closer than ``min_distance`` (the space's distance) to an earlier one
@@ -228,7 +304,7 @@ class ConstraintSampler:
         attempts = 0
         for s in starts:
             attempts += 1
-            q, cause, f = self.attempt(s if s is not None else self.random_start(rng))
+            q, cause, f = self.attempt(s if s is not None else self.best_start(rng))
             if q is not None and any(self.space.distance(q, p) < min_distance for p in sols):
                 q, cause = None, "duplicate"
             if q is None:
@@ -240,6 +316,50 @@ class ConstraintSampler:
             if len(sols) >= n_solutions:
                 break
         return IKResult(sols, attempts, dict(failures), dict(pairs))
+
+
+_TWO_PI = 2.0 * np.pi
+
+
+def _unbounded_circles(space: ConfigurationSpace, variables: np.ndarray
+                       ) -> tuple[ConfigurationSpace, list[tuple[int, float, float]]]:
+    """A copy of ``space`` whose full-circle angles among ``variables`` are unbounded, and
+    those angles ``(q index, lower, upper)``; ``space`` itself when there are none.
+
+    A full-circle angle is the one coordinate of a joint that rotates without translating
+    and whose bounds span at least 2 pi (a revolute joint; a continuous joint's (cos, sin)
+    pair has no bounds to lift)."""
+    lo, hi = space.lower, space.upper
+    circles = []
+    for ji in space.joints:
+        s = ji.q_vector
+        if (ji.rotates and not ji.translates and s.stop - s.start == 1 and variables[s.start]
+                and hi[s.start] - lo[s.start] >= _TWO_PI - 1e-9):
+            circles.append((s.start, float(lo[s.start]), float(hi[s.start])))
+    if not circles:
+        return space, []
+    twin = ConfigurationSpace(space.model, space.weights)
+    for ji in space.joints:
+        b = np.empty(2 * ji.nq)
+        b[0::2], b[1::2] = lo[ji.q_slice], hi[ji.q_slice]
+        if any(k == ji.q_offset for k, _, _ in circles):
+            b[:] = (-np.inf, np.inf)
+        twin.set_bounds(ji.name, b)
+    return twin, circles
+
+
+def _wrap_angles(q: np.ndarray, ref: np.ndarray, circles) -> np.ndarray:
+    """``q`` with each full-circle angle moved by a multiple of 2 pi into its bounds: the
+    representative nearest to the angle of ``ref`` (a copy)."""
+    q = q.copy()
+    for k, lo, hi in circles:
+        x = q[k] - _TWO_PI * round((q[k] - ref[k]) / _TWO_PI)
+        if x < lo:
+            x += _TWO_PI * np.ceil((lo - x) / _TWO_PI)
+        elif x > hi:
+            x -= _TWO_PI * np.ceil((x - hi) / _TWO_PI)
+        q[k] = min(max(x, lo), hi)
+    return q
 
 
 def _problem_validate(problem, state) -> Validate:
