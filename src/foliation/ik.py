@@ -220,6 +220,7 @@ class ConstraintSampler:
         self.start_candidates = start_candidates
         self.base = space.check(base, "base configuration") if base is not None else space.neutral()
         self._random = self.solver.variables.copy()
+        self._redundant = self.solver.m < int(self._random.sum())
         circle_space, self._circles = _unbounded_circles(space, self._random)
         self._newton = (self.solver if circle_space is space else
                         Solver(circle_space, imp, explicit=exp, options=opts))
@@ -238,17 +239,18 @@ class ConstraintSampler:
 
     def best_start(self, rng: np.random.Generator) -> np.ndarray:
         """The :meth:`random_start` of smallest constraint error (inf norm) among
-        ``start_candidates`` draws."""
-        q = self.random_start(rng)
-        if self.start_candidates == 1:
-            return q
-        best = self._newton.error(q, checked=False)
-        for _ in range(self.start_candidates - 1):
-            c = self.random_start(rng)
-            e = self._newton.error(c, checked=False)
-            if e < best:
-                q, best = c, e
-        return q
+        ``start_candidates`` draws; when the constraints leave freedom (fewer rows than
+        the coordinates they depend on: a position-only target), the valid draws
+        (``validate``) come first: the projection of a redundant target moves little, so
+        a colliding start tends to give a colliding solution."""
+        cands = [self.random_start(rng) for _ in range(self.start_candidates)]
+        if len(cands) == 1:
+            return cands[0]
+        if self._redundant:
+            valid = [c for c in cands if self.validate(c) is None]
+            cands = valid or cands
+        errs = [self._newton.error(c, checked=False) for c in cands]
+        return cands[int(np.argmin(errs))]
 
     def project(self, q_start: np.ndarray) -> ProjectionResult:
         """Project ``q_start`` (both stages); a successful result's configuration has its
