@@ -114,9 +114,9 @@ class PoseTarget:
         Raises:
             UnknownNameError: the frame or the reference is not a frame of the model.
         """
-        for f in (self.frame, self.reference):
-            if f is not None and f != "world" and not space.model.existFrame(f):
-                raise UnknownNameError("frame", f, [fr.name for fr in space.model.frames])
+        for name in (self.frame, self.reference):
+            if name is not None and name != "world" and not space.model.existFrame(name):
+                raise UnknownNameError("frame", name, [fr.name for fr in space.model.frames])
         f = RelativeTransformation(space, self.reference, self.frame, offset1=self.se3, mask=self.mask,
                                    name=name or f"pose of {self.frame}")
         return ImplicitConstraint(f, ComparisonType.EQUAL_TO_ZERO, name=name or f"pose of {self.frame}")
@@ -346,7 +346,7 @@ def _unbounded_circles(space: ConfigurationSpace, variables: np.ndarray
         b[0::2], b[1::2] = lo[ji.q_slice], hi[ji.q_slice]
         if any(k == ji.q_offset for k, _, _ in circles):
             b[:] = (-np.inf, np.inf)
-        twin.set_bounds(ji.name, b)
+        twin.set_bounds(ji.name, b.tolist())
     return twin, circles
 
 
@@ -400,7 +400,28 @@ def solve_ik(problem, targets: Sequence[PoseTarget | Constraint], rng: np.random
         options: Newton options (default :data:`DEFAULT_IK_OPTIONS`).
 
     Returns:
-        An :class:`IKResult`: the solutions, or the reason there are none.
+        An :class:`IKResult`: the solutions, or the reason there are none. Each solution
+        satisfies every target within the Newton ``error_threshold`` (1e-4 by default, inf
+        norm of the rows: metres and radians), is within the joint bounds and collision
+        free.
+
+    Example:
+        >>> import numpy as np, pinocchio as pin, foliation as fo
+        >>> problem = fo.load_problem(fo.resolve_problem("ur5-obstacles")).build()
+        >>> model = problem.space.model
+        >>> data = model.createData()  # the tool pose of the problem's goal: reachable
+        >>> pin.framesForwardKinematics(model, data, problem.q_goals[0])
+        >>> T_world_tool = data.oMf[model.getFrameId("ur5/tool0")]
+        >>> target = fo.PoseTarget("ur5/tool0", T_world_tool)  # or [x, y, z, qx, qy, qz, qw]
+        >>> res = fo.solve_ik(problem, [target], np.random.default_rng(0), n_solutions=2)
+        >>> len(res.solutions), res.solutions[0].shape
+        (2, (6,))
+        >>> position_only = fo.PoseTarget("ur5/tool0", target.pose, mask=[1, 1, 1, 0, 0, 0])
+        >>> fo.solve_ik(problem, [position_only], np.random.default_rng(0)).success
+        True
+        >>> far = fo.PoseTarget("ur5/tool0", [3, 0, 0.5, 0, 0, 0, 1])
+        >>> fo.solve_ik(problem, [far], np.random.default_rng(0), restarts=2).reason
+        'no valid configuration in 2 attempt(s): 2 projection: infeasible'
     """
     space = problem.space
     cons: list[Constraint] = [t.constraint(space) if isinstance(t, PoseTarget) else t for t in targets]
