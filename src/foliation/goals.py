@@ -26,7 +26,7 @@ from foliation.constraints.explicit import ExplicitPose
 from foliation.constraints.implicit import ImplicitConstraint
 from foliation.errors import PlanningError
 from foliation.ik import DEFAULT_IK_OPTIONS, ConstraintSampler, IKResult
-from foliation.solver.newton import SolverOptions
+from foliation.solver.newton import Solver, SolverOptions
 from foliation.validation.result import ValidationFailure
 
 __all__ = ["GoalSet", "ConstraintGoal", "GOAL_TOLERANCE"]
@@ -103,8 +103,9 @@ class ConstraintGoal(GoalSet):
             assert callable(validate)
             self._samplers = [ConstraintSampler(space, self.constraints, validate, base, options,
                                                 randomized=randomized)]
-        self._goal_sampler = ConstraintSampler(space, self.constraints, lambda q: None, base, options) \
-            if self.constraints else None
+        self._goal_solver = Solver(space, [c for c in self.constraints if isinstance(c, ImplicitConstraint)],
+                                   explicit=[c for c in self.constraints if isinstance(c, ExplicitPose)],
+                                   options=options) if self.constraints else None
         self._turn = 0
 
     def _in_state(self, st):
@@ -132,7 +133,7 @@ class ConstraintGoal(GoalSet):
         pairs: Counter[str] = Counter()
         for k in range(attempts):
             s = self._next_sampler()
-            q, cause, f = s.attempt(s.random_start(rng))
+            q, cause, f = s.attempt(s.best_start(rng))
             if q is not None:
                 return IKResult([q], k + 1, dict(failures), dict(pairs))
             failures[cause] += 1
@@ -141,7 +142,7 @@ class ConstraintGoal(GoalSet):
         return IKResult([], attempts, dict(failures), dict(pairs))
 
     def contains(self, q: np.ndarray, tolerance: float = GOAL_TOLERANCE) -> bool:
-        if self._goal_sampler is not None and not self._goal_sampler.solver.error(q) <= tolerance:
+        if self._goal_solver is not None and not self._goal_solver.error(q) <= tolerance:
             return False
         if self.states is None:
             return True
