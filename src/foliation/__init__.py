@@ -60,6 +60,8 @@ _LAZY = {
     "solve_ik": "foliation.ik",
     "PoseTarget": "foliation.ik",
     "IKResult": "foliation.ik",
+    "ConstraintGoal": "foliation.goals",
+    "GoalSet": "foliation.goals",
     "load_problem": "foliation.problems.problem",
     "resolve_problem": "foliation.problems.problem",
     "dump_problem": "foliation.problems.problem",
