@@ -186,7 +186,7 @@ class GraphFactory:
         handles: names of the handles used (default: every handle of an ``object``
             model), in order.
         environment_contacts: support surfaces (default: every contact of the
-            ``environment`` models).
+            ``environment`` models and of the obstacles).
         rules: :class:`Rule` list restricting the states.
         possible_grasps: gripper name -> handle names (regular expressions) it may hold;
             grippers not listed hold any handle.
@@ -224,6 +224,7 @@ class GraphFactory:
             self.handles = [semantics.handle(n) for n in handles] if handles is not None \
                 else [h for h in semantics.handles if h.model in object_models]
             env_models = {s.name for s in robot.specs if s.kind == "environment"}
+            env_models |= {o.name for o in getattr(robot, "obstacles", ())}
             self.supports = [semantics.contact(n) for n in environment_contacts] \
                 if environment_contacts is not None \
                 else [c for c in semantics.contacts if c.model in env_models]

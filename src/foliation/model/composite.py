@@ -6,6 +6,9 @@ geometry names are prefixed with ``NAME/``, and it is appended to one pinocchio
 :class:`pinocchio.GeometryModel`. Every root joint hangs from the world; configurations
 list the joints of the models in the order the models were given.
 
+Obstacles declared without a URDF (:mod:`foliation.model.obstacles`: primitives, meshes,
+point clouds) are appended after the models, each one geometry on the world.
+
 Collision pairs are the pairs of geometries attached to different joints (so at least one
 of the two moves: fixed obstacles are never paired with each other, nor with a robot's
 fixed base), minus the SRDF ``disable_collisions`` pairs of each model. No pair between
@@ -18,6 +21,7 @@ import logging
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -25,6 +29,9 @@ import pinocchio as pin
 from foliation.errors import ModelError, UnknownNameError, show_numbers
 from foliation.model.resources import package_dirs, resolve
 from foliation.model.srdf import read_disabled_collisions
+
+if TYPE_CHECKING:
+    from foliation.model.obstacles import ObstacleSpec
 
 __all__ = ["ModelSpec", "CollisionPair", "CompositeRobot", "ROOT_JOINTS", "MODEL_KINDS"]
 
@@ -168,6 +175,7 @@ class CompositeRobot:
 
     Attributes:
         specs: the model specifications, in order.
+        obstacles: the obstacles declared without a URDF, in order.
         model: the merged :class:`pinocchio.Model`.
         collision_model: merged collision :class:`pinocchio.GeometryModel` with its
             collision pairs set.
@@ -179,8 +187,9 @@ class CompositeRobot:
     def __init__(self, specs: Sequence[ModelSpec], model: pin.Model,
                  collision_model: pin.GeometryModel, visual_model: pin.GeometryModel,
                  joint_owner: list[str], geometry_owner: list[str],
-                 disabled: set[tuple[str, str]]):
+                 disabled: set[tuple[str, str]], obstacles: Sequence[ObstacleSpec] = ()):
         self.specs = tuple(specs)
+        self.obstacles = tuple(obstacles)
         self.model = model
         self.collision_model = collision_model
         self.visual_model = visual_model
@@ -190,24 +199,30 @@ class CompositeRobot:
 
     # -- construction -------------------------------------------------------------------
     @classmethod
-    def build(cls, specs: Iterable[ModelSpec],
-              package_dirs: Sequence[str | Path] = ()) -> CompositeRobot:
-        """Load and merge models.
+    def build(cls, specs: Iterable[ModelSpec], package_dirs: Sequence[str | Path] = (),
+              obstacles: Iterable[ObstacleSpec] = ()) -> CompositeRobot:
+        """Load and merge models, then add the obstacles.
 
         Args:
             specs: the models, in configuration order. Names must be unique.
             package_dirs: extra folders where ``package://`` URIs are looked up.
+            obstacles: obstacles declared without a URDF (names unique among the models
+                and the obstacles); each is added to the collision model if its
+                ``collision`` flag is set and to the visual model if ``visual`` is.
 
         Raises:
-            ModelError: a file is missing or unreadable, or two models share a name.
+            ModelError: a file is missing or unreadable, or two models or obstacles share
+                a name (``model`` names the model or the obstacle).
         """
         specs = list(specs)
+        obstacles = list(obstacles)
         if not specs:
             raise ModelError("a composite robot needs at least one model")
-        names = [s.name for s in specs]
+        names = [s.name for s in specs] + [o.name for o in obstacles]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ModelError(f"model names must be unique; repeated: {', '.join(dup)}", model=dup[0])
+            raise ModelError(f"model and obstacle names must be unique; repeated: {', '.join(dup)}",
+                             model=dup[0])
         model = pin.Model()
         model_v = pin.Model()  # same kinematic tree, carries the visual geometry
         col = pin.GeometryModel()
@@ -227,8 +242,18 @@ class CompositeRobot:
             geometry_owner += [spec.name] * c.ngeoms
             for a, b in pairs:
                 disabled.add((spec.name + "/" + a, spec.name + "/" + b))
+        if obstacles:
+            from foliation.model.obstacles import obstacle_geometry, obstacle_object
+
+            for o in obstacles:
+                go = obstacle_object(o, obstacle_geometry(o, package_dirs))
+                if o.collision:
+                    col.addGeometryObject(go)
+                    geometry_owner.append(o.name)
+                if o.visual:
+                    vis.addGeometryObject(pin.GeometryObject(go))
         model.name = "composite"
-        return cls(specs, model, col, vis, joint_owner, geometry_owner, disabled)
+        return cls(specs, model, col, vis, joint_owner, geometry_owner, disabled, obstacles)
 
     def _build_pairs(self, disabled: set[tuple[str, str]]) -> None:
         gm = self.collision_model
@@ -285,7 +310,7 @@ class CompositeRobot:
         return self._joint_owner[joint_id]
 
     def model_of_geometry(self, geometry_id: int) -> str:
-        """Name of the model a collision geometry belongs to."""
+        """Name of the model (or obstacle) a collision geometry belongs to."""
         return self._geometry_owner[geometry_id]
 
     def spec(self, name: str) -> ModelSpec:

@@ -55,7 +55,7 @@ from foliation.model.composite import as_se3
 from foliation.model.srdf import parse_srdf
 
 __all__ = ["Gripper", "Handle", "ContactSurface", "Semantics", "read_semantics",
-           "robot_semantics", "parse_position", "parse_mask", "FULL_MASK"]
+           "robot_semantics", "obstacle_semantics", "parse_position", "parse_mask", "FULL_MASK"]
 
 FULL_MASK = (True,) * 6
 """All six rows: translations x, y, z then rotations rx, ry, rz."""
@@ -447,7 +447,9 @@ def read_semantics(path: str | Path, prefix: str) -> Semantics:
 
 def robot_semantics(robot, package_dirs: Sequence[str | Path] = ()) -> Semantics:
     """The semantics of every model of a :class:`~foliation.model.CompositeRobot` that
-    has an SRDF file, prefixed by the model names; links are checked to exist."""
+    has an SRDF file, prefixed by the model names, and the contact surfaces of its
+    obstacles (``OBSTACLE/SURFACE`` on the world frame ``universe``, vertices in the world
+    frame); links are checked to exist."""
     from foliation.model.resources import resolve
 
     out = Semantics()
@@ -456,8 +458,20 @@ def robot_semantics(robot, package_dirs: Sequence[str | Path] = ()) -> Semantics
             continue
         path = resolve(spec.srdf, spec.base, package_dirs, what=f"SRDF of model {spec.name!r}")
         out = out + read_semantics(path, spec.name)
+    out = out + obstacle_semantics(getattr(robot, "obstacles", ()))
     check_links(robot, out)
     return out
+
+
+def obstacle_semantics(obstacles: Iterable) -> Semantics:
+    """The contact surfaces of obstacles (:class:`~foliation.model.obstacles.ObstacleSpec`):
+    one polygon each, on the world frame ``universe``, named ``OBSTACLE/SURFACE``."""
+    contacts = []
+    for o in obstacles:
+        for name, points in o.world_contacts():
+            contacts.append(ContactSurface(name, "universe", points, (tuple(range(len(points))),),
+                                           model=o.name))
+    return Semantics(contacts=tuple(contacts))
 
 
 def check_links(robot, semantics: Semantics) -> None:

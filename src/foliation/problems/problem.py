@@ -38,10 +38,12 @@ from foliation.configuration.space import ConfigurationSpace, reach_weights
 from foliation.errors import FoliationError, ProblemFileError
 from foliation.fileio import load_yaml, read_text, write_text_atomic
 from foliation.model.composite import CompositeRobot, ModelSpec
+from foliation.model.obstacles import ObstacleSpec
 from foliation.model.reach import geometry_reach
 from foliation.optimization.solution import OptimizationOptions
 from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import PlannerOptions
+from foliation.problems.obstacles_spec import obstacle_document, obstacle_specs
 from foliation.problems.schema import Errors, Where
 from foliation.problems.sections import (
     SCHEMA_VERSION,
@@ -113,6 +115,7 @@ class ProblemSpec:
         project_initial, project_goals: states onto which the initial and goal
             configurations are projected.
         goal_state: state to reach.
+        obstacles: obstacles declared without a URDF (primitives, meshes, point clouds).
     """
 
     name: str
@@ -135,6 +138,7 @@ class ProblemSpec:
     project_goals: str | None = None
     goal_state: str | None = None
     factory: FactorySection | None = None
+    obstacles: tuple[ObstacleSpec, ...] = ()
 
     @property
     def is_manipulation(self) -> bool:
@@ -151,13 +155,18 @@ class ProblemSpec:
         """Load the models (errors name the problem file and the model)."""
         dirs = [str(self.base / d) for d in self.package_dirs]
         try:
-            return CompositeRobot.build(self.models, package_dirs=dirs)
+            return CompositeRobot.build(self.models, package_dirs=dirs, obstacles=self.obstacles)
         except FoliationError as exc:
             where = Where(self.source) / "models"
             for i, m in enumerate(self.models):
                 if getattr(exc, "model", None) == m.name:
                     where = where / i
                     break
+            else:
+                for i, o in enumerate(self.obstacles):
+                    if getattr(exc, "model", None) == o.name:
+                        where = Where(self.source) / "obstacles" / i / o.shape
+                        break
             raise where.located(exc) from None
 
     def build_space(self) -> tuple[CompositeRobot, ConfigurationSpace]:
@@ -308,6 +317,9 @@ def spec_from_file(doc: ProblemFile, source: Path | None = None) -> ProblemSpec:
         with errors.at(where / "models" / i):
             models.append(ModelSpec(name=m.name, urdf=m.urdf, srdf=m.srdf, root_joint=m.root_joint,
                                     placement=tuple(m.placement), kind=m.kind, base=base))
+    obstacles: tuple[ObstacleSpec, ...] = ()
+    with errors.at(where / "obstacles"):
+        obstacles = obstacle_specs(doc.obstacles, [m.name for m in doc.models], where / "obstacles", base)
     errors.raise_any()
     p = doc.planner
     options = p.given()
@@ -327,7 +339,8 @@ def spec_from_file(doc: ProblemFile, source: Path | None = None) -> ProblemSpec:
         solver=SolverOptions(**solver), description=doc.description, source=source,
         package_dirs=tuple(doc.package_dirs), constraints=dict(doc.constraints),
         path_constraints=tuple(doc.path_constraints), graph=doc.graph, factory=doc.factory,
-        project_initial=doc.project_initial, project_goals=doc.project_goals, goal_state=doc.goal_state)
+        project_initial=doc.project_initial, project_goals=doc.project_goals, goal_state=doc.goal_state,
+        obstacles=obstacles)
 
 
 def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
@@ -383,6 +396,8 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
     if spec.package_dirs:
         doc["package_dirs"] = [_rel(d, spec.base, base) for d in spec.package_dirs]
     doc["models"] = models
+    if spec.obstacles:
+        doc["obstacles"] = [obstacle_document(o, lambda f: _rel(f, spec.base, base)) for o in spec.obstacles]
     if spec.bounds:
         doc["bounds"] = {k: list(v) for k, v in spec.bounds.items()}
     if spec.weights:

@@ -50,10 +50,10 @@ from foliation.inputs import (
 
 __all__ = [
     "MAX_ERRORS", "MAX_GOALS", "SCHEMA_VERSION", "ConstraintSection", "ContactEntry", "FactorySection",
-    "GraphSection", "GripperEntry", "HandleEntry", "ModelSection", "OptimizationSection",
+    "GraphSection", "GripperEntry", "HandleEntry", "ModelSection", "ObstacleSection", "OptimizationSection",
     "PlacementSection", "PlannerSection", "ProblemFile", "ProjectorSection", "RuleSection",
     "Section", "SemanticsSection", "SolverSection", "StateSection", "TransitionSection",
-    "ValidationSection", "problem_json_schema", "validate_document",
+    "SurfaceEntry", "ValidationSection", "problem_json_schema", "validate_document",
 ]
 
 SCHEMA_VERSION = 1
@@ -407,6 +407,138 @@ class FactorySection(Section):
     """Transition or chain name -> weight."""
 
 
+# -- obstacles (built in problems/obstacles_spec.py) -------------------------------------
+MAX_POLYGON_POINTS = 1000
+"""Most vertices of one declared contact polygon."""
+OBSTACLE_SHAPE_NAMES = ("box", "sphere", "cylinder", "capsule", "mesh", "point_cloud")
+"""Shape keys of an obstacle (as :data:`foliation.model.obstacles.OBSTACLE_SHAPES`)."""
+IMPLICIT_SURFACES = ("top",)
+"""Surfaces a box or a cylinder has without giving points."""
+
+
+def _positive_list(n: int, what: str) -> Any:
+    """``n`` positive finite numbers; else one error "expected ``what``" on the whole list."""
+    def check(v: list[float]) -> list[float]:
+        if len(v) != n or not all(x > 0 for x in v):
+            raise PydanticCustomError("size", "expected {what}, got {value}",
+                                      {"what": what, "value": show(v)})
+        return v
+    return Annotated[list[Finite], AfterValidator(check),
+                     Field(json_schema_extra={"minItems": n, "maxItems": n,
+                                              "items": {"type": "number", "exclusiveMinimum": 0}})]
+
+
+if typing.TYPE_CHECKING:
+    Box3 = list[float]
+    Size2 = list[float]
+    Scale3 = list[float]
+    Color = list[float]
+    Point3 = list[float]
+else:
+    Box3 = _positive_list(3, "3 positive numbers [sx, sy, sz] (full side lengths, m)")
+    Size2 = _positive_list(2, "2 positive numbers [radius, length] (m)")
+    Scale3 = _positive_list(3, "3 positive numbers [sx, sy, sz]")
+    Color = fixed_length(list[Probability], 4, "[r, g, b, a] in [0, 1]")
+    Point3 = fixed_length(list[Finite], 3, "3 numbers [x, y, z]")
+
+
+class SurfaceEntry(Section):
+    """A contact surface of an obstacle given by its polygon."""
+
+    name: Annotated[Name, Field(pattern=r"^[^/]+$")]
+    """Surface name (no ``/``); the factory knows it as ``OBSTACLE/NAME``."""
+    points: Annotated[list[Point3], Field(min_length=3, max_length=MAX_POLYGON_POINTS)]
+    """Vertices of a convex polygon in the obstacle frame (m), in the order that gives the
+    outward normal (right-hand rule)."""
+
+
+if typing.TYPE_CHECKING:
+    SurfaceRef = str | SurfaceEntry
+else:
+    SurfaceRef = either("`top` or a mapping {name, points}", string=Name, mapping=SurfaceEntry)
+
+
+class ObstacleSection(Section):
+    """An obstacle declared in the problem file: one shape at a pose in the world."""
+
+    name: Annotated[Name, Field(pattern=r"^[^/]+$")]
+    """Obstacle name, unique among models and obstacles (no ``/``)."""
+    box: Box3 | None = None
+    """Box: full side lengths ``[sx, sy, sz]`` (m)."""
+    sphere: PositiveFinite | None = None
+    """Sphere: its radius (m)."""
+    cylinder: Size2 | None = None
+    """Cylinder: ``[radius, length]`` (m), length along the local z axis."""
+    capsule: Size2 | None = None
+    """Capsule: ``[radius, length]`` (m) of its cylinder part, along the local z axis."""
+    mesh: FileName | None = None
+    """Mesh file (STL, OBJ, DAE, ...): relative to the problem file, or ``package://``."""
+    scale: Scale3 | None = None
+    """Scale of the mesh along x, y, z (default: 1, 1, 1)."""
+    point_cloud: FileName | None = None
+    """Point cloud file (``.ply``, ``.pcd``, ``.npy``) made into an octree."""
+    resolution: PositiveFinite | None = None
+    """Side (m) of the octree cells of a point cloud (required with ``point_cloud``)."""
+    pose: Pose = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    """``T_world_obstacle``, ``[x, y, z, qx, qy, qz, qw]``."""
+    collision: bool = True
+    """Whether the obstacle is checked for collisions."""
+    visual: bool = True
+    """Whether the obstacle is shown."""
+    color: Color | None = None
+    """``[r, g, b, a]`` in [0, 1]."""
+    contact_surfaces: list[SurfaceRef] = []
+    """Supports for the factory: ``top`` (box, cylinder) or ``{name, points}``."""
+
+    @model_validator(mode="after")
+    def _one_shape(self) -> ObstacleSection:
+        given = [k for k in OBSTACLE_SHAPE_NAMES if getattr(self, k) is not None]
+        if not given:
+            raise PydanticCustomError(
+                "shape", "expected exactly one shape key among {keys}",
+                {"keys": ", ".join(OBSTACLE_SHAPE_NAMES)})
+        if len(given) > 1:
+            raise fail("shape", "expected exactly one shape key, got {both}", (given[1],),
+                       both=" and ".join(given))
+        shape = given[0]
+        if shape == "point_cloud" and self.resolution is None:
+            raise PydanticCustomError("needs", "a point_cloud needs `resolution` (m, the side of "
+                                      "its octree cells)")
+        if shape != "point_cloud" and self.resolution is not None:
+            raise fail("needs", "resolution is a setting of a point_cloud, not of a {shape}",
+                       ("resolution",), shape=shape)
+        if shape != "mesh" and self.scale is not None:
+            raise fail("needs", "scale is a setting of a mesh, not of a {shape}", ("scale",), shape=shape)
+        if not (self.collision or self.visual):
+            raise fail("flags", "collision and visual are both false: the obstacle would not exist",
+                       ("visual",))
+        names: list[str] = []
+        for k, s in enumerate(self.contact_surfaces):
+            name = s if isinstance(s, str) else s.name
+            at: tuple[str | int, ...] = ("contact_surfaces", k) if isinstance(s, str) else \
+                ("contact_surfaces", k, "name")
+            if isinstance(s, str):
+                if s not in IMPLICIT_SURFACES:
+                    hint = close_matches(s, IMPLICIT_SURFACES)
+                    raise fail("surface", "unknown contact surface {name}{hint}; give other surfaces "
+                               "as {{name, points}}", at, name=repr(s),
+                               hint=f" (did you mean {hint[0]!r}?)" if hint else
+                               f"; a box or a cylinder has {', '.join(IMPLICIT_SURFACES)}")
+                if shape not in ("box", "cylinder"):
+                    raise fail("surface", "a {shape} has no {name} surface (only a box or a cylinder "
+                           "has one); give its polygon as {{name, points}}", at, shape=shape,
+                           name=repr(s))
+            if name in names:
+                raise fail("surface", "contact surface {name} declared twice", at, name=repr(name))
+            names.append(name)
+        return self
+
+    @property
+    def shape(self) -> str:
+        """The shape key given."""
+        return next(k for k in OBSTACLE_SHAPE_NAMES if getattr(self, k) is not None)
+
+
 def _schema_version(v: int) -> int:
     if v != SCHEMA_VERSION:
         raise PydanticCustomError(
@@ -428,6 +560,8 @@ class ProblemFile(Section):
     """The models, in configuration order."""
     package_dirs: list[FileName] = []
     """Extra folders for ``package://`` URIs (relative to the file)."""
+    obstacles: list[ObstacleSection] = []
+    """Obstacles declared without a URDF: primitives, meshes, point clouds."""
     bounds: dict[str, list[Number]] = {}
     """Joint name -> interleaved ``[min, max, ...]`` bounds."""
     weights: dict[str, list[PositiveFinite]] = {}
