@@ -495,10 +495,10 @@ class ObstacleSection(Section):
         given = [k for k in OBSTACLE_SHAPE_NAMES if getattr(self, k) is not None]
         if not given:
             raise PydanticCustomError(
-                "shape", "expected exactly one shape key among {keys}",
+                "one_shape", "expected exactly one shape key among {keys}",
                 {"keys": ", ".join(OBSTACLE_SHAPE_NAMES)})
         if len(given) > 1:
-            raise fail("shape", "expected exactly one shape key, got {both}", (given[1],),
+            raise fail("one_shape", "expected exactly one shape key, got {both}", (given[1],),
                        both=" and ".join(given))
         shape = given[0]
         if shape == "point_cloud" and self.resolution is None:

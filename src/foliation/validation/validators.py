@@ -35,8 +35,9 @@ keep their carried bounds.
 
 **Guarantee.** For a straight path on which it returns ``valid``, no pair of checked
 bodies touches at any parameter, however thin the obstacles: exact for the collision
-geometry that coal sees (meshes as given, primitives exact), relying only on coal's
-lower bounds being below the true distances. A pair closer than ``min_clearance`` is
+geometry that coal sees (meshes as given, primitives exact, point clouds as the occupied
+cells of their octree), relying only on coal's lower bounds being below the true distances
+(to :data:`LOWER_BOUND_TOLERANCE`, taken off each). A pair closer than ``min_clearance`` is
 reported as ``CLEARANCE`` (the path is refused, conservatively). Paths that are not
 straight (constrained paths) are certified piecewise between their interpolation
 points, which certifies the piecewise-straight path through those points.
@@ -60,6 +61,11 @@ if TYPE_CHECKING:  # the constrained paths load with the solver, for constrained
     from foliation.paths.constrained import ConstrainedPath
 
 __all__ = ["PathValidator", "DiscretizedValidator", "CertifiedValidator", "validate_configuration"]
+
+LOWER_BOUND_TOLERANCE = 1e-6
+"""Metres taken off every distance lower bound coal returns: GJK stops within this of the
+distance on curved primitives (a cylinder against a box was measured 4e-7 m above the
+exact distance), as :meth:`~foliation.collision.CollisionChecker.hull_distance` does."""
 
 
 def validate_configuration(space: ConfigurationSpace, checker: CollisionChecker, q: np.ndarray,
@@ -302,7 +308,7 @@ class CertifiedValidator(PathValidator):
             return 0.0, ValidationFailure(FailureReason.COLLISION, 0.0, q0, rep, str(rep))
         if Vm.size == 0:
             return L, None
-        floor = lb[moving].copy()       # lower bounds valid at the current u
+        floor = lb[moving] - LOWER_BOUND_TOLERANCE  # lower bounds valid at the current u
         du_prev = 0.0
         for _ in range(self.max_checks):
             if u > 0.0:
@@ -319,8 +325,8 @@ class CertifiedValidator(PathValidator):
                         rep = CollisionReport(pair, b)
                         back = self._back(last_ok, Vm[i])
                         return back * L, ValidationFailure(FailureReason.COLLISION, u * L, q, rep, str(rep))
-                    if b > floor[i]:
-                        floor[i] = b
+                    if b - LOWER_BOUND_TOLERANCE > floor[i]:
+                        floor[i] = b - LOWER_BOUND_TOLERANCE
                 last_ok = u
             ratio = floor / Vm
             k = int(np.argmin(ratio))

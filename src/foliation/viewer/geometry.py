@@ -3,8 +3,9 @@
 Every geometry object of a :class:`pinocchio.GeometryModel` becomes a triangle mesh in its
 own frame: meshes (coal BVH models, as pinocchio loaded them, scale applied) as they are,
 convex shapes through their hull, and primitives (box, sphere, cylinder, capsule, cone,
-ellipsoid) tessellated with ``trimesh.creation``. Planes and half-spaces are shown as a
-large thin box. Unknown geometry types are skipped with a log message.
+ellipsoid) tessellated with ``trimesh.creation``, octrees (point-cloud obstacles) as the
+cubes of their occupied cells in one mesh. Planes and half-spaces are shown as a large
+thin box. Unknown geometry types are skipped with a log message.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import pinocchio as pin
 
 from foliation.errors import MissingExtraError
 
-__all__ = ["DisplayMesh", "display_meshes", "geometry_mesh"]
+__all__ = ["DisplayMesh", "display_meshes", "geometry_mesh", "octree_mesh"]
 
 log = logging.getLogger(__name__)
 
@@ -51,9 +52,28 @@ def _trimesh_creation():
     return trimesh.creation
 
 
+# a cube of side 1 centred at the origin: 8 corners, 12 triangles facing out
+_CUBE_CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+_CUBE_FACES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                        [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.uint32)
+
+
+def octree_mesh(octree) -> tuple[np.ndarray, np.ndarray]:
+    """``(vertices, faces)`` of the occupied cells of a ``coal.OcTree``: one cube per cell
+    (8 vertices, 12 triangles), in the octree's frame."""
+    boxes = np.asarray(octree.toBoxes(), dtype=float).reshape(-1, 6)
+    boxes = boxes[boxes[:, 4] >= boxes[:, 5]]  # occupancy at least the occupancy threshold
+    n = len(boxes)
+    v = (boxes[:, None, 3:4] * _CUBE_CORNERS[None] + boxes[:, None, :3]).reshape(-1, 3)
+    f = (_CUBE_FACES[None] + (8 * np.arange(n, dtype=np.uint32))[:, None, None]).reshape(-1, 3)
+    return v, f
+
+
 def geometry_mesh(geometry) -> tuple[np.ndarray, np.ndarray] | None:
     """``(vertices, faces)`` of one coal geometry, or ``None`` if its type is unknown."""
     kind = type(geometry).__name__
+    if kind == "OcTree":
+        return octree_mesh(geometry)
     if kind.startswith("BVHModel"):
         v = np.array(geometry.vertices(), dtype=float).reshape(-1, 3)
         f = np.array([[geometry.tri_indices(i)[k] for k in range(3)]

@@ -172,6 +172,7 @@ class Viewer:
             self._server.scene.set_up_direction("+z")
             self._geoms: list[tuple[pin.GeometryModel, pin.GeometryData, list]] = []
             self._boxes: list[tuple[int, np.ndarray, str]] = []  # visual mesh boxes, for the camera
+            self._shown: dict[str, tuple[str, ...]] = {}
             with self._server.atomic():
                 self._server.scene.add_grid("/grid", width=4.0, height=4.0, cell_size=0.25,
                                             section_size=1.0, plane="xy")
@@ -204,6 +205,11 @@ class Viewer:
         host = self.host
         host = "127.0.0.1" if host in ("0.0.0.0", "") else host
         return f"http://{host}:{self.port}"
+
+    @property
+    def shown_geometries(self) -> dict[str, tuple[str, ...]]:
+        """Names of the geometry objects in the scene, by group (``visual``, ``collision``)."""
+        return dict(self._shown)
 
     @property
     def configuration(self) -> np.ndarray:
@@ -239,7 +245,8 @@ class Viewer:
             opacity = 0.55 if rgb else (m.color[3] if m.color[3] < 1 else None)
             h = scene.add_mesh_simple(f"/{group}/{_node(m.name)}", m.vertices.astype(np.float32),
                                       m.faces, color=color, opacity=opacity,
-                                      flat_shading=m.kind in ("Box",), side="double" if rgb else "front")
+                                      flat_shading=m.kind in ("Box", "OcTree"),
+                                      side="double" if rgb else "front")
             handles.append((m.index, h))
             if group == "visual":
                 lo, hi = m.vertices.min(axis=0), m.vertices.max(axis=0)
@@ -247,6 +254,7 @@ class Viewer:
                                     for z in (lo[2], hi[2])])
                 self._boxes.append((m.index, corners, m.name.split("/", 1)[0]))
         self._geoms.append((gm, gm.createData(), handles))
+        self._shown[group] = tuple(gm.geometryObjects[i].name for i, _ in handles)
         setattr(self, f"_{group}_root", root)
 
     def _update_scene(self, q: np.ndarray) -> None:
