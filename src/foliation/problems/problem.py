@@ -15,6 +15,20 @@ configurations, the planner and the validation settings::
     planner: {name: birrt, time_limit: 10}
     validation: {method: certified}
 
+Obstacles can be declared without a URDF (:mod:`foliation.problems.obstacles_spec`)::
+
+    obstacles:
+      - {name: table, box: [1.0, 0.6, 0.05], pose: [0.5, 0, 0.3, 0, 0, 0, 1],
+         contact_surfaces: [top]}
+      - {name: scan, point_cloud: scans/room.ply, resolution: 0.02}
+
+with exactly one shape key each: ``box`` (full side lengths), ``sphere`` (radius),
+``cylinder`` or ``capsule`` (``[radius, length]``, along z), ``mesh`` (a file, optional
+``scale``) or ``point_cloud`` (``.ply``, ``.pcd``, ``.npy``; an octree of cells of side
+``resolution``); ``pose``, ``collision``, ``visual``, ``color`` and ``contact_surfaces``
+(``top`` or ``{name, points}``, supports named ``NAME/SURFACE`` for the factory) are
+optional.
+
 Relative file paths are relative to the problem file. Configurations are vectors in the
 layout order, or mappings from joint name to value (a list for joints with several
 coordinates; unnamed joints take their neutral value). Quaternions are x, y, z, w.
