@@ -293,6 +293,18 @@ def test_bad_point_clouds_are_refused(tmp_path, monkeypatch):
         with pytest.raises(ModelError, match=match) as info:
             read_point_cloud(tmp_path / f)
         assert f in str(info.value)
+    # an octree drops points beyond 2^15 cells from its origin: such a cloud is refused
+    np.save(tmp_path / "far.npy", np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [40.0, 0.0, 0.0]]))
+    for resolution, ok in ((0.01, True), (0.001, False)):
+        spec = ObstacleSpec("far", "point_cloud", file="far.npy", resolution=resolution, base=tmp_path)
+        if ok:
+            robot = CompositeRobot.build([ModelSpec("ur5", UR5, UR5_SRDF)], obstacles=[spec])
+            tree = robot.collision_model.geometryObjects[-1].geometry
+            assert len(tree.toBoxes()) == 3
+        else:
+            with pytest.raises(ModelError, match=r"far.npy: point 2 .* beyond the octree's reach") as info:
+                CompositeRobot.build([ModelSpec("ur5", UR5, UR5_SRDF)], obstacles=[spec])
+            assert info.value.model == "far"
     import foliation.model.point_cloud as pc
 
     monkeypatch.setattr(pc, "MAX_POINTS", 2)

@@ -252,9 +252,26 @@ def obstacle_geometry(spec: ObstacleSpec, package_dirs=()) -> Any:
             return mesh
         points = read_point_cloud(path)
         assert spec.resolution is not None
+        _check_octree_range(points, spec.resolution, path, spec.name)
         return coal.makeOctree(points, spec.resolution)
     except ModelError as exc:
         raise ModelError(str(exc), model=spec.name) from None
+
+
+OCTREE_CELLS = 32767
+"""An octree (16 levels) holds coordinates within this many cells of its origin: octomap
+drops points beyond, so clouds reaching further are refused."""
+
+
+def _check_octree_range(points: np.ndarray, resolution: float, path, name: str) -> None:
+    """Refuse a cloud that an octree of cells ``resolution`` cannot hold whole."""
+    reach = float(np.max(np.abs(points)))
+    if reach >= OCTREE_CELLS * resolution:
+        k = int(np.argmax(np.max(np.abs(points), axis=1)))
+        raise ModelError(f"{path}: point {k} of the cloud of obstacle {name!r} ({show_numbers(points[k])}) "
+                         f"lies beyond the octree's reach, {OCTREE_CELLS * resolution:g} m from the "
+                         f"obstacle's origin at resolution {resolution:g} m: use a coarser resolution "
+                         "or points nearer the origin (and the obstacle's pose)")
 
 
 def obstacle_object(spec: ObstacleSpec, geometry: Any) -> pin.GeometryObject:
