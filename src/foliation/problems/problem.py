@@ -15,6 +15,20 @@ configurations, the planner and the validation settings::
     planner: {name: birrt, time_limit: 10}
     validation: {method: certified}
 
+Obstacles can be declared without a URDF (:mod:`foliation.problems.obstacles_spec`)::
+
+    obstacles:
+      - {name: table, box: [1.0, 0.6, 0.05], pose: [0.5, 0, 0.3, 0, 0, 0, 1],
+         contact_surfaces: [top]}
+      - {name: scan, point_cloud: scans/room.ply, resolution: 0.02}
+
+with exactly one shape key each: ``box`` (full side lengths), ``sphere`` (radius),
+``cylinder`` or ``capsule`` (``[radius, length]``, along z), ``mesh`` (a file, optional
+``scale``) or ``point_cloud`` (``.ply``, ``.pcd``, ``.npy``; an octree of cells of side
+``resolution``); ``pose``, ``collision``, ``visual``, ``color`` and ``contact_surfaces``
+(``top`` or ``{name, points}``, supports named ``NAME/SURFACE`` for the factory) are
+optional.
+
 Relative file paths are relative to the problem file. Configurations are vectors in the
 layout order, or mappings from joint name to value (a list for joints with several
 coordinates; unnamed joints take their neutral value). Quaternions are x, y, z, w. A goal
@@ -40,11 +54,13 @@ from foliation.configuration.space import ConfigurationSpace, reach_weights
 from foliation.errors import FoliationError, ProblemFileError
 from foliation.fileio import load_yaml, read_text, write_text_atomic
 from foliation.model.composite import CompositeRobot, ModelSpec
+from foliation.model.obstacles import ObstacleSpec
 from foliation.model.reach import geometry_reach
 from foliation.optimization.solution import OptimizationOptions
 from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import PlannerOptions
 from foliation.problems.goals_spec import GoalContext
+from foliation.problems.obstacles_spec import obstacle_document, obstacle_specs
 from foliation.problems.schema import Errors, Where
 from foliation.problems.sections import (
     SCHEMA_VERSION,
@@ -121,6 +137,7 @@ class ProblemSpec:
         projection_limits: ``(translation, rotation)``, how far (m, rad) those
             projections may move a joint.
         goal_state: state to reach.
+        obstacles: obstacles declared without a URDF (primitives, meshes, point clouds).
     """
 
     name: str
@@ -144,6 +161,7 @@ class ProblemSpec:
     projection_limits: tuple[float, float] = (0.01, 0.1)
     goal_state: str | None = None
     factory: FactorySection | None = None
+    obstacles: tuple[ObstacleSpec, ...] = ()
 
     @property
     def is_manipulation(self) -> bool:
@@ -160,13 +178,18 @@ class ProblemSpec:
         """Load the models (errors name the problem file and the model)."""
         dirs = [str(self.base / d) for d in self.package_dirs]
         try:
-            return CompositeRobot.build(self.models, package_dirs=dirs)
+            return CompositeRobot.build(self.models, package_dirs=dirs, obstacles=self.obstacles)
         except FoliationError as exc:
             where = Where(self.source) / "models"
             for i, m in enumerate(self.models):
                 if getattr(exc, "model", None) == m.name:
                     where = where / i
                     break
+            else:
+                for i, o in enumerate(self.obstacles):
+                    if getattr(exc, "model", None) == o.name:
+                        where = Where(self.source) / "obstacles" / i / o.shape
+                        break
             raise where.located(exc) from None
 
     def build_space(self) -> tuple[CompositeRobot, ConfigurationSpace]:
@@ -368,6 +391,9 @@ def spec_from_file(doc: ProblemFile, source: Path | None = None) -> ProblemSpec:
         with errors.at(where / "models" / i):
             models.append(ModelSpec(name=m.name, urdf=m.urdf, srdf=m.srdf, root_joint=m.root_joint,
                                     placement=tuple(m.placement), kind=m.kind, base=base))
+    obstacles: tuple[ObstacleSpec, ...] = ()
+    with errors.at(where / "obstacles"):
+        obstacles = obstacle_specs(doc.obstacles, [m.name for m in doc.models], where / "obstacles", base)
     errors.raise_any()
     p = doc.planner
     options = p.given()
@@ -388,7 +414,8 @@ def spec_from_file(doc: ProblemFile, source: Path | None = None) -> ProblemSpec:
         package_dirs=tuple(doc.package_dirs), constraints=dict(doc.constraints),
         path_constraints=tuple(doc.path_constraints), graph=doc.graph, factory=doc.factory,
         project_initial=doc.project_initial, project_goals=doc.project_goals, goal_state=doc.goal_state,
-        projection_limits=(doc.projection_limits.translation, doc.projection_limits.rotation))
+        projection_limits=(doc.projection_limits.translation, doc.projection_limits.rotation),
+        obstacles=obstacles)
 
 
 def parse_problem(doc: Any, source: Path | None = None) -> ProblemSpec:
@@ -444,6 +471,8 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
     if spec.package_dirs:
         doc["package_dirs"] = [_rel(d, spec.base, base) for d in spec.package_dirs]
     doc["models"] = models
+    if spec.obstacles:
+        doc["obstacles"] = [obstacle_document(o, lambda f: _rel(f, spec.base, base)) for o in spec.obstacles]
     if spec.bounds:
         doc["bounds"] = {k: list(v) for k, v in spec.bounds.items()}
     if spec.weights:
