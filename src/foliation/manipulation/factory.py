@@ -262,18 +262,35 @@ class GraphFactory:
         for o in self._user_placements:
             if o not in self.objects:
                 raise FactoryError("placements: " + str(UnknownNameError("object", o, self.objects)))
-        self._grasp_cache: dict[tuple[int, int], GraspConstraints] = {}
+        self._grasp_cache: dict[tuple[int, int, bool], GraspConstraints] = {}
         self._placements: dict[str, list[PlacementConstraints]] = {}
         self.states: list[GeneratedState] = []
         self.transitions: list[GeneratedTransition] = []
 
     # -- derived constraints --------------------------------------------------------------
-    def grasp(self, gi: int, hi: int) -> GraspConstraints:
-        """The constraints of gripper ``gi`` holding handle ``hi`` (made once)."""
-        key = (gi, hi)
+    def grasp(self, gi: int, hi: int, implicit: bool = False) -> GraspConstraints:
+        """The constraints of gripper ``gi`` holding handle ``hi`` (made once).
+
+        ``implicit``: an implicit grasp even where the hold could be explicit (a full mask
+        on a free-flying object): the second grasp of an object already held, whose pose
+        the first grasp sets."""
+        key = (gi, hi, implicit)
         if key not in self._grasp_cache:
-            self._grasp_cache[key] = grasp_constraints(self.space, self.grippers[gi], self.handles[hi])
+            self._grasp_cache[key] = grasp_constraints(self.space, self.grippers[gi], self.handles[hi],
+                                                       explicit=False if implicit else "auto")
         return self._grasp_cache[key]
+
+    def _grasps_of(self, grasps: tuple[int | None, ...]) -> dict[int, GraspConstraints]:
+        """The grasp constraints of a grasp tuple, per gripper index: the grasps of an
+        object held by several grippers are all implicit (two explicit holds would set
+        the same joint; with all of them implicit, the chains into and out of the state
+        meet at most one explicit hold, the one of the state they leave or reach)."""
+        holders: dict[str, int] = {}
+        for h in grasps:
+            if h is not None:
+                holders[self.handles[h].model] = holders.get(self.handles[h].model, 0) + 1
+        return {gi: self.grasp(gi, h, implicit=holders[self.handles[h].model] > 1)
+                for gi, h in enumerate(grasps) if h is not None}
 
     def placements_of(self, obj: str) -> list[PlacementConstraints]:
         """The ways object ``obj`` can rest: user-given, one per pair of one of its contact
@@ -362,12 +379,10 @@ class GraphFactory:
     def _per_grasp_and_placement(self, key, skip_object, loop: bool) -> list[Constraint]:
         grasps, ways = key
         out: list[Constraint] = []
-        for gi, h in enumerate(grasps):
-            if h is not None:
-                g = self.grasp(gi, h)
-                c = g.complement if loop else g.grasp
-                if c is not None:
-                    out.append(c)
+        for g in self._grasps_of(grasps).values():
+            c = g.complement if loop else g.grasp
+            if c is not None:
+                out.append(c)
         for o, k in zip(self.objects, ways, strict=True):
             if k is not None and o != skip_object:
                 pl = self.placement(o, k)
@@ -456,7 +471,10 @@ class GraphFactory:
         way = key[1][self.objects.index(obj)]
         placed = way is not None
         pl = self.placement(obj, way if placed else 0)
-        gc = self.grasp(gi, hi)
+        # the new grasp as in the state reached (implicit if another gripper holds the
+        # object already)
+        gc = self.grasp(gi, hi, implicit=any(x is not None and self.handles[x].model == obj
+                                             for x in t))
         fname = f"{g.name} > {h.name} | {self._key_part(key)}"
         bname = f"{g.name} < {h.name} | {self._key_part(key2)}"
         if placed and len(self.placements_of(obj)) > 1:  # which way the release puts it down
