@@ -75,3 +75,42 @@ def test_a_locked_joint_outside_its_bounds_is_refused(tmp_path, capsys):
 @pytest.mark.parametrize("name", sorted(bundled_examples()))
 def test_bundled_queries_pass_the_checks(name):
     load_problem(resolve_problem(name)).build().check_queries()
+
+
+def _ball_in_the_wall(d):
+    d["goals"][0][6:8] = [0.34, 0.0]  # the ball's centre inside a wall of the open box
+
+
+def test_a_goal_with_the_object_inside_an_obstacle_is_refused(tmp_path, capsys):
+    err = _refused(tmp_path, capsys, "grasp-ball-in-box-factory", _ball_in_the_wall)
+    assert "goals: goal configuration 0 is invalid: collision between pokeball/base_link_0 and " \
+           "box/base_link_0" in err
+
+
+def test_check_refuses_a_transit_that_starts_with_the_object_inside_an_obstacle(tmp_path):
+    """Along a transit, the resting ball and the world are linked rigidly and their pairs
+    are not checked: the check must establish them at the path's start."""
+    import numpy as np
+
+    from foliation.paths.path import PathVector, StraightPath
+    from foliation.problems.check import check_path
+    from foliation.problems.pathfile import path_document
+
+    def edit(d):
+        d["initial"][6] = 0.34
+        d.pop("project_initial")
+    pb = load_problem(_copy(tmp_path, "grasp-ball-in-box-factory", edit)).build()
+    q0 = pb.q_init
+    q1 = q0.copy()
+    q1[0] += 0.05  # the arm moves, the ball stays in the wall
+    transit = next(t.name for t in pb.graph.transitions if t.name.startswith("Loop | f"))
+    seg = PathVector(pb.space, [StraightPath(pb.space, q0, q1)])
+    doc = path_document(pb.space, "forged", None, None, q0, [q1], labels=[{"transition": transit,
+                        "state": "free", "reversed": False}], segment_paths=[seg])
+    # the transit alone would pass: its checker skips the ball's pairs with the world
+    assert pb.motions.motion(transit).validate(seg.paths[0]).valid
+    res = check_path(pb, doc)
+    assert not res.valid
+    assert "the problem's query is invalid (initial)" in res.message
+    assert "collision between pokeball/base_link_0 and box/base_link_0" in res.message
+    assert np.isfinite(q1).all()

@@ -72,6 +72,7 @@ class GraphMotions:
         self.settings = graph.motion_settings
         self._motions: dict[str, Motion] = {}
         self._state_solvers: dict[str, Solver] = {}
+        self._query_checkers: dict[str, CollisionChecker] = {}
         self._chain_solvers: dict[tuple[str, int], tuple[Solver, np.ndarray]] = {}
         self._chain_inv: dict[str, list[ImplicitConstraint]] = {}
         self._chain_new_leaf: dict[str, list[ImplicitConstraint]] = {}
@@ -227,6 +228,23 @@ class GraphMotions:
     def collision_checker(self, transition: Transition | str) -> CollisionChecker:
         """The collision checker of a transition (its collision semantics)."""
         return self.motion(transition).checker
+
+    def state_checker(self, state: State | str) -> CollisionChecker:
+        """The collision checker of a configuration of ``state``: every pair but those
+        the state's own constraints link rigidly (a gripper and the object it holds).
+
+        Stricter than the checkers of the state's loops: along a loop, a resting object
+        and the world are rigidly linked too (the placement's complement keeps the
+        object still), so their pairs keep along the path the status they have where it
+        starts and are not checked; a query configuration is where that status is
+        established."""
+        st = self.graph.state(state) if isinstance(state, str) else state
+        checker = self._query_checkers.get(st.name)
+        if checker is None:
+            checker = CollisionChecker(self.robot, self._active_pairs(list(self.graph.global_constraints)
+                                                                      + list(st.constraints)))
+            self._query_checkers[st.name] = checker
+        return checker
 
     # -- operations -----------------------------------------------------------------------
     def project_onto_state(self, q: np.ndarray, state: State | str) -> ProjectionResult:

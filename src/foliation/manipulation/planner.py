@@ -125,8 +125,8 @@ class ManipulationProblem(Problem):
 
     def check_queries(self) -> None:
         """Raise :class:`~foliation.planners.problem.QueryError` if the start or a goal is
-        in no state, out of bounds or in collision (with the collision semantics of its
-        state's loops)."""
+        in no state, out of bounds or in collision (every pair but those its state's
+        constraints link rigidly: :meth:`state_checker`)."""
         def valid(what, q):
             try:
                 s = self.graph.state_of(q)
@@ -138,21 +138,17 @@ class ManipulationProblem(Problem):
         self._check_query(valid)
 
     def state_checker(self, state: State):
-        """Collision checker of a loop transition of ``state`` (its collision semantics),
-        else of any transition contained in it, else all pairs (:func:`state_checker`)."""
-        return state_checker(self.graph, self.motions, state)
+        """The collision checker of configurations of ``state``
+        (:meth:`GraphMotions.state_checker
+        <foliation.manipulation.motions.GraphMotions.state_checker>`)."""
+        return self.motions.state_checker(state)
 
 
 def state_checker(graph: ConstraintGraph, motions: GraphMotions, state: State):
-    """The collision checker of configurations of ``state``: a loop transition's of
-    ``state`` (its collision semantics), else that of any transition contained in it,
-    else every pair."""
-    cands = [t for t in graph.transitions if t.source is state and t.target is state] or \
-            [t for t in graph.transitions if t.containing is state] or graph.transitions
-    if cands:
-        return motions.collision_checker(cands[0])
-    from foliation.collision.checker import CollisionChecker
-    return CollisionChecker(graph.robot)
+    """The collision checker of configurations of ``state``: every pair but those the
+    state's constraints link rigidly (:meth:`GraphMotions.state_checker
+    <foliation.manipulation.motions.GraphMotions.state_checker>`)."""
+    return motions.state_checker(state)
 
 
 @dataclass

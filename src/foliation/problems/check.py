@@ -21,7 +21,12 @@ that path, never the file's claims about it:
    tolerance per segment). Tolerance ``constraint_tolerance``;
 5. bounds along every piece and a certified collision check of every piece (whatever
    validation the problem was planned with), with the transition's collision semantics
-   for manipulation problems.
+   for manipulation problems. A transition does not check the pairs its path constraints
+   link rigidly (a resting object and the world along a loop): they keep the status they
+   have where the segment starts, which the previous segments established. The first
+   start is the problem's initial configuration: the problem's queries are checked
+   (:meth:`~foliation.planners.problem.Problem.check_queries`, every pair but those the
+   state links rigidly), and so is the path's end.
 
 Failure messages name what failed: ``constraint``, ``collision`` or ``bounds`` (or the
 claim of the file that does not hold).
@@ -94,9 +99,26 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
 
 
 def _check_query(problem, path) -> None:
+    from foliation.planners.problem import QueryError
+
     space = problem.space
     if space.distance(path.initial, problem.q_init) > _TOL:
         raise _Refused("the path does not start at the problem's initial configuration")
+    try:  # what the segments' checks build on (module docstring, 5)
+        problem.check_queries()
+    except QueryError as exc:
+        raise _Refused(f"the problem's query is invalid ({exc.key}): {exc}") from None
+    if problem.graph is not None:  # the end, with every pair its state does not link
+        from foliation.manipulation.graph import StateMembershipError
+        from foliation.validation.validators import validate_configuration
+
+        try:
+            state = problem.graph.state_of(path.end)
+        except StateMembershipError as exc:
+            raise _Refused(f"the path ends in no state: {exc}") from None
+        f = validate_configuration(space, problem.state_checker(state), path.end)
+        if f is not None:
+            raise _Refused(f"the path ends at an invalid configuration: {f.message}")
     if not problem.is_goal(path.end, _TOL):
         raise _Refused("the path does not end at a goal of the problem (a goal configuration, "
                        "or a configuration of a goal set)")
