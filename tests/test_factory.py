@@ -652,6 +652,7 @@ def test_an_object_with_two_ways_to_rest_gets_a_state_for_each(pokeball):
     to the state of the half the ball lies on; and the planner moves the ball from one
     half to the other through the grasp."""
     from foliation.manipulation import ManipulationProblem, ManipulationRRT
+    from foliation.manipulation.factory import CONTACT_GAP
     from foliation.model.semantics import ContactSurface
     from foliation.planners import PlannerOptions
 
@@ -675,9 +676,10 @@ def test_an_object_with_two_ways_to_rest_gets_a_state_for_each(pokeball):
     assert g.chain("ur5/gripper < pokeball/handle | 0-0 > pokeball/bottom on ground/surface#0").target.name == right
     q0 = space.neutral()
     q0[:6] = [0, -1.57, 1.57, 0, 0, 0]
-    q0[6:9] = [0.3, 0.0, 0.025]
+    z = 0.025 + CONTACT_GAP  # the ball rests CONTACT_GAP above the ground polygon
+    q0[6:9] = [0.3, 0.0, z]
     q1 = q0.copy()
-    q1[6:9] = [-0.25, 0.2, 0.025]
+    q1[6:9] = [-0.25, 0.2, z]
     assert g.state_of(q0).name == right and g.state_of(q1).name == left
     res = ManipulationRRT(ManipulationProblem(g, q0, [q1]), PlannerOptions(time_limit=60)).solve(
         np.random.default_rng(2))

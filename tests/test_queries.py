@@ -7,6 +7,7 @@ import pytest
 import yaml
 
 from foliation.cli.main import main
+from foliation.manipulation.factory import CONTACT_GAP
 from foliation.problems import load_problem, resolve_problem
 from foliation.problems.problem import bundled_examples
 
@@ -40,7 +41,16 @@ def test_a_projection_that_moves_the_object_far_is_refused(tmp_path, capsys):
         d["initial"][8] = 0.1  # the ball 7.5 cm above the ground
     err = _refused(tmp_path, capsys, "grasp-ball-factory", edit)
     assert "initial: project_initial: projecting onto state 'free' would move joint pokeball/root_joint " \
-           "by 0.075 m (projection_limits: 0.01 m, 0.1 rad), to satisfy 'pokeball/bottom on ground/surface'" in err
+           "by 0.0745 m (projection_limits: 0.01 m, 0.1 rad), to satisfy 'pokeball/bottom on ground/surface'" in err
+
+
+def test_a_configuration_only_near_its_state_is_refused_with_a_hint(tmp_path, capsys):
+    def edit(d):
+        d.pop("project_initial")  # the ball given on the ground polygon, not CONTACT_GAP above
+    err = _refused(tmp_path, capsys, "grasp-ball-factory", edit)
+    assert "initial: initial configuration is in state 'free' only within the membership tolerance: " \
+           "'pokeball/bottom on ground/surface' (residual 0.0005)" in err
+    assert "project it onto the state (project_initial / project_goals: free)" in err
 
 
 def test_projection_limits_can_be_raised(tmp_path):
@@ -48,7 +58,7 @@ def test_projection_limits_can_be_raised(tmp_path):
         d["initial"][8] = 0.1
         d["projection_limits"] = {"translation": 0.1}
     pb = load_problem(_copy(tmp_path, "grasp-ball-factory", edit)).build()
-    assert abs(pb.q_init[8] - 0.025) < 1e-4
+    assert abs(pb.q_init[8] - 0.025 - CONTACT_GAP) < 1e-4
 
 
 def test_a_support_whose_normal_points_down_is_refused(tmp_path, capsys):
@@ -98,6 +108,7 @@ def test_check_refuses_a_transit_that_starts_with_the_object_inside_an_obstacle(
 
     def edit(d):
         d["initial"][6] = 0.34
+        d["initial"][8] = 0.025 + CONTACT_GAP  # resting, exactly
         d.pop("project_initial")
     pb = load_problem(_copy(tmp_path, "grasp-ball-in-box-factory", edit)).build()
     q0 = pb.q_init

@@ -32,8 +32,14 @@ centroid, z *against* its outward normal). With ``M = F_S^-1 F_C``:
 * the complement, rows ``x, y, rz`` (the twist about z), parameterizable: a leaf is one
   stable pose.
 
+A **contact gap** ``g`` lifts ``F_S`` along its normal (``M = (F_S T_z(g))^-1 F_C``): the
+object rests ``g`` above its support polygon (HPP's placement margin). A support polygon
+drawn on its collision surface then never touches the resting object, and the legs that
+lift it off or put it down start clear of the support; a support whose collision geometry
+rises more than ``g`` above its polygon still collides, and is reported.
+
 **Preplacement**: the placement rows with ``F_S`` lifted along its normal by a distance
-(default 0.05 m). An object without contact surface keeps its pose when released: its
+(default 0.05 m) above the resting pose. An object without contact surface keeps its pose when released: its
 placement is empty and its complement is the parameterizable locked root joint.
 
 When the support is fixed in the world and the object polygon's normal is along the
@@ -258,7 +264,7 @@ def _link_is_fixed(space, frame: str) -> bool:
 def contact_placement(space: ConfigurationSpace, contact: ContactSurface, support: ContactSurface,
                       polygon: int = 0, support_polygon: int = 0,
                       preplacement_distance: float | None = 0.05, margin: float = 0.0,
-                      name: str | None = None) -> PlacementConstraints:
+                      name: str | None = None, gap: float = 0.0) -> PlacementConstraints:
     """Placement, complement and preplacement of polygon ``polygon`` of ``contact`` (on
     an object) on polygon ``support_polygon`` of ``support`` (see the module docstring).
 
@@ -266,6 +272,8 @@ def contact_placement(space: ConfigurationSpace, contact: ContactSurface, suppor
         preplacement_distance: lift of the preplacement (m); ``None``: no preplacement.
         margin: distance (m) the object polygon's centroid keeps from the support edges.
         name: base name (default ``"{contact} on {support}"``).
+        gap: height (m) of the object polygon above the support polygon when it rests
+            (the preplacement is ``preplacement_distance`` above that).
 
     Names: ``NAME`` (plane rows), ``NAME/inside`` (inequalities), ``NAME/complement``,
     ``NAME/preplacement``.
@@ -303,8 +311,10 @@ def contact_placement(space: ConfigurationSpace, contact: ContactSurface, suppor
             f = RelativeTransformation(space, f1, contact.link, T1 * lift, T_lC, mask, name=cname)
         return ImplicitConstraint(f, comparison, constant_rhs=constant, name=cname)
 
-    plane = rows(PLACEMENT_MASK, 0.0, name, ComparisonType.EQUAL_TO_ZERO, True)
-    comp = rows(PLACEMENT_COMPLEMENT_MASK, 0.0, f"{name}/complement", ComparisonType.EQUALITY, False)
+    if not (np.isfinite(gap) and gap >= 0):
+        raise DerivedConstraintError(f"{name}: the contact gap must be a finite number >= 0, got {gap}")
+    plane = rows(PLACEMENT_MASK, gap, name, ComparisonType.EQUAL_TO_ZERO, True)
+    comp = rows(PLACEMENT_COMPLEMENT_MASK, gap, f"{name}/complement", ComparisonType.EQUALITY, False)
     iname = f"{name}/inside"
     inside = ImplicitConstraint(PolygonInclusion(space, f1, contact.link, T1, T_lC, P, margin, iname),
                                 ComparisonType.INFERIOR, name=iname)
@@ -313,7 +323,7 @@ def contact_placement(space: ConfigurationSpace, contact: ContactSurface, suppor
         if not preplacement_distance > 0:
             raise DerivedConstraintError(f"{name}: preplacement distance must be > 0, "
                                          f"got {preplacement_distance}")
-        pre = (rows(PLACEMENT_MASK, float(preplacement_distance), f"{name}/preplacement",
+        pre = (rows(PLACEMENT_MASK, gap + float(preplacement_distance), f"{name}/preplacement",
                     ComparisonType.EQUAL_TO_ZERO, True), inside)
     return PlacementConstraints(contact.model or obj.name.split("/")[0], (plane, inside), (comp,), pre)
 

@@ -72,9 +72,15 @@ from foliation.model.composite import CompositeRobot
 from foliation.model.semantics import Semantics, check_links
 
 __all__ = ["Rule", "GraphFactory", "FactoryError", "GeneratedState", "GeneratedTransition",
-           "state_name"]
+           "state_name", "CONTACT_GAP"]
 
 log = logging.getLogger(__name__)
+
+
+CONTACT_GAP = 5e-4
+"""Default height (m) of a resting object above its support polygon: five times the
+certified validation's least clearance (1e-4 m), within the states' membership tolerance
+(1e-3) so that a configuration given exactly on the polygon belongs to the state."""
 
 
 class FactoryError(FoliationError, ValueError):
@@ -193,6 +199,9 @@ class GraphFactory:
         placements: object model name -> :class:`PlacementConstraints` replacing the
             derived placement (e.g. given in a problem file).
         preplacement_distance: lift of derived preplacements (m); ``None``: none.
+        contact_gap: height (m) at which derived placements rest an object above its
+            support polygon (:data:`CONTACT_GAP`; see
+            :func:`~foliation.manipulation.derived.contact_placement`).
         pregrasp: whether chains go through pregrasp waypoints.
         loop_weight: weight of the loop transitions (>= 0; 0: never chosen to extend,
             used to connect).
@@ -211,7 +220,7 @@ class GraphFactory:
                  possible_grasps: Mapping[str, Sequence[str]] | None = None,
                  placements: Mapping[str, PlacementConstraints] | None = None,
                  preplacement_distance: float | None = 0.05, pregrasp: bool = True,
-                 loop_weight: float = 0.0,
+                 loop_weight: float = 0.0, contact_gap: float | None = None,
                  graph_constraints: Sequence[Constraint] = (), graph_options: Mapping | None = None):
         self.robot = robot
         self.space = space
@@ -243,6 +252,7 @@ class GraphFactory:
                     "gripper", g, [x.name for x in self.grippers])))
             self.possible_grasps[g] = [re.compile(h) for h in hs]
         self.preplacement_distance = preplacement_distance
+        self.contact_gap = CONTACT_GAP if contact_gap is None else float(contact_gap)
         self.pregrasp = bool(pregrasp)
         if not (isinstance(loop_weight, (int, float)) and loop_weight >= 0):
             raise FactoryError(f"loop_weight must be a number >= 0, got {loop_weight!r}")
@@ -315,7 +325,7 @@ class GraphFactory:
                 def label(surface, k):
                     return surface.name if len(surface.polygons) == 1 else f"{surface.name}#{k}"
                 ps = [contact_placement(self.space, c, s, i, j, self.preplacement_distance,
-                                        name=f"{label(c, i)} on {label(s, j)}")
+                                        name=f"{label(c, i)} on {label(s, j)}", gap=self.contact_gap)
                       for c, i, s, j in pairs]
         self._placements[obj] = ps
         return ps

@@ -132,6 +132,14 @@ class ManipulationProblem(Problem):
                 s = self.graph.state_of(q)
             except StateMembershipError as exc:
                 raise PlanningError(f"{what}: {exc}") from None
+            solver = self.motions.state_solver(s)
+            off = solver.unsatisfied(q)
+            if off:  # within the membership tolerance, but no path reaches it exactly
+                names = ", ".join(f"{n!r} (residual {r:.3g})" for n, r in off)
+                raise PlanningError(
+                    f"{what} is in state {s.name!r} only within the membership tolerance: {names} "
+                    f"above the projection threshold {solver.options.error_threshold:g}; project it "
+                    f"onto the state (project_initial / project_goals: {s.name})")
             f = validate_configuration(self.space, self.state_checker(s), q)
             if f is not None:
                 raise PlanningError(f"{what} is invalid: {f.message}")

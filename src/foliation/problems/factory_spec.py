@@ -146,6 +146,7 @@ def build_factory_graph(robot, space, constraints: Mapping[str, Constraint], sec
             rules=[Rule(tuple(r.grippers), tuple(r.handles), r.link) for r in section.rules],
             possible_grasps=section.possible_grasps, placements=placements,
             preplacement_distance=section.preplacement_distance, pregrasp=section.pregrasp,
+            contact_gap=section.contact_gap,
             graph_constraints=graph_constraints, graph_options=options)
         if not factory.handles or not factory.grippers:
             missing = "handle (no object to grasp)" if not factory.handles else "gripper"

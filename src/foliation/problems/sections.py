@@ -498,6 +498,10 @@ class FactorySection(Section):
     """Object -> its placement given as constraints."""
     preplacement_distance: NonNegativeFinite | None = 0.05
     """Distance (m) of the preplacement above the support (``null``: no preplacement)."""
+    contact_gap: NonNegativeFinite = 5e-4
+    """Height (m) at which a resting object lies above its support polygon: a polygon on
+    the support's collision surface never touches it; collision geometry rising more than
+    this above the polygon collides."""
     pregrasp: bool = True
     """Whether grasps go through a pregrasp."""
     constraints: list[Name] = []
