@@ -125,3 +125,13 @@ def test_check_refuses_a_transit_that_starts_with_the_object_inside_an_obstacle(
     assert "the problem's query is invalid (initial)" in res.message
     assert "collision between pokeball/base_link_0 and box/base_link_0" in res.message
     assert np.isfinite(q1).all()
+
+
+def test_check_names_the_clearance_it_certifies_down_to(tmp_path, capsys):
+    out = tmp_path / "path.json"
+    assert main(["solve", "ur5-obstacles", "--seed", "1", "-o", str(out), "-q"]) == 0
+    assert main(["check", "ur5-obstacles", str(out), "--min-clearance", "0.05"]) == 1
+    text = capsys.readouterr().out
+    assert "closer than 0.05 m" in text and "min_clearance = 0.05 m, `foliation check --min-clearance`" in text
+    assert main(["check", "ur5-obstacles", str(out), "--min-clearance", "0"]) == 2
+    assert "--min-clearance: expected a finite number > 0 and <= 1, got '0'" in capsys.readouterr().err

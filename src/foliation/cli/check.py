@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from foliation.cli.common import EXIT_FAILED, EXIT_OK
+from foliation.cli.common import EXIT_FAILED, EXIT_OK, number
 
 __all__ = ["add_parser", "run"]
 
@@ -14,6 +14,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="re-validate a path file against its problem")
     c.add_argument("problem", help="problem file or bundled example name")
     c.add_argument("pathfile", help="path file written by `foliation solve`")
+    c.add_argument("--min-clearance", type=number(above=0, at_most=1.0), default=1e-6, metavar="M",
+                   help="distance (m) under which certification gives up on a pair (default 1e-6: "
+                        "below the planners' 1e-4, as a path certified at planning is only known to "
+                        "keep a positive distance between its checked configurations)")
     return c
 
 
@@ -25,6 +29,6 @@ def run(args) -> int:
     spec = load_problem(resolve_problem(args.problem))
     doc = read_path_file(args.pathfile)
     problem = spec.build()
-    res = check_path(problem, doc, args.pathfile)
+    res = check_path(problem, doc, args.pathfile, min_clearance=args.min_clearance)
     print(f"{args.pathfile}: {res.message}")
     return EXIT_OK if res.valid else EXIT_FAILED

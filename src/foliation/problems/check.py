@@ -242,6 +242,11 @@ def _check_collisions(problem, groups, seg_bounds, min_clearance: float) -> int:
                 kind = {FailureReason.BOUNDS: "bounds", FailureReason.COLLISION: "collision",
                         FailureReason.CLEARANCE: "collision not excluded (clearance)"
                         }.get(f.reason, f.reason.value)
-                raise _Refused(f"segment {k}: {kind} at t = {t + f.t:.6g}: {f.message}", calls)
+                note = ""
+                if f.reason is FailureReason.CLEARANCE:
+                    note = (f" (the check certifies clearances down to min_clearance = {min_clearance:g} m, "
+                            "`foliation check --min-clearance`; planning refuses paths closer than the "
+                            "problem's validation.min_clearance)")
+                raise _Refused(f"segment {k}: {kind} at t = {t + f.t:.6g}: {f.message}{note}", calls)
             t += p.length
     return calls
