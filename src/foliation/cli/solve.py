@@ -181,6 +181,7 @@ def _run(args, start: dict[str, float]) -> int:
     log.info("%s: %s in %.3f s CPU (%.3f s wall) after %.3f s of setup, %d iterations, %d nodes%s",
              spec.name, result.status.value, s.cpu_time_s, s.wall_time_s, setup, s.iterations,
              s.nodes, f", length {sol.path.length:.4g}" if sol is not None else "")
+    _log_transitions(result.details.get("transitions"))
     traj = None
     if args.trajectory:
         if sol is None:
@@ -195,6 +196,23 @@ def _run(args, start: dict[str, float]) -> int:
         log.info("trajectory: %.3f s (%s, %d samples, %.3f s CPU) written to %s", traj.duration,
                  traj.method, len(traj.t), traj.stats["cpu_time_s"], args.trajectory)
     return EXIT_OK if result.solved else EXIT_FAILED
+
+
+def _log_transitions(stats: dict | None) -> None:
+    """With ``-v``: per transition of a manipulation run, its successes and failures, and
+    the pairs that stopped most of its extensions."""
+    if not stats or not log.isEnabledFor(logging.DEBUG):
+        return
+    from foliation.manipulation.export import top_pairs
+
+    for name, st in sorted(stats.items(), key=lambda x: -x[1]["failures"]["collision"]):
+        if not st["chosen"]:
+            continue
+        f = st["failures"]
+        pairs = ", ".join(f"{p} ({n})" for p, n in top_pairs(st))
+        log.debug("transition %s: chosen %d, ok %d; failed: target %d, path %d, collision %d%s", name,
+                  st["chosen"], st["success"], f["target_projection"], f["path_projection"], f["collision"],
+                  f" [{pairs}]" if pairs else "")
 
 
 def _write(doc: dict, args) -> None:

@@ -19,7 +19,7 @@ import subprocess
 
 from foliation.manipulation.graph import ConstraintGraph
 
-__all__ = ["to_dot", "to_svg", "to_html"]
+__all__ = ["to_dot", "to_svg", "to_html", "top_pairs"]
 
 
 def _cname(c) -> str:
@@ -31,9 +31,20 @@ def _stats_text(stats: dict | None, name: str) -> str:
         return ""
     s = stats[name]
     f = s.get("failures", {})
-    return (f"chosen {s.get('chosen', 0)}, ok {s.get('success', 0)}; fail: target "
+    text = (f"chosen {s.get('chosen', 0)}, ok {s.get('success', 0)}; fail: target "
             f"{f.get('target_projection', 0)}, path {f.get('path_projection', 0)}, "
             f"collision {f.get('collision', 0)}")
+    top = top_pairs(s)
+    if top:
+        text += " (" + ", ".join(f"{p} {n}" for p, n in top) + ")"
+    return text
+
+
+def top_pairs(entry: dict, n: int = 3) -> list[tuple[str, int]]:
+    """The ``n`` colliding pairs that stopped most extensions of one transition's
+    statistics (a ``stats.transitions`` entry), most first."""
+    pairs = entry.get("colliding_pairs") or {}
+    return sorted(pairs.items(), key=lambda x: (-x[1], x[0]))[:n]
 
 
 def _q(s: str) -> str:
@@ -161,11 +172,12 @@ def to_html(graph: ConstraintGraph, stats: dict | None = None, highlight: str | 
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
             t.name, t.source.name, t.target.name, cont, f"{t.weight:g}", own, st.get("chosen", ""),
             st.get("success", ""), f.get("target_projection", ""), f.get("path_projection", ""),
-            f.get("collision", ""))) + "</tr>")
+            f.get("collision", ""), ", ".join(f"{p} ({n})" for p, n in top_pairs(st)))) + "</tr>")
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             "<style>body{font-family:Helvetica,sans-serif}table{border-collapse:collapse}"
             "td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}</style></head><body>"
             f"<h1>{html.escape(title)}</h1>{to_svg(graph, stats, highlight, use_dot)}"
             "<table><tr><th>transition</th><th>from</th><th>to</th><th>containing</th><th>weight</th>"
             "<th>constraints</th><th>chosen</th><th>success</th><th>target fail</th>"
-            "<th>path fail</th><th>collision</th></tr>" + "".join(rows) + "</table></body></html>\n")
+            "<th>path fail</th><th>collision</th><th>colliding pairs (top 3)</th></tr>"
+            + "".join(rows) + "</table></body></html>\n")

@@ -170,12 +170,27 @@ class TransitionStats:
     collision: int = 0
     leaf_sampled: int = 0
     """Chains: extensions whose new leaf was taken from another connected component."""
+    colliding_pairs: dict[str, int] = field(default_factory=dict)
+    """The pairs that stopped the ``collision`` failures (``first / second``), counted."""
+
+    def add_collision(self, pair: str | None) -> None:
+        """Count a collision failure, and its pair when known."""
+        self.collision += 1
+        if pair is not None:
+            self.colliding_pairs[pair] = self.colliding_pairs.get(pair, 0) + 1
+
+    def top_pairs(self, n: int = 3) -> list[tuple[str, int]]:
+        """The ``n`` pairs that stopped most extensions, most first."""
+        return sorted(self.colliding_pairs.items(), key=lambda x: (-x[1], x[0]))[:n]
 
     def as_dict(self) -> dict:
-        return {"chosen": self.chosen, "success": self.success, "leaf_sampled": self.leaf_sampled,
-                "failures": {"target_projection": self.target_projection,
-                             "path_projection": self.path_projection,
-                             "collision": self.collision}}
+        out = {"chosen": self.chosen, "success": self.success, "leaf_sampled": self.leaf_sampled,
+               "failures": {"target_projection": self.target_projection,
+                            "path_projection": self.path_projection,
+                            "collision": self.collision}}
+        if self.colliding_pairs:
+            out["colliding_pairs"] = dict(self.top_pairs(len(self.colliding_pairs)))
+        return out
 
 
 @dataclass(frozen=True)
@@ -396,7 +411,8 @@ class ManipulationRRT(Planner):
             if res.failure.reason is FailureReason.PROJECTION:
                 stats.path_projection += 1
             else:
-                stats.collision += 1
+                c = res.failure.collision
+                stats.add_collision(str(c.pair) if c is not None else None)
         else:
             stats.success += 1
         if res.prefix.length <= MIN_EXTENSION:

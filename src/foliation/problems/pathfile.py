@@ -124,6 +124,8 @@ class TransitionStatsEntry(Section):
     success: NonNegativeInt = 0
     leaf_sampled: NonNegativeInt = 0
     failures: dict[str, NonNegativeInt] = {}
+    colliding_pairs: dict[str, NonNegativeInt] = {}
+    """Pair (``first / second``) -> collision failures it caused."""
 
 
 class StatsEntry(Section):
