@@ -9,6 +9,10 @@ transition's collision semantics) and shorter. A shortcut never crosses a change
 or of leaf, so grasps and releases happen at the same configurations; the result is never
 longer than the input.
 
+:func:`remove_detours` removes what those cannot: a detour through other states (a grasp
+and a release) that brings the system back to a leaf it left, replaced by one path of a
+loop of that leaf's state, when valid and shorter.
+
 :func:`partial_shortcut_along_transitions` does the same with partial shortcuts (one joint
 group moved straight, see :mod:`foliation.optimization.shortcut`): the modified knots are
 projected onto the run's leaf (the transition's path constraints, right-hand side of the
@@ -17,10 +21,12 @@ run's start) and joined by the transition's valid paths.
 
 from __future__ import annotations
 
+import time
 from functools import partial
 
 import numpy as np
 
+from foliation.manipulation.graph import StateMembershipError
 from foliation.manipulation.motions import GraphMotions
 from foliation.optimization.shortcut import (
     PartialShortcutOptions,
@@ -33,7 +39,7 @@ from foliation.paths.path import PathVector
 from foliation.planners.roadmap import Edge
 
 __all__ = ["TransitionShortcutOptions", "shortcut_along_transitions",
-           "partial_shortcut_along_transitions"]
+           "partial_shortcut_along_transitions", "remove_detours"]
 
 
 TransitionShortcutOptions = ShortcutOptions
@@ -92,3 +98,69 @@ def partial_shortcut_along_transitions(motions: GraphMotions, edges: list[Edge],
                                             rng, groups, opts, project)
         out.append(Edge(run[0].start, run[-1].end, current, label))
     return out
+
+
+def _loops(motions: GraphMotions) -> dict[str, list[str]]:
+    """State name -> the names of its loop transitions (source and target the state)."""
+    out: dict[str, list[str]] = {}
+    for t in motions.graph.transitions:
+        if t.source is t.target and t.containing is t.source:
+            out.setdefault(t.source.name, []).append(t.name)
+    return out
+
+
+def remove_detours(motions: GraphMotions, edges: list[Edge], max_attempts: int = 200,
+                   deadline: float | None = None) -> list[Edge]:
+    """Remove the detours of a manipulation path through other states.
+
+    Between two configurations of the path (the ends of its edges) that lie on one leaf of
+    a loop of the same state, with an edge of another transition between them (a grasp
+    and a release that bring the object back where it was, a useless regrasp), the loop's
+    valid path replaces what lies between when it is shorter. Widest spans are tried
+    first; each replacement starts the search again. At most ``max_attempts`` loop paths
+    are validated, and none after ``deadline`` (a :func:`time.process_time` value).
+
+    Returns the new edges (the same list when nothing was removed). Node indices of a
+    replacement edge are those of the ends it joins.
+    """
+    graph = motions.graph
+    loops = _loops(motions)
+    attempts = 0
+    tried: set[tuple[int, int, str]] = set()
+    changed = True
+    while changed:
+        changed = False
+        nodes = [edges[0].path.initial] + [e.path.end for e in edges]
+        states = []
+        for q in nodes:
+            try:
+                states.append(graph.state_of(q).name)
+            except StateMembershipError:
+                states.append(None)
+        lengths = np.concatenate([[0.0], np.cumsum([e.path.length for e in edges])])
+        n = len(nodes)
+        spans = sorted(((i, j) for i in range(n) for j in range(i + 2, n)
+                        if states[i] is not None and states[i] == states[j] and states[i] in loops),
+                       key=lambda ij: ij[0] - ij[1])
+        for i, j in spans:
+            inner = edges[i:j]
+            if all(e.label in loops[states[i]] for e in inner):
+                continue  # a run within the state: the shortcuts' work
+            for loop in loops[states[i]]:
+                key = (i, j, loop)
+                if key in tried or not motions.same_leaf(loop, nodes[i], nodes[j]):
+                    continue
+                if attempts >= max_attempts or (deadline is not None and time.process_time() > deadline):
+                    return edges
+                attempts += 1
+                tried.add(key)
+                path = motions.valid_path_between(loop, nodes[i], nodes[j])
+                if path is not None and path.length < lengths[j] - lengths[i] - 1e-9:
+                    edge = Edge(edges[i].start, edges[j - 1].end, path, loop)
+                    edges = [*edges[:i], edge, *edges[j:]]
+                    tried = set()
+                    changed = True
+                    break
+            if changed:
+                break
+    return edges
