@@ -75,6 +75,7 @@ class GraphMotions:
         self._chain_solvers: dict[tuple[str, int], tuple[Solver, np.ndarray]] = {}
         self._chain_inv: dict[str, list[ImplicitConstraint]] = {}
         self._chain_new_leaf: dict[str, list[ImplicitConstraint]] = {}
+        self._keys: dict[str, tuple] = {}
         self._build()
 
     # -- solvers -------------------------------------------------------------------------
@@ -417,6 +418,44 @@ class GraphMotions:
                     rows[solver.rows(k)] = True
             cache[key] = (solver, rows)
         return cache[key]
+
+    def motion_key(self, transition: Transition | str) -> tuple:
+        """What a path of the transition is: its path constraints (names, and whether
+        each right-hand side is parameterizable) and its collision semantics (the mask of
+        active pairs). Two transitions with the same key certify the same paths."""
+        t = self.graph.transition(transition) if isinstance(transition, str) else transition
+        key = self._keys.get(t.name)
+        if key is None:
+            layout = self.path_solver(t).rhs_layout()
+            key = (tuple(sorted((name, param) for name, _, param in layout)),
+                   tuple(bool(x) for x in self.collision_checker(t).active))
+            self._keys[t.name] = key
+        return key
+
+    def traversed_transition(self, transition: Transition | str, start: State, end: State
+                             ) -> Transition | None:
+        """The transition that a path of ``transition`` from a configuration of state
+        ``start`` to one of state ``end`` traverses, when that is not ``transition``
+        itself: an extension along a grasp that stopped before the grasp is a move
+        within the state it started in.
+
+        Returns the first transition from ``start`` to ``end`` with the same path
+        constraints and collision semantics (:meth:`motion_key`), else the first loop of
+        ``end`` with them, else ``None`` (no truthful name in the graph). ``transition``
+        itself when it goes from ``start`` to ``end``.
+        """
+        t = self.graph.transition(transition) if isinstance(transition, str) else transition
+        if t.source is start and t.target is end:
+            return t
+        key = self.motion_key(t)
+        same = [u for u in self.graph.transitions if self.motion_key(u) == key]
+        for u in same:
+            if u.source is start and u.target is end:
+                return u
+        for u in same:
+            if u.source is end and u.target is end:
+                return u
+        return None
 
     def valid_path_between(self, transition: Transition | str, q0: np.ndarray, q1: np.ndarray,
                            max_gap: float = 1e-3) -> Path | None:

@@ -408,7 +408,12 @@ class ManipulationRRT(Planner):
         except StateMembershipError:
             log.debug("extension along %s ended in no state; dropped", t.name)
             return None, False
-        return self._add_prefix(near, res.prefix, t.name, state.name), res.valid
+        label = t.name
+        if not res.valid:  # a prefix: label it with the transition it traversed
+            traversed = self.motions.traversed_transition(t, self._node_state(near), state)
+            if traversed is not None:
+                label = traversed.name
+        return self._add_prefix(near, res.prefix, label, state.name), res.valid
 
     def connect(self, node: int) -> None:
         """Try to join ``node`` to the nearest nodes of every other component."""
@@ -475,12 +480,44 @@ class SolutionSegment:
         transition: transition name.
         state: containing state of the transition.
         reversed: whether the edge is travelled backwards (its leaf is the same).
+        partial: whether the segment is a prefix of an extension along a transition
+            between two states that stopped before the target state (labelled with the
+            transition tried only when the graph has no transition with the same
+            constraints between the states it joins).
     """
 
     path: PathVector
     transition: str | None
     state: str | None
     reversed: bool
+    partial: bool = False
+
+    def as_label(self) -> dict:
+        """The segment's labels as in a path file (``partial`` only when true)."""
+        out = {"transition": self.transition, "state": self.state, "reversed": self.reversed}
+        if self.partial:
+            out["partial"] = True
+        return out
+
+
+def _orientation(graph: ConstraintGraph, t: Transition, q0: np.ndarray, q1: np.ndarray) -> tuple[bool, bool]:
+    """``(reversed, partial)`` of a path of ``t`` from ``q0`` to ``q1``.
+
+    States overlap (a ball grasped on the ground also satisfies the placement), so the
+    orientation is the one that the ends' memberships support most: forward counts
+    ``q0`` in the source and ``q1`` in the target, backward the converse; a tie is
+    forward. A path of a transition between two states is partial when the end it goes
+    to is not in the state it should reach.
+    """
+    if t.source is t.target:
+        return False, False
+    def inside(q, st):
+        return graph.in_state(q, st)
+    fwd = inside(q0, t.source) + inside(q1, t.target)
+    bwd = inside(q0, t.target) + inside(q1, t.source)
+    rev = bwd > fwd
+    partial = not (inside(q0, t.target) if rev else inside(q1, t.target))
+    return rev, partial
 
 
 def solution_segments(motions: GraphMotions, result: ManipulationResult,
@@ -502,7 +539,6 @@ def solution_segments(motions: GraphMotions, result: ManipulationResult,
         pieces = e.path.paths if isinstance(e.path, PathVector) else [e.path]
         pieces = [p for p in pieces if p.length > 0] or pieces[:1]
         path = straight_pieces(motions.space, motions.motion(t).validator if t else None, pieces, knot_step)
-        rev = bool(t is not None and not graph.in_state(e.path.initial, t.source)
-                   and graph.in_state(e.path.initial, t.target))
-        out.append(SolutionSegment(path, e.label, t.containing.name if t else None, rev))
+        rev, partial = _orientation(graph, t, e.path.initial, e.path.end) if t else (False, False)
+        out.append(SolutionSegment(path, e.label, t.containing.name if t else None, rev, partial))
     return out

@@ -134,5 +134,5 @@ def _manipulation_solution(problem, result, rng: np.random.Generator,
         cpu = time.process_time() - t0
     segs = solution_segments(problem.motions, result, edges=edges)
     seg_paths = [s.path for s in segs]
-    labels = [{"transition": s.transition, "state": s.state, "reversed": s.reversed} for s in segs]
+    labels = [s.as_label() for s in segs]
     return Solution(PathVector(problem.space, seg_paths), seg_paths, labels, before, cpu)

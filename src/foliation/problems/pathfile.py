@@ -15,7 +15,8 @@ z, w; path parameters ``t`` are in the weighted distance of the configuration sp
       "waypoints": [[...], ...],             # segment ends: path = straight segments between them
       "segments": [{"t0": 0.0, "t1": 0.42}, ...],
                        # manipulation adds "transition", "state" (containing state),
-                       # "reversed" and "waypoints": [first, last] waypoint indices
+                       # "reversed", "partial" (only when true) and
+                       # "waypoints": [first, last] waypoint indices
       "samples.states": [...],               # manipulation: state of each sample
       "length": 1.93,
       "samples": {"step": 0.01, "t": [...], "q": [[...], ...]},   # first and last included
@@ -92,6 +93,9 @@ class SegmentEntry(Section):
     transition: str | None = None
     state: str | None = None
     reversed: bool | None = None
+    partial: bool | None = None
+    """A prefix of an extension that stopped before the transition's target state
+    (written only when true, and only when the graph names no transition it traversed)."""
     waypoints: Pair | None = None
     """``[first, last]`` waypoint indices."""
 
