@@ -70,6 +70,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     s.add_argument("--sample-step", type=positive(float), default=0.01,
                    help="path parameter step of the samples in the path file (default 0.01)")
     s.add_argument("--no-shortcut", action="store_true", help="skip path optimization")
+    s.add_argument("--optimize-time", type=number(float, at_least=0.0), metavar="S",
+                   help="CPU seconds for path optimization (overrides the file's "
+                   "optimization.time_limit; 0: none)")
     s.add_argument("--roadmap", action="store_true", help="include the roadmap in the path file")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     s.add_argument("--trajectory", metavar="FILE",
@@ -166,11 +169,15 @@ def _run(args, start: dict[str, float]) -> int:
     sol = None
     if result.solved:
         optimization = None if args.no_shortcut else spec.optimization
+        if optimization is not None and args.optimize_time is not None:
+            optimization = replace(optimization, time_limit=args.optimize_time)
         sol = solution(problem, result, rng, optimization)
         extra["length_before_optimization"] = sol.length_before_optimization
         if sol.optimization_cpu_s is not None:
             extra["optimization_cpu_time_s"] = sol.optimization_cpu_s
+            extra["optimization"] = sol.optimization_stats
         extra["length"] = sol.path.length
+        extra["metrics"] = sol.metrics(problem.robot, problem.space).as_dict()
         _check_sample_count(sol.path.length, args.sample_step)
     extra.update(result.details)
     doc = path_document(problem.space, spec.name, result, sol.path if sol else None, problem.q_init,
@@ -181,20 +188,38 @@ def _run(args, start: dict[str, float]) -> int:
     log.info("%s: %s in %.3f s CPU (%.3f s wall) after %.3f s of setup, %d iterations, %d nodes%s",
              spec.name, result.status.value, s.cpu_time_s, s.wall_time_s, setup, s.iterations,
              s.nodes, f", length {sol.path.length:.4g}" if sol is not None else "")
+    if sol is not None:
+        _log_solution(sol, extra["metrics"], s.cpu_time_s)
     traj = None
     if args.trajectory:
         if sol is None:
             log.info("no trajectory written: %s is not solved", spec.name)
         else:
             traj = _retime(args, spec, problem, sol, retiming)
+            doc["stats"]["trajectory"] = {"duration_s": traj.duration, "stops": traj.stats["stops"],
+                                          "method": traj.method}
     _write(doc, args)  # both outputs are complete before the first is written
     if traj is not None:
         from foliation.optimization.trajectory import write_trajectory
 
         write_output(args.trajectory, "trajectory file", args.force, lambda p: write_trajectory(traj, p))
-        log.info("trajectory: %.3f s (%s, %d samples, %.3f s CPU) written to %s", traj.duration,
-                 traj.method, len(traj.t), traj.stats["cpu_time_s"], args.trajectory)
+        log.info("trajectory: %.3f s (%s, %d samples, %d stops, %.3f s CPU) written to %s", traj.duration,
+                 traj.method, len(traj.t), traj.stats["stops"], traj.stats["cpu_time_s"], args.trajectory)
     return EXIT_OK if result.solved else EXIT_FAILED
+
+
+def _log_solution(sol, metrics: dict, planning_cpu: float) -> None:
+    """The optimization's CPU beside the planning's, and the common metric."""
+    if sol.optimization_cpu_s is not None:
+        st = sol.optimization_stats
+        log.info("optimization: %.3f s CPU (planning %.3f s), length %.4g -> %.4g%s", sol.optimization_cpu_s,
+                 planning_cpu, sol.length_before_optimization, sol.path.length,
+                 f", stopped by its budget of {st['time_limit_s']:g} s" if st.get("budget_spent") else "")
+    robots = ", ".join(f"{k} {v:.4g}" for k, v in metrics["robot_joint_length"].items())
+    objects = ", ".join(f"{k} {metrics['object_translation_m'][k]:.3g} m {metrics['object_rotation_rad'][k]:.3g} rad"
+                        for k in metrics["object_translation_m"])
+    changes = f", {metrics['state_changes']} changes of state" if "state_changes" in metrics else ""
+    log.info("path: robot joint length %s%s%s", robots or "-", f"; objects {objects}" if objects else "", changes)
 
 
 def _write(doc: dict, args) -> None:
@@ -249,7 +274,7 @@ def _duration_lower_bound(sol, space, retiming) -> float:
     """A lower bound (s) of the duration of the retimed solution.
 
     On each straight piece every tangent coordinate moves at most at its velocity limit;
-    and the robot stands still wherever the transition changes and at every corner sharper
+    and the robot stands still wherever the state changes and at every corner sharper
     than ``corner_tolerance`` (see :class:`~foliation.optimization.trajectory.RetimingOptions`),
     so between two such stops each coordinate also starts and stops within its acceleration
     limit.
@@ -259,7 +284,7 @@ def _duration_lower_bound(sol, space, retiming) -> float:
     vmax = velocity_limits(space, retiming)
     amax = acceleration_limits(space, retiming)
     pieces = list(sol.path.paths)
-    labels = sol.piece_transitions() or [None] * len(pieces)
+    labels = sol.piece_states() or [None] * len(pieces)
     total = 0.0
     travel, cruise = np.zeros(space.nv), 0.0
     label, direction = None, None
@@ -304,7 +329,8 @@ def _retime(args, spec, problem, sol, retiming):
             f"{_ceil3(at_least / (MAX_TRAJECTORY_SAMPLES - 1))} or more")
     logging.getLogger("toppra").setLevel(logging.DEBUG if args.verbose else logging.WARNING)
     try:
-        return retime(sol.path, problem.space, retiming, sol.piece_transitions(), problem=spec.name)
+        return retime(sol.path, problem.space, retiming, sol.piece_transitions(), problem=spec.name,
+                      states=sol.piece_states())
     except SampleLimitError as exc:
         raise FoliationError(f"--dt: {exc} (foliation.optimization.trajectory.MAX_TRAJECTORY_SAMPLES); "
                              "nothing written; use a larger --dt") from None

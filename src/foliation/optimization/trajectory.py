@@ -119,8 +119,10 @@ class RetimingOptions:
         min_grid_points: fewest toppra grid intervals per segment.
         derivative_step: ``ds`` of the finite differences giving ``p'`` and ``p''``.
         corner_tolerance: largest change of direction (per coordinate of ``p'``, whose
-            weighted norm is 1) at which two consecutive straight pieces with the same
-            label are traversed without stopping; 0 stops at every piece boundary.
+            weighted norm is 1) at which two consecutive straight pieces of the same
+            state are traversed without stopping; sharper corners stop the robot. The
+            default, infinity, never stops at a corner: each is passed at the speed the
+            acceleration limits allow; 0 stops at every piece boundary.
     """
 
     dt: float = 0.01
@@ -134,7 +136,7 @@ class RetimingOptions:
     grid_step: float = 0.01
     min_grid_points: int = 20
     derivative_step: float = 1e-4
-    corner_tolerance: float = 0.1
+    corner_tolerance: float = math.inf
 
     def __post_init__(self):
         if not (self.dt > 0 and math.isfinite(self.dt)):
@@ -148,8 +150,8 @@ class RetimingOptions:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be positive and finite, got {v}")
-        if not (self.corner_tolerance >= 0 and math.isfinite(self.corner_tolerance)):
-            raise ValueError(f"corner_tolerance must be >= 0 and finite, got {self.corner_tolerance}")
+        if not self.corner_tolerance >= 0:
+            raise ValueError(f"corner_tolerance must be >= 0, got {self.corner_tolerance}")
         if self.min_grid_points < 1:
             raise ValueError(f"min_grid_points must be >= 1, got {self.min_grid_points}")
         for name in ("velocity_limits", "acceleration_limits"):
@@ -163,13 +165,15 @@ class RetimingOptions:
 
 @dataclass(frozen=True)
 class TrajectorySegment:
-    """One segment of a trajectory: one piece of the path, from rest to rest.
+    """One segment of a trajectory: the part of the path that follows one transition
+    within one run (the robot is at rest only at the ends of runs).
 
     Attributes:
         t0, t1: start and end time (s).
         s0, s1: start and end path parameter.
         transition: name of the constraint graph transition the segment follows
-            (``None`` until the constraint graph exists).
+            (``None`` for a motion planning path).
+        state: the state it lies in (the transition's containing state), if known.
     """
 
     t0: float
@@ -177,6 +181,7 @@ class TrajectorySegment:
     s0: float
     s1: float
     transition: str | None = None
+    state: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -366,29 +371,33 @@ def toppra_available() -> bool:
     return True
 
 
-def _toppra(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: RetimingOptions) -> _Profile:
+def _toppra(space, geom, vmax: np.ndarray, amax: np.ndarray, opts: RetimingOptions,
+            grid: np.ndarray | None = None) -> _Profile:
+    """TOPP-RA along ``geom`` (a :class:`_Piece` or a :class:`_Chain`) on ``grid`` (default:
+    ``grid_step``, at least ``min_grid_points`` intervals), under the box limits; the
+    corner speed caps of ``geom`` bound ``s'`` at their grid points (a velocity limit
+    that varies along the path)."""
     try:
         import toppra
         import toppra.algorithm
         import toppra.constraint
     except ImportError:
-        raise MissingExtraError("toppra", "trajectory") from None
+        raise ImportError("retiming needs toppra, a dependency of foliation: pip install toppra") from None
 
-    L = piece.length
-    h = opts.derivative_step
-    q_start = piece(0.0)
+    L = geom.length
+    q_start = geom(0.0)
 
     class TangentPath(toppra.interpolator.AbstractGeometricPath):
-        """The piece in tangent coordinates at its start; derivatives on the manifold."""
+        """The geometry in tangent coordinates at its start; derivatives on the manifold."""
 
         def __call__(self, path_positions, order=0):
             ss = np.atleast_1d(np.asarray(path_positions, dtype=float))
             out = np.empty((ss.size, space.nv))
-            for k, s in enumerate(ss):
+            for k, x in enumerate(ss):
                 if order == 0:
-                    out[k] = space.difference(q_start, piece(float(s)))
+                    out[k] = space.difference(q_start, geom(float(x)))
                 else:
-                    out[k] = _derivatives(space, piece, float(s), h)[order - 1]
+                    out[k] = geom.derivatives(float(x))[order - 1]
             return out[0] if np.ndim(path_positions) == 0 else out
 
         @property
@@ -399,9 +408,23 @@ def _toppra(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: Retimi
         def path_interval(self):
             return np.array([0.0, L])
 
-    n = max(math.ceil(L / opts.grid_step), opts.min_grid_points)
-    grid = np.linspace(0.0, L, n + 1)
-    constraints = [toppra.constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax])),
+    if grid is None:
+        n = max(math.ceil(L / opts.grid_step), opts.min_grid_points)
+        grid = np.linspace(0.0, L, n + 1)
+    box = np.column_stack([-vmax, vmax])
+    caps = {float(sc): cap for sc, cap in geom.corners if math.isfinite(cap)}
+    if caps:
+        def vlim(x, caps=caps):
+            cap = caps.get(float(x))
+            if cap is None:
+                return box
+            d1 = np.abs(geom.derivatives(float(x))[0])
+            lim = np.minimum(vmax, np.maximum(cap * d1, 1e-12))
+            return np.column_stack([-lim, lim])
+        velocity = toppra.constraint.JointVelocityConstraintVarying(vlim)
+    else:
+        velocity = toppra.constraint.JointVelocityConstraint(box)
+    constraints = [velocity,
                    toppra.constraint.JointAccelerationConstraint(np.column_stack([-amax, amax]))]
     algo = toppra.algorithm.TOPPRA(constraints, TangentPath(), gridpoints=grid, solver_wrapper="seidel")
     algo.compute_parameterization(0.0, 0.0)
@@ -410,6 +433,8 @@ def _toppra(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: Retimi
         raise ArithmeticError(f"toppra failed: {data.return_code}")
     sd = np.nan_to_num(np.asarray(data.sd_vec, dtype=float), nan=0.0)
     sd[0] = sd[-1] = 0.0
+    if np.any(sd[1:-1] <= 0):
+        raise ArithmeticError("toppra's profile stops inside the run")
     return _Profile.from_speeds(np.asarray(data.gridpoints, dtype=float), sd)
 
 
@@ -482,35 +507,53 @@ def _is_straight(piece: Path) -> TypeGuard[StraightPath]:
     return isinstance(piece, StraightPath) and piece.length > 0
 
 
-def _runs(space: ConfigurationSpace, pieces: list[Path], labels: Sequence[str | None],
-          opts: RetimingOptions) -> list[tuple[list[Path], str | None]]:
-    """Group pieces into runs traversed without stopping: same label, straight pieces,
-    direction change at each corner at most ``corner_tolerance`` per coordinate."""
-    runs: list[tuple[list[Path], str | None]] = []
+def _runs(space: ConfigurationSpace, pieces: list[Path], states: Sequence[str | None],
+          opts: RetimingOptions) -> list[list[int]]:
+    """Group pieces (their indices) into runs traversed without stopping: consecutive
+    straight pieces (and pieces of length zero) of the same state whose directions differ
+    at each corner by at most ``corner_tolerance`` per coordinate (no limit by default);
+    a curved piece is a run of its own."""
+    runs: list[list[int]] = []
+    open_run = False  # whether the last run takes more straight pieces
     prev_dir = None
-    for piece, label in zip(pieces, labels, strict=True):
-        d = (space.difference(piece.q0, piece.q1) / piece.length) if _is_straight(piece) else None
-        if (runs and d is not None and prev_dir is not None and runs[-1][1] == label
-                and float(np.max(np.abs(d - prev_dir))) <= opts.corner_tolerance):
-            runs[-1][0].append(piece)
+    prev_state: object = object()
+    for k, (piece, state) in enumerate(zip(pieces, states, strict=True)):
+        straight = _is_straight(piece)
+        zero = not straight and piece.length <= 0
+        d = (space.difference(piece.q0, piece.q1) / piece.length) if straight else None
+        join = (open_run and state == prev_state and (zero or straight)
+                and (d is None or prev_dir is None
+                     or float(np.max(np.abs(d - prev_dir))) <= opts.corner_tolerance))
+        if join:
+            runs[-1].append(k)
         else:
-            runs.append(([piece], label))
-        prev_dir = d
+            runs.append([k])
+            open_run = straight or zero
+            prev_dir = None
+        if d is not None:
+            prev_dir = d
+        prev_state = state
     return runs
+
+
+def _grid(geom, opts: RetimingOptions, min_points: int = 2) -> np.ndarray:
+    """The path parameters where a profile of ``geom`` is computed: every ``grid_step``
+    (at least ``min_points`` intervals), the knots and, for a chain, the pieces' midpoints."""
+    L = geom.length
+    n = max(math.ceil(L / opts.grid_step), min_points)
+    pts = set(np.linspace(0.0, L, n + 1).tolist())
+    pts.update(geom.knots)
+    if isinstance(geom, _Chain):
+        pts.update(float(x) for x in geom.mids)
+    s = np.array(sorted(x for x in pts if 0.0 <= x <= L))
+    return s[np.concatenate([[True], np.diff(s) > 1e-12])]
 
 
 def _chain_profile(space, geom, vmax: np.ndarray, amax: np.ndarray, opts: RetimingOptions) -> _Profile:
     """Time-optimal ``s'(s)`` on a grid by a forward and a backward pass, under the
     velocity and acceleration limits (half of the acceleration budget kept for the
     curvature term where the path curves) and the corner speed caps of ``geom``."""
-    L = geom.length
-    n = max(math.ceil(L / opts.grid_step), 2)
-    pts = set(np.linspace(0.0, L, n + 1).tolist())
-    pts.update(geom.knots)
-    if isinstance(geom, _Chain):
-        pts.update(float(x) for x in geom.mids)
-    s = np.array(sorted(x for x in pts if 0.0 <= x <= L))
-    s = s[np.concatenate([[True], np.diff(s) > 1e-12])]
+    s = _grid(geom, opts)
     m = len(s)
     d1 = np.empty((m, space.nv))
     d2 = np.empty((m - 1, space.nv))
@@ -549,41 +592,50 @@ def _chain_profile(space, geom, vmax: np.ndarray, amax: np.ndarray, opts: Retimi
 
 
 def retime(path: Path, space: ConfigurationSpace | None = None, options: RetimingOptions | None = None,
-           transitions: Sequence[str | None] | None = None, problem: str | None = None) -> Trajectory:
-    """Time-optimal trajectory along ``path``, at rest at every segment boundary.
+           transitions: Sequence[str | None] | None = None, problem: str | None = None,
+           states: Sequence[str | None] | None = None) -> Trajectory:
+    """Time-optimal trajectory along ``path`` that stops only where the state changes.
 
-    Consecutive straight pieces with the same label whose directions differ by at most
-    ``options.corner_tolerance`` are one segment, traversed without stopping (see
-    :class:`RetimingOptions`); the robot stops between labels and at sharper corners.
+    Consecutive straight pieces of the same state are one run, timed as one problem and
+    traversed without stopping, through the corners between them at the speed the
+    acceleration limits allow over one sample period (see the module docstring); the
+    robot is at rest at the start, at the end, and wherever the state changes (a grasp
+    closes, an object is put down). A curved piece is a run of its own.
 
     Args:
         path: the path to follow (a :class:`~foliation.paths.path.PathVector` of pieces).
         space: its configuration space (default ``path.space``).
         options: limits, method, ``dt``.
-        transitions: optional label of each piece (constraint graph transition); the robot
-            stands still wherever the label changes.
+        transitions: optional label of each piece (constraint graph transition): the
+            trajectory's segments say which transition each part follows; the robot
+            does not stop where it changes.
         problem: problem name, stored in the result.
+        states: optional state of each piece (the containing state of its transition):
+            the robot stands still wherever it changes.
 
     Returns:
-        the trajectory, sampled every ``options.dt``; ``q[k] == path(s[k])``.
+        the trajectory, sampled every ``options.dt``; ``q[k] == path(s[k])``. Its stats
+        count the ``stops`` (instants of zero velocity, start and end included) and give
+        their times (``stop_times_s``).
 
     Raises:
-        MissingExtraError: ``method="toppra"`` without the ``toppra`` package.
-        ValueError: limits of the wrong size, or ``transitions`` of the wrong length.
+        ValueError: limits of the wrong size, or ``transitions`` or ``states`` of the
+            wrong length.
         SampleLimitError: more than :data:`MAX_TRAJECTORY_SAMPLES` samples at
             ``options.dt`` (raised before they are computed).
 
     Example:
         >>> traj = retime(path, options=RetimingOptions(dt=0.01))  # doctest: +SKIP
-        >>> traj.t[-1], traj.q.shape  # doctest: +SKIP
+        >>> traj.t[-1], traj.q.shape, traj.stats["stops"]  # doctest: +SKIP
     """
     space = space or path.space
     opts = options or RetimingOptions()
     pieces = _pieces(path)
     if not pieces:
         raise ValueError("cannot retime an empty path")
-    if transitions is not None and len(transitions) != len(pieces):
-        raise ValueError(f"got {len(transitions)} transitions for {len(pieces)} pieces")
+    for name, given in (("transitions", transitions), ("states", states)):
+        if given is not None and len(given) != len(pieces):
+            raise ValueError(f"got {len(given)} {name} for {len(pieces)} pieces")
     vmax = velocity_limits(space, opts)
     amax = acceleration_limits(space, opts)
     method = _method(opts.method)
@@ -594,15 +646,18 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
     qs: list[np.ndarray] = []
     vs: list[np.ndarray] = []
     accs: list[np.ndarray] = []
-    segments = []
+    segments: list[TrajectorySegment] = []
     k0, s_off = 0, 0.0
     fallbacks = slowed = 0
     labels = list(transitions) if transitions is not None else [None] * len(pieces)
-    runs = _runs(space, pieces, labels, opts)
-    for i, (run, label) in enumerate(runs):
+    piece_states = list(states) if states is not None else [None] * len(pieces)
+    runs = _runs(space, pieces, piece_states, opts)
+    for i, idx in enumerate(runs):
+        run = [pieces[k] for k in idx]
         L = sum(p.length for p in run)
         if L <= 0:
-            segments.append(TrajectorySegment(k0 * dt, k0 * dt, s_off, s_off, label))
+            segments.append(TrajectorySegment(k0 * dt, k0 * dt, s_off, s_off, labels[idx[0]],
+                                              piece_states[idx[0]]))
             continue
         geom, prof, fell_back = _segment_profile(space, run, method, vmax, amax, opts, i)
         fallbacks += fell_back
@@ -619,7 +674,8 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
             accs.append(a)
         if first == 1:  # boundary sample: velocity zero; acceleration of the new segment
             accs[-(n + 1)] = a_first
-        segments.append(TrajectorySegment(k0 * dt, (k0 + n) * dt, s_off, s_off + L, label))
+        segments += _labelled_segments(run, [labels[k] for k in idx], piece_states[idx[0]], prof,
+                                       k0 * dt, n * dt, s_off)
         k0 += n
         s_off += L
     if not ts:  # a path of length zero: one sample at rest
@@ -627,44 +683,80 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
         ts, ss, qs = [0.0], [0.0], [q0]
         vs, accs = [np.zeros(space.nv)], [np.zeros(space.nv)]
     cpu = time.process_time() - cpu0
+    v_arr = np.array(vs)
+    stop_times = _stop_times(np.array(ts), v_arr, vmax)
     return Trajectory(
         layout=tuple(_layout(space)), t=np.array(ts), s=np.array(ss), q=np.array(qs),
-        v=np.array(vs), a=np.array(accs), segments=tuple(segments), velocity_limit=vmax,
+        v=v_arr, a=np.array(accs), segments=tuple(segments), velocity_limit=vmax,
         acceleration_limit=amax, position_lower=space.lower, position_upper=space.upper,
         method=method, problem=problem,
-        stats={"cpu_time_s": cpu, "pieces": len(pieces), "segments": len(segments),
+        stats={"cpu_time_s": cpu, "pieces": len(pieces), "runs": len(runs), "segments": len(segments),
+               "stops": len(stop_times), "stop_times_s": stop_times,
                "toppra_fallbacks": fallbacks, "slowed_down": slowed,
                "path_length": float(path.length)})
 
 
+def _stop_times(t: np.ndarray, v: np.ndarray, vmax: np.ndarray) -> list[float]:
+    """The instants where the trajectory is at rest: the first sample of each maximal
+    group of consecutive samples of zero velocity."""
+    still = np.all(np.abs(v) <= 1e-12 * vmax, axis=1)
+    starts = still & ~np.concatenate([[False], still[:-1]])
+    return [float(x) for x in t[starts]]
+
+
+def _labelled_segments(run: list[Path], labels: list[str | None], state: str | None, prof: _Profile,
+                       t0: float, duration: float, s_off: float) -> list[TrajectorySegment]:
+    """The segments of one run: one per maximal group of its pieces with the same label,
+    their times read from the profile (scaled to the run's sampled duration)."""
+    out: list[TrajectorySegment] = []
+    scale = duration / prof.duration if prof.duration > 0 else 0.0
+    s = 0.0
+    for piece, label in zip(run, labels, strict=True):
+        s1 = s + piece.length
+        t1 = t0 + scale * float(np.interp(s1, prof.s, prof.t))
+        if out and out[-1].transition == label:
+            last = out[-1]
+            out[-1] = TrajectorySegment(last.t0, t1, last.s0, s_off + s1, label, state)
+        else:
+            ta = out[-1].t1 if out else t0
+            out.append(TrajectorySegment(ta, t1, s_off + s, s_off + s1, label, state))
+        s = s1
+    last = out[-1]
+    out[-1] = TrajectorySegment(last.t0, t0 + duration, last.s0, last.s1, last.transition, state)
+    return out
+
+
 def _method(method: str) -> str:
-    """The retiming method used for ``method`` (``auto``: toppra if installed)."""
-    if method == "auto":
-        return "toppra" if toppra_available() else "trapezoid"
-    if method == "toppra" and not toppra_available():
-        raise MissingExtraError("toppra", "trajectory")
-    return method
+    """The retiming method used for ``method`` (``auto``: toppra, a dependency)."""
+    return "toppra" if method == "auto" else method
 
 
 def _segment_profile(space: ConfigurationSpace, run: list[Path], method: str, vmax: np.ndarray,
                      amax: np.ndarray, opts: RetimingOptions, i: int):
-    """The geometry of segment ``i`` (its pieces ``run``) and its velocity profile:
-    ``(geometry, profile, 1 if toppra failed and the trapezoid replaced it else 0)``."""
-    if len(run) > 1:
-        # a run of several pieces is straight pieces of positive length (see _runs)
-        straight = [p for p in run if _is_straight(p)]
-        assert len(straight) == len(run)
+    """The geometry of run ``i`` (its pieces ``run``) and its velocity profile:
+    ``(geometry, profile, 1 if toppra failed and the grid passes replaced it else 0)``.
+
+    Several pieces: the chain of straight pieces (:class:`_Chain`), timed by the forward
+    and backward passes on the grid of :func:`_grid`, whatever the method (toppra on the
+    same chain, its corner caps as a varying velocity limit, exceeds the limits between
+    its grid points where ``p''`` jumps, and the uniform slow-down that repairs it made a
+    grasp-ball trajectory 40 % longer and took 10 times the CPU). One straight piece: the
+    trapezoid (exactly time optimal there). One curved piece: toppra, or the trapezoid."""
+    straight = [p for p in run if _is_straight(p)]
+    if len(straight) > 1:
         chain = _Chain(space, straight, amax, opts.dt)
         return chain, _chain_profile(space, chain, vmax, amax, opts), 0
-    geom = _Piece(space, run[0], opts.derivative_step)
-    curved = method == "toppra" and not _is_straight(run[0])
+    piece = straight[0] if straight else run[0]
+    geom = _Piece(space, piece, opts.derivative_step)
+    curved = method == "toppra" and not _is_straight(piece)
     try:  # on a straight piece the trapezoid is exactly time optimal
-        return geom, (_toppra if curved else _trapezoid)(space, run[0], vmax, amax, opts), 0
+        return geom, (_toppra(space, geom, vmax, amax, opts) if curved
+                      else _trapezoid(space, piece, vmax, amax, opts)), 0
     except ArithmeticError as exc:
         if method != "toppra":
             raise
         log.warning("segment %d: %s; using the trapezoidal profile", i, exc)
-        return geom, _trapezoid(space, run[0], vmax, amax, opts), 1
+        return geom, _trapezoid(space, piece, vmax, amax, opts), 1
 
 
 def _segment_samples(geom, prof: _Profile, L: float, vmax: np.ndarray, amax: np.ndarray, dt: float,
@@ -746,7 +838,8 @@ def trajectory_document(traj: Trajectory) -> dict[str, Any]:
           "method": "toppra", "dt": 0.01, "duration": 4.2,
           "limits": {"velocity": [...], "acceleration": [...],       # (nv,)
                      "position_lower": [...], "position_upper": [...]},  # (nq,), null: none
-          "segments": [{"t0": 0.0, "t1": 1.3, "s0": 0.0, "s1": 0.8, "transition": null}],
+          "segments": [{"t0": 0.0, "t1": 1.3, "s0": 0.0, "s1": 0.8, "transition": null,
+                        "state": null}],
           "t": [...],                         # s, every dt
           "s": [...],                         # path parameter of each sample
           "q": [[...]], "v": [[...]], "a": [[...]],   # (n, nq), (n, nv), (n, nv)
@@ -766,8 +859,8 @@ def trajectory_document(traj: Trajectory) -> dict[str, Any]:
         "method": traj.method, "dt": traj.dt, "duration": traj.duration,
         "limits": {"velocity": lim(traj.velocity_limit), "acceleration": lim(traj.acceleration_limit),
                    "position_lower": lim(traj.position_lower), "position_upper": lim(traj.position_upper)},
-        "segments": [{"t0": g.t0, "t1": g.t1, "s0": g.s0, "s1": g.s1, "transition": g.transition}
-                     for g in traj.segments],
+        "segments": [{"t0": g.t0, "t1": g.t1, "s0": g.s0, "s1": g.s1, "transition": g.transition,
+                      "state": g.state} for g in traj.segments],
         "t": _fl(traj.t), "s": _fl(traj.s),
         "q": [_fl(x) for x in traj.q], "v": [_fl(x) for x in traj.v], "a": [_fl(x) for x in traj.a],
         "stats": dict(traj.stats),
@@ -804,6 +897,7 @@ class _Segment(Section):
     s0: Finite
     s1: Finite
     transition: str | None = None
+    state: str | None = None
 
 
 def _trajectory_schema(v: int) -> int:
@@ -864,7 +958,7 @@ def trajectory_from_document(doc: Any, source: str = "trajectory file") -> Traje
                             ("position_lower", nq, -math.inf), ("position_upper", nq, math.inf)):
         out[key] = None if lims.get(key) is None else _array(lims, key, (size,), source, fill, ("limits",))
     segments = tuple(TrajectorySegment(float(g["t0"]), float(g["t1"]), float(g["s0"]),
-                                       float(g["s1"]), g.get("transition"))
+                                       float(g["s1"]), g.get("transition"), g.get("state"))
                      for g in doc["segments"])
     if np.any(np.diff(t) < 0):
         i = int(np.argmax(np.diff(t) < 0)) + 1
