@@ -173,7 +173,7 @@ def test_collinear_and_gently_bent_pieces_are_traversed_without_stopping(planned
     assert np.max(np.abs(fd - 0.5 * (traj.v[:-1] + traj.v[1:]))) <= np.max(traj.acceleration_limit) * traj.dt
 
 
-def test_label_changes_and_zero_tolerance_stop_the_robot(planned):
+def test_state_changes_and_zero_tolerance_stop_the_robot_label_changes_do_not(planned):
     problem, _ = planned
     space = problem.space
     q0 = problem.q_init
@@ -181,8 +181,14 @@ def test_label_changes_and_zero_tolerance_stop_the_robot(planned):
     split = PathVector(space, [whole.extract(0, 0.3), whole.extract(0.3, 0.6), whole.extract(0.6, whole.length)])
     traj = retime(split, space, transitions=["a", "a", "b"])
     assert [g.transition for g in traj.segments] == ["a", "b"]
+    assert traj.stats["stops"] == 2, "a change of label within one state does not stop"
     k = round(traj.segments[0].t1 / traj.dt)
-    assert np.all(traj.v[k] == 0)
+    assert not np.all(traj.v[k] == 0)
+    traj = retime(split, space, transitions=["a", "a", "b"], states=["s", "s", "t"])
+    assert [(g.transition, g.state) for g in traj.segments] == [("a", "s"), ("b", "t")]
+    k = round(traj.segments[0].t1 / traj.dt)
+    assert traj.t[k] == pytest.approx(traj.segments[0].t1) and np.all(traj.v[k] == 0)
+    assert traj.stats["stops"] == 3 and traj.stats["stop_times_s"][1] == pytest.approx(traj.segments[0].t1)
     assert len(retime(split, space, RetimingOptions(corner_tolerance=0)).segments) == 3
     with pytest.raises(ValueError, match="corner_tolerance"):
         RetimingOptions(corner_tolerance=-1)
@@ -224,13 +230,10 @@ def test_degenerate_and_bad_input(planned):
         retime(path, problem.space, transitions=["a"])
 
 
-def test_without_toppra_auto_falls_back_and_toppra_names_the_extra(planned, monkeypatch):
+def test_auto_is_toppra_on_every_install(planned):
     problem, path = planned
-    monkeypatch.setitem(sys.modules, "toppra", None)
-    assert not toppra_available()
-    assert retime(path, problem.space).method == "trapezoid"
-    with pytest.raises(MissingExtraError, match=r"foliation\[trajectory\]"):
-        retime(path, problem.space, RetimingOptions(method="toppra"))
+    assert toppra_available()  # a dependency of foliation
+    assert retime(path, problem.space).method == "toppra"
 
 
 # -- files --------------------------------------------------------------------------------
@@ -264,7 +267,7 @@ def test_json_document_is_documented(retimed, tmp_path):
     doc = json.loads((tmp_path / "t.json").read_text())
     assert doc["schema"] == 1 and doc["format"] == "foliation-trajectory"
     assert [j["name"] for j in doc["layout"]][0] == "ur5/shoulder_pan_joint"
-    assert set(doc["segments"][0]) == {"t0", "t1", "s0", "s1", "transition"}
+    assert set(doc["segments"][0]) == {"t0", "t1", "s0", "s1", "transition", "state"}
     assert len(doc["limits"]["velocity"]) == 6 and doc["dt"] == pytest.approx(0.01)
 
 

@@ -120,9 +120,10 @@ class RetimingOptions:
         derivative_step: ``ds`` of the finite differences giving ``p'`` and ``p''``.
         corner_tolerance: largest change of direction (per coordinate of ``p'``, whose
             weighted norm is 1) at which two consecutive straight pieces of the same
-            state are traversed without stopping; sharper corners stop the robot. The
-            default, infinity, never stops at a corner: each is passed at the speed the
-            acceleration limits allow; 0 stops at every piece boundary.
+            state are traversed without stopping, at the speed whose velocity jump
+            there the acceleration limits allow over one sample period; the robot stops
+            at sharper corners, as following the certified polyline exactly requires
+            (a true corner is taken from rest). 0 stops at every piece boundary.
     """
 
     dt: float = 0.01
@@ -136,7 +137,7 @@ class RetimingOptions:
     grid_step: float = 0.01
     min_grid_points: int = 20
     derivative_step: float = 1e-4
-    corner_tolerance: float = math.inf
+    corner_tolerance: float = 0.1
 
     def __post_init__(self):
         if not (self.dt > 0 and math.isfinite(self.dt)):
@@ -675,7 +676,7 @@ def retime(path: Path, space: ConfigurationSpace | None = None, options: Retimin
         if first == 1:  # boundary sample: velocity zero; acceleration of the new segment
             accs[-(n + 1)] = a_first
         segments += _labelled_segments(run, [labels[k] for k in idx], piece_states[idx[0]], prof,
-                                       k0 * dt, n * dt, s_off)
+                                       k0 * dt, (k0 + n) * dt, s_off)
         k0 += n
         s_off += L
     if not ts:  # a path of length zero: one sample at rest
@@ -705,11 +706,12 @@ def _stop_times(t: np.ndarray, v: np.ndarray, vmax: np.ndarray) -> list[float]:
 
 
 def _labelled_segments(run: list[Path], labels: list[str | None], state: str | None, prof: _Profile,
-                       t0: float, duration: float, s_off: float) -> list[TrajectorySegment]:
-    """The segments of one run: one per maximal group of its pieces with the same label,
-    their times read from the profile (scaled to the run's sampled duration)."""
+                       t0: float, t_end: float, s_off: float) -> list[TrajectorySegment]:
+    """The segments of one run (from time ``t0`` to ``t_end``): one per maximal group of
+    its pieces with the same label, their times read from the profile (scaled to the
+    run's sampled duration)."""
     out: list[TrajectorySegment] = []
-    scale = duration / prof.duration if prof.duration > 0 else 0.0
+    scale = (t_end - t0) / prof.duration if prof.duration > 0 else 0.0
     s = 0.0
     for piece, label in zip(run, labels, strict=True):
         s1 = s + piece.length
@@ -722,7 +724,7 @@ def _labelled_segments(run: list[Path], labels: list[str | None], state: str | N
             out.append(TrajectorySegment(ta, t1, s_off + s, s_off + s1, label, state))
         s = s1
     last = out[-1]
-    out[-1] = TrajectorySegment(last.t0, t0 + duration, last.s0, last.s1, last.transition, state)
+    out[-1] = TrajectorySegment(last.t0, t_end, last.s0, last.s1, last.transition, state)
     return out
 
 
