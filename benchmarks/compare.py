@@ -21,7 +21,13 @@ dense samples, HPP's re-check), which is not part of the work compared; the opti
 CPU; the arm's joint-space length of the final path (radians, summed |difference| of the
 robot arm's joint coordinates between consecutive samples at 4001 evenly spaced
 parameters, the same function on both sides); on HPP's side, the largest excursion of the
-raw path past a joint bound (its Dichotomy does not check bounds).
+raw path past a joint bound (its Dichotomy does not check bounds). And the common metric
+(third table): each child writes its final path's samples (``--samples-out``) and this
+script measures both with one function (``metrics.common_metrics``: foliation's
+``paths.metrics`` and ``optimization.trajectory.retime`` on the problem as foliation builds
+it): every robot's joint-space length (rad, m, unweighted), the objects' travel, the
+changes of state between samples, and the duration and stops of the time-optimal
+trajectory through the samples under the same limits.
 
 Settings (HPP side -> ours), ``SETTINGS``:
 - ur5-obstacles, BiRRTPlanner / DiffusingPlanner: Discretized 0.05 -> discretized 0.05;
@@ -51,6 +57,7 @@ import os
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import NamedTuple
@@ -60,6 +67,7 @@ import numpy as np
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 from common import fmt, machine, write  # noqa: E402
+from metrics import common_metrics  # noqa: E402
 from summary import render_tables  # noqa: E402
 
 VENV = Path(os.environ.get("FOLIATION_HPP_VENV", Path.home() / ".cache/foliation/hpp-venv"))
@@ -145,6 +153,64 @@ def run(cmd, budget, env=None) -> dict:
             "error": err}
 
 
+class Measurer:
+    """The common metric of both sides' final paths, from the samples each child writes
+    (``--samples-out``), computed here with one function
+    (:func:`metrics.common_metrics`, this interpreter's foliation) on the problem as
+    foliation builds it: the two columns are measured the same way."""
+
+    def __init__(self):
+        self._problems: dict = {}
+        self.dir = Path(tempfile.mkdtemp(prefix="foliation-compare-"))
+
+    def problem(self, name: str):
+        if name not in self._problems:
+            from foliation.problems import load_problem, resolve_problem
+
+            self._problems[name] = load_problem(resolve_problem(name)).build()
+        return self._problems[name]
+
+    def samples_file(self, side: str, seed: int) -> Path:
+        return self.dir / f"{side}-{seed}.npz"
+
+    def measure(self, record: dict, problem: str, file: Path) -> None:
+        """Add ``common`` (the figures, or ``common_error``) to a run's record."""
+        if not record.get("solved") or not file.exists():
+            return
+        try:
+            data = np.load(file)
+            record["common"] = common_metrics(self.problem(problem), data["q"], [str(x) for x in data["names"]])
+        except Exception as e:  # noqa: BLE001 - a measurement never fails the comparison
+            record["common_error"] = f"{type(e).__name__}: {e}"
+        finally:
+            file.unlink(missing_ok=True)
+
+
+def _common(runs, key):
+    """Median over the solved runs of a figure of the common metric."""
+    xs = []
+    for r in runs:
+        c = r.get("common") if r.get("solved") else None
+        if c is None:
+            continue
+        v = c.get(key)
+        if isinstance(v, dict):
+            v = sum(v.values())
+        if isinstance(v, (int, float)):
+            xs.append(v)
+    return float(np.median(xs)) if xs else None
+
+
+def _state_change_counts(runs) -> dict:
+    """How many solved runs changed state how many times (``{changes: runs}``)."""
+    out: dict = {}
+    for r in runs:
+        c = (r.get("common") or {}).get("state_changes") if r.get("solved") else None
+        if c is not None:
+            out[int(c)] = out.get(int(c), 0) + 1
+    return dict(sorted(out.items()))
+
+
 def summary(runs, budget):
     cpu = [r["cpu_time_s"] if r["solved"] else budget for r in runs]
     wall = [r.get("wall_time_s") or budget for r in runs]
@@ -168,6 +234,13 @@ def summary(runs, budget):
             "arm_length_median_rad": med("arm_length_rad"),
             "arm_length_half_samples_median_rad": med("arm_length_rad_half_samples"),
             "raw_bound_excursions": exc,
+            "common_robot_length_median": _common(runs, "robot_joint_length_total"),
+            "common_object_translation_median_m": _common(runs, "object_translation_m"),
+            "common_object_rotation_median_rad": _common(runs, "object_rotation_rad"),
+            "common_state_changes_median": _common(runs, "state_changes"),
+            "common_state_changes_counts": _state_change_counts(runs),
+            "common_trajectory_duration_median_s": _common(runs, "trajectory_duration_s"),
+            "common_trajectory_stops_median": _common(runs, "trajectory_stops"),
             "errors": [r["error"] for r in runs if r.get("error")][:3]}
 
 
@@ -238,6 +311,7 @@ def main(argv=None):
         base_env = dict(os.environ, PYTHONPATH=str(Path(args.baseline_src).resolve()))
         payload["baseline_source"] = source_of_foliation(base_env)
     name = args.out or ("compare-quick" if args.quick else "compare")
+    measurer = Measurer()
     for st in SETTINGS:
         if args.problems and st.problem not in args.problems:
             continue
@@ -254,7 +328,9 @@ def main(argv=None):
                     cmd += ["--projector-step", str(st.projector_step)]
                 if st.hpp_variant == "drop-pairs":
                     cmd += ["--drop-gripper-object-pairs"]
-                hpp_runs.append(run(cmd, b))
+                out = measurer.samples_file("hpp", seed)
+                hpp_runs.append(run(cmd + ["--samples-out", str(out)], b))
+                measurer.measure(hpp_runs[-1], st.problem, out)
             cmd = [sys.executable, str(HERE / "ours_solve.py"), "--problem", st.problem, "--seed", str(seed),
                    "--validation", st.our_validation, "--cpu-budget", str(b), "--samples", str(SAMPLES)]
             if st.planner != "manipulation":
@@ -265,7 +341,9 @@ def main(argv=None):
                 cmd += ["--projector-step", str(st.projector_step)]
             if base_env is not None and seed % 2 == 0:  # which tree goes first alternates
                 base_runs.append(run(cmd, b, base_env))
-            our_runs.append(run(cmd, b))
+            out = measurer.samples_file("ours", seed)
+            our_runs.append(run(cmd + ["--samples-out", str(out)], b))
+            measurer.measure(our_runs[-1], st.problem, out)
             if base_env is not None and seed % 2 == 1:
                 base_runs.append(run(cmd, b, base_env))
             print(st.problem, st.planner, st.hpp_validation, st.hpp_variant or "", st.projector_step or "", seed,

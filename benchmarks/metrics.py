@@ -24,3 +24,60 @@ def path_metrics(qs, arm, lower, upper, names) -> dict:
     return {"arm_length_rad": round(length, 6), "arm_length_rad_half_samples": round(half, 6),
             "bound_excursion": round(exc, 6),
             "bound_excursion_coordinate": names[k] if exc > 0 else None}
+
+
+def common_metrics(problem, qs, names=None, retiming=None) -> dict:
+    """The common metric of one path from its samples, the same function for both sides
+    (``compare.py``, with this interpreter's foliation): ``qs`` (n, nq) in the order of
+    ``names`` (one per coordinate, as ``hpp/hpp_solve.py``'s ``coordinate_names``:
+    ``ur5/shoulder_pan_joint``, ``pokeball/root_joint[3]``; ``None``: the problem's own
+    layout), reordered to the problem's layout.
+
+    Returns the figures of :func:`foliation.paths.metrics.path_metrics` (robot joint-space
+    length per robot model, object travel, changes of state between consecutive samples,
+    each sample's state being :meth:`ConstraintGraph.state_of`) and the duration and stops
+    of the time-optimal trajectory through the samples (:func:`foliation.optimization.
+    trajectory.retime`, default limits; at rest wherever the samples' state changes)."""
+    import time
+    from itertools import pairwise
+
+    from foliation.errors import FoliationError
+    from foliation.optimization.trajectory import RetimingOptions, retime
+    from foliation.paths.metrics import path_metrics
+    from foliation.paths.path import PathVector, StraightPath
+
+    c0 = time.process_time()
+    space = problem.space
+    qs = np.asarray(qs, dtype=float)
+    if names is not None:
+        qs = qs[:, _layout_order(space, list(names))]
+    graph = getattr(problem, "graph", None)
+    states = None
+    if graph is not None:
+        states = []
+        for q in qs:
+            try:
+                states.append(graph.state_of(q).name)
+            except FoliationError:
+                states.append(None)
+    m = path_metrics(problem.robot, space, qs, states).as_dict()
+    path = PathVector(space, [StraightPath(space, a, b) for a, b in pairwise(qs)])
+    piece_states = None if states is None else states[1:]
+    traj = retime(path, space, retiming or RetimingOptions(), states=piece_states)
+    m.update(trajectory_duration_s=traj.duration, trajectory_stops=traj.stats["stops"],
+             metrics_cpu_s=time.process_time() - c0)
+    return m
+
+
+def _layout_order(space, names: list) -> list:
+    """Indices into ``names`` (``joint`` or ``joint[i]`` per coordinate) of the space's
+    configuration coordinates, in its order."""
+    where = {n: i for i, n in enumerate(names)}
+    order = []
+    for j in space.joints:
+        for i in range(j.nq):
+            key = j.name if j.nq == 1 else f"{j.name}[{i}]"
+            if key not in where:
+                raise KeyError(f"coordinate {key!r} not among the samples' ({names[:3]}...)")
+            order.append(where[key])
+    return order

@@ -40,6 +40,9 @@ def main(argv=None):
                     help="evenly spaced samples of the final path for the path metrics "
                          "(arm joint-space length, bound excursion; 0: none), as "
                          "hpp_solve.py's --check-samples")
+    ap.add_argument("--samples-out", metavar="FILE.npz", default=None,
+                    help="write the --samples configurations of the final path and their "
+                         "coordinate names there (compare.py's common metric)")
     ap.add_argument("--no-optimize", action="store_true",
                     help="skip the path optimization (by default: the problem file's, as `foliation solve`)")
     args = ap.parse_args(argv)
@@ -83,7 +86,7 @@ def main(argv=None):
     m0 = time.process_time()
     if final is not None and args.samples > 0:
         try:
-            out.update(measure(problem, final, args.samples))
+            out.update(measure(problem, final, args.samples, args.samples_out))
         except Exception as e:  # noqa: BLE001 - the measurement never fails the run
             out["measurement_error"] = f"{type(e).__name__}: {e}"
     out["measurement_cpu_s"] = time.process_time() - m0
@@ -107,9 +110,11 @@ def with_projector_step(spec, step: float):
     return dataclasses.replace(spec, **{key: section.model_copy(update={"projector": projector})})
 
 
-def measure(problem, path, samples: int) -> dict:
+def measure(problem, path, samples: int, samples_out: str | None = None) -> dict:
     """``samples`` evenly spaced parameters of the final path (as hpp_solve.py's
-    check_path): the arm's joint-space length and the largest bound excursion."""
+    check_path): the arm's joint-space length and the largest bound excursion; with
+    ``samples_out``, the samples and their coordinate names written there (as
+    hpp_solve.py's ``--samples-out``)."""
     space = problem.space
     model = space.model if hasattr(space, "model") else problem.robot.model
     arm, names = [], [None] * model.nq
@@ -122,43 +127,35 @@ def measure(problem, path, samples: int) -> dict:
     L = path.length
     qs = np.array([path(L * k / max(samples - 1, 1)) for k in range(samples)])
     m = path_metrics(qs, arm, space.lower, space.upper, names)
-    return {**m, "path_samples": samples}
+    out = {**m, "path_samples": samples}
+    if samples_out:
+        np.savez(samples_out, q=qs, names=np.asarray(names, dtype=str))
+        out["samples_file"] = samples_out
+    return out
 
 
 def optimize(spec, problem, res, rng) -> dict:
-    """The path optimization of `foliation solve` (the problem file's iterations): random
-    shortcut then partial shortcut, along transitions for manipulation problems. Its CPU
-    time is not part of ``cpu_time_s``."""
-    from foliation.optimization.shortcut import (
-        PartialShortcutOptions, ShortcutOptions, partial_shortcut, random_shortcut)
+    """The path optimization of `foliation solve`
+    (:func:`foliation.optimization.solution.solution` with the problem file's options:
+    its iterations and CPU budget); the final path is the solution's straight pieces.
+    Its CPU time is not part of ``cpu_time_s``."""
+    from foliation.optimization.solution import solution
 
     t = time.process_time()
-    n, m = spec.optimization.shortcut_iterations, spec.optimization.partial_shortcut_iterations
-    if spec.is_manipulation:
-        from foliation.optimization.transition_shortcut import (
-            partial_shortcut_along_transitions, shortcut_along_transitions)
-        edges = res.edges
-        # the transitions' motions (GraphMotions) in current trees; the graph in older ones
-        motions = getattr(problem, "motions", None) or problem.graph
-        if n:
-            edges = shortcut_along_transitions(motions, edges, rng, ShortcutOptions(n))
-        if m:
-            edges = partial_shortcut_along_transitions(motions, edges, rng, PartialShortcutOptions(m))
-        length = sum(e.path.length for e in edges)
-        from foliation.paths import PathVector
-        path = PathVector(problem.space, [e.path for e in edges])
-        name = "shortcut_along_transitions + partial_shortcut_along_transitions"
-    else:
-        path = res.path
-        if n:
-            path = random_shortcut(problem, path, rng, ShortcutOptions(n))
-        if m:
-            path = partial_shortcut(problem, path, rng, PartialShortcutOptions(m))
-        length = path.length
-        name = "random_shortcut + partial_shortcut"
+    opts = spec.optimization
+    sol = solution(problem, res, rng, opts)
     cpu = time.process_time() - t
-    return {"path_length_optimized": length, "optimization_cpu_s": cpu,
-            "optimizer": f"{name} ({n} + {m} iterations)"}, path
+    n, m = opts.shortcut_iterations, opts.partial_shortcut_iterations
+    kind = "along transitions" if spec.is_manipulation else "random + partial shortcut"
+    out = {"path_length_optimized": sol.path.length, "optimization_cpu_s": cpu,
+           "optimizer": f"solution(): {kind} ({n} + {m} iterations, "
+                        f"{getattr(opts, 'time_limit', None)} s CPU budget)",
+           "optimization_stats": getattr(sol, "optimization_stats", None)}
+    if sol.labels is not None:
+        from foliation.paths.metrics import state_changes
+
+        out["state_changes_segments"] = state_changes([lab.get("state") for lab in sol.labels])
+    return out, sol.path
 
 
 if __name__ == "__main__":

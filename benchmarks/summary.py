@@ -189,6 +189,53 @@ DETAIL_HEADER = ("| problem | planner | HPP validation | our validation | projec
                  "HPP final paths refused by HPP's re-check |")
 
 
+COMMON_HEADER = ("| problem | planner | HPP validation | our validation | projector step | "
+                 "robot joint length HPP / ours (rad, m) | ours / HPP | object travel HPP / ours (m) | "
+                 "changes of state HPP / ours (median; runs per count) | "
+                 "trajectory duration HPP / ours (s) | stops HPP / ours | opt. CPU HPP / ours (s) |")
+
+
+def _counts(side) -> str:
+    c = (side or {}).get("common_state_changes_counts") or {}
+    return ", ".join(f"{k}: {v}" for k, v in c.items()) or "-"
+
+
+def render_common(rows) -> list[str]:
+    """The common metric of both sides' final paths, measured by ``compare.py`` from their
+    samples with one function (``metrics.common_metrics``)."""
+    out = []
+    for r in rows:
+        h, u = r["hpp"] or {}, r["ours"] or {}
+
+        def g(side, key):
+            return fmt(side.get(key)) if side else "-"
+        hl, ul = h.get("common_robot_length_median"), u.get("common_robot_length_median")
+        ratio = fmt(ul / hl) if hl and ul else "-"
+        out.append(
+            f"| {r['problem']} | {r['planner']} | {r['hpp_validation']}{' (' + r['hpp_variant'] + ')' if r.get('hpp_variant') else ''} | "
+            f"{r['our_validation']} | {_projector(r)} | {g(h, 'common_robot_length_median')} / "
+            f"{g(u, 'common_robot_length_median')} | {ratio} | "
+            f"{g(h, 'common_object_translation_median_m')} / {g(u, 'common_object_translation_median_m')} | "
+            f"{g(h, 'common_state_changes_median')} ({_counts(h)}) / "
+            f"{g(u, 'common_state_changes_median')} ({_counts(u)}) | "
+            f"{g(h, 'common_trajectory_duration_median_s')} / {g(u, 'common_trajectory_duration_median_s')} | "
+            f"{g(h, 'common_trajectory_stops_median')} / {g(u, 'common_trajectory_stops_median')} | "
+            f"{g(h, 'optimization_cpu_median_s')} / {g(u, 'optimization_cpu_median_s')} |")
+    return out
+
+
+COMMON_TEXT = (
+    "The common metric, both sides measured the same way: each child writes the samples of "
+    "its final path ({samples} evenly spaced parameters), and `compare.py` measures them "
+    "with one function (`metrics.common_metrics`, built on `foliation.paths.metrics` and "
+    "`foliation.optimization.trajectory.retime`): the summed joint-space length of every "
+    "robot (unweighted, radians and metres), the distance travelled by the objects' roots, "
+    "the changes of state between consecutive samples (each sample's state by the "
+    "foliation graph's `state_of`), and the duration and stops of the time-optimal "
+    "trajectory through the samples under the same default velocity and acceleration "
+    "limits, at rest wherever the state changes (medians over the solved runs).")
+
+
 def render_rows(rows, marks):
     main, detail = [], []
     for r in rows:
@@ -300,6 +347,10 @@ def render_tables(named_payloads) -> str:
              "`isConfigValid` refuses, of the " + str(samples or "?") + " re-checked (ours are "
              "not re-checked here: `check_solutions.py` runs `foliation check` on them):", "",
              DETAIL_HEADER, "|" + "---|" * DETAIL_HEADER.count(" | ") + "---|", *detail, ""]
+    common = render_common(rows)
+    if any(r["ours"].get("common_robot_length_median") is not None for r in rows if r.get("ours")):
+        lines += [COMMON_TEXT.format(samples=samples or "?"), "",
+                  COMMON_HEADER, "|" + "---|" * COMMON_HEADER.count(" | ") + "---|", *common, ""]
     lines += [f"({n}) {_fill(k, rows, samples)}" for k, n in marks.items()]
     return "\n".join(lines) + "\n"
 

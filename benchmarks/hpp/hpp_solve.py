@@ -667,7 +667,7 @@ def check_path(problem, path, samples: int, robot=None) -> dict:
                 bounds += 1
             first = first or f"t={t:.4f}: {report.strip()}"
     out = {"samples": samples, "invalid": invalid, "out_of_bounds": bounds,
-           "projection": projection, "first_invalid": first}
+           "projection": projection, "first_invalid": first, "_qs": qs}
     if robot is not None and qs:
         model = robot.model()
         out.update(path_metrics(qs, arm_coordinates(robot), model.lowerPositionLimit,
@@ -841,6 +841,14 @@ def solve(args, record: dict) -> None:
     record["measurement_cpu_s"] = round(time.process_time() - m0, 6)
 
 
+def save_samples(path: str, qs, names) -> None:
+    """The final path's samples for ``compare.py`` (which measures both sides' samples
+    with the same function): ``q`` (n, nq) and the name of each coordinate."""
+    import numpy as np
+
+    np.savez(path, q=np.asarray([list(q) for q in qs], dtype=float), names=np.asarray(names, dtype=str))
+
+
 def measure_paths(args, problem, robot, path, optimized, record) -> None:
     if args.check_samples > 0:
         record["path_check"] = check_path(problem, path, args.check_samples, robot)
@@ -850,6 +858,12 @@ def measure_paths(args, problem, robot, path, optimized, record) -> None:
             except Exception as e:  # noqa: BLE001
                 record["path_check_optimized"] = {"error": f"{type(e).__name__}: {e}"}
         final = record.get("path_check_optimized") if optimized is not None else record["path_check"]
+        if args.samples_out and isinstance(final, dict) and final.get("_qs"):
+            save_samples(args.samples_out, final["_qs"], coordinate_names(robot))
+            record["samples_file"] = args.samples_out
+        for check in (record.get("path_check"), record.get("path_check_optimized")):
+            if isinstance(check, dict):
+                check.pop("_qs", None)
         if isinstance(final, dict) and "arm_length_rad" in final:
             record["arm_length_rad"] = final["arm_length_rad"]
             record["arm_length_rad_half_samples"] = final["arm_length_rad_half_samples"]
@@ -887,6 +901,9 @@ def parse_args(argv=None):
                          "the objects (brackets what per-transition pairs would save)")
     ap.add_argument("--check-samples", type=int, default=2001,
                     help="re-check this many configurations of the found path (0: no check)")
+    ap.add_argument("--samples-out", metavar="FILE.npz", default=None,
+                    help="write the final path's --check-samples configurations and their "
+                         "coordinate names there (compare.py's common metric)")
     ap.add_argument("--no-optimize", dest="optimize", action="store_false",
                     help="do not run HPP's random shortcut on the solved path (by default it "
                          "runs after the solve, timed apart in optimization_cpu_s)")
