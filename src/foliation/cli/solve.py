@@ -216,10 +216,11 @@ def _log_solution(sol, metrics: dict, planning_cpu: float) -> None:
                  planning_cpu, sol.length_before_optimization, sol.path.length,
                  f", stopped by its budget of {st['time_limit_s']:g} s" if st.get("budget_spent") else "")
     robots = ", ".join(f"{k} {v:.4g}" for k, v in metrics["robot_joint_length"].items())
-    objects = ", ".join(f"{k} {metrics['object_translation_m'][k]:.3g} m {metrics['object_rotation_rad'][k]:.3g} rad"
-                        for k in metrics["object_translation_m"])
+    moved, turned = metrics["object_translation_m"], metrics["object_rotation_rad"]
+    objects = ", ".join(f"{k} {moved[k]:.3g} m {turned[k]:.3g} rad" for k in moved)
     changes = f", {metrics['state_changes']} changes of state" if "state_changes" in metrics else ""
-    log.info("path: robot joint length %s%s%s", robots or "-", f"; objects {objects}" if objects else "", changes)
+    log.info("path: robot joint length %s%s%s", robots or "-", f"; objects {objects}" if objects else "",
+             changes)
 
 
 def _write(doc: dict, args) -> None:

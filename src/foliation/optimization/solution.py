@@ -15,9 +15,11 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
+from foliation.optimization.corners import round_corners
 from foliation.optimization.shortcut import (
     PartialShortcutOptions,
     ShortcutOptions,
@@ -29,11 +31,16 @@ from foliation.paths.path import PathVector
 from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import PlanningResult
 
-__all__ = ["OptimizationOptions", "Solution", "solution", "DEFAULT_OPTIMIZATION_TIME", "ROUND"]
+__all__ = ["OptimizationOptions", "Solution", "solution", "DEFAULT_OPTIMIZATION_TIME", "ROUND",
+           "SHORTCUT_SHARE"]
 
 
-DEFAULT_OPTIMIZATION_TIME = 1.0
+DEFAULT_OPTIMIZATION_TIME = 2.0
 """Default CPU budget of the optimization (s), ``OptimizationOptions.time_limit``."""
+
+SHORTCUT_SHARE = 0.7
+"""Fraction of ``OptimizationOptions.time_limit`` the shortcuts may use; the corner
+rounding has the rest (and what the shortcuts left)."""
 
 ROUND = 5
 """Attempts per round: the budget is checked between rounds of this many attempts (per
@@ -49,9 +56,14 @@ class OptimizationOptions:
     path); 0 skips the random shortcut."""
     partial_shortcut_iterations: int = 30
     """Partial shortcut attempts (one joint group moved straight at a time); 0 skips it."""
+    round_corners: bool = True
+    """Round the sharp corners of the shortened path on its leaves
+    (:func:`~foliation.optimization.corners.round_corners`), so that a retimed trajectory
+    does not stop there."""
     time_limit: float = DEFAULT_OPTIMIZATION_TIME
     """CPU seconds for the whole optimization: the shortcuts run in rounds of
-    :data:`ROUND` attempts and stop at the first round that ends past it (0: no
+    :data:`ROUND` attempts and stop at the first round that ends past
+    :data:`SHORTCUT_SHARE` of it, the corner rounding at the first corner past it (0: no
     optimization)."""
 
     def __post_init__(self):
@@ -77,12 +89,14 @@ class _Budget:
         self.t0 = time.process_time()
         self.spent = False
         self.attempts = {"shortcut": 0, "partial_shortcut": 0}
+        self.corners = 0
 
     def rounds(self, kind: str, iterations: int):
-        """The sizes of the rounds of ``iterations`` attempts, while time remains."""
+        """The sizes of the rounds of ``iterations`` attempts, while the shortcuts' share
+        of the time remains."""
         done = 0
         while done < iterations:
-            if time.process_time() - self.t0 >= self.limit:
+            if time.process_time() - self.t0 >= SHORTCUT_SHARE * self.limit:
                 self.spent = True
                 return
             k = min(ROUND, iterations - done)
@@ -90,9 +104,16 @@ class _Budget:
             done += k
             self.attempts[kind] += k
 
+    def out_of_time(self) -> bool:
+        """Whether the budget is spent (and remember it)."""
+        out = time.process_time() - self.t0 >= self.limit
+        self.spent = self.spent or out
+        return out
+
     def stats(self) -> dict:
         return {"cpu_time_s": time.process_time() - self.t0, "time_limit_s": self.limit,
-                "budget_spent": self.spent, "attempts": dict(self.attempts)}
+                "budget_spent": self.spent, "attempts": dict(self.attempts),
+                "corners_rounded": self.corners}
 
 
 @dataclass(frozen=True)
@@ -171,8 +192,13 @@ def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np
             path = random_shortcut(problem, path, rng, ShortcutOptions(k))
         for k in budget.rounds("partial_shortcut", options.partial_shortcut_iterations):
             path = partial_shortcut(problem, path, rng, PartialShortcutOptions(k))
+        path = problem.straighten(path)
+        if options.round_corners and not budget.out_of_time():
+            path, n = round_corners(problem.motion_of(None), path, deadline=budget.out_of_time)
+            budget.corners = n
         stats = budget.stats()
         cpu = stats["cpu_time_s"]
+        return Solution(path, None, None, before, cpu, stats)
     return Solution(problem.straighten(path), None, None, before, cpu, stats)
 
 
@@ -187,15 +213,75 @@ def _manipulation_solution(problem, result, rng: np.random.Generator,
     edges = result.edges
     before = sum(e.path.length for e in edges)
     cpu, stats = None, {}
-    if options is not None and options.enabled:
-        budget = _Budget(options)
+    budget = _Budget(options) if options is not None and options.enabled else None
+    if budget is not None:
+        assert options is not None
         for k in budget.rounds("shortcut", options.shortcut_iterations):
             edges = shortcut_along_transitions(problem.motions, edges, rng, ShortcutOptions(k))
         for k in budget.rounds("partial_shortcut", options.partial_shortcut_iterations):
             edges = partial_shortcut_along_transitions(problem.motions, edges, rng, PartialShortcutOptions(k))
-        stats = budget.stats()
-        cpu = stats["cpu_time_s"]
     segs = solution_segments(problem.motions, result, edges=edges)
     seg_paths = [s.path for s in segs]
     labels = [s.as_label() for s in segs]
+    if budget is not None:
+        assert options is not None
+        if options.round_corners and not budget.out_of_time():
+            seg_paths, budget.corners = _round_segment_corners(problem.motions, seg_paths, labels,
+                                                               budget.out_of_time)
+        stats = budget.stats()
+        cpu = stats["cpu_time_s"]
     return Solution(PathVector(problem.space, seg_paths), seg_paths, labels, before, cpu, stats)
+
+
+def _round_segment_corners(motions, seg_paths: list[PathVector], labels: list[dict], deadline
+                           ) -> tuple[list[PathVector], int]:
+    """Round the corners of a manipulation path (:func:`~foliation.optimization.corners.
+    round_corners`) over each block of consecutive segments whose transitions certify the
+    same paths (the same path constraints and collision pairs, on the same leaf: a transit
+    then a grasp approach in one state), split back at the knots nearest the blocks'
+    former segment boundaries; segments keep their labels."""
+    space = motions.space
+    out: list[PathVector] = []
+    total = 0
+    i = 0
+    while i < len(seg_paths):
+        j = i + 1
+        key = motions.motion_key(labels[i]["transition"])
+        state = _state_of(motions.graph, seg_paths[i].initial)
+        while (j < len(seg_paths) and labels[j]["state"] == labels[i]["state"]
+               and motions.motion_key(labels[j]["transition"]) == key
+               and _state_of(motions.graph, seg_paths[j].initial) is state  # not a state's own configuration
+               and motions.same_leaf(labels[i]["transition"], seg_paths[i].initial, seg_paths[j].end)):
+            j += 1
+        block = [p for sp in seg_paths[i:j] for p in sp.paths]
+        rounded, n = round_corners(motions.motion(labels[i]["transition"]), PathVector(space, block),
+                                   deadline=deadline)
+        total += n
+        out.extend(_split(space, rounded, [sp.length for sp in seg_paths[i:j]]) if n else seg_paths[i:j])
+        i = j
+    return out, total
+
+
+def _state_of(graph, q: np.ndarray):
+    from foliation.manipulation.graph import StateMembershipError
+
+    try:
+        return graph.state_of(q)
+    except StateMembershipError:
+        return None
+
+
+def _split(space, path: PathVector, lengths: list[float]) -> list[PathVector]:
+    """``path`` cut into ``len(lengths)`` parts at the knots nearest the cumulative
+    ``lengths`` (each part at least one piece)."""
+    pieces = list(path.paths)
+    ends = np.cumsum([p.length for p in pieces])
+    cuts: list[int] = []
+    lo = 0
+    for x in np.cumsum(lengths)[:-1]:
+        k = int(np.argmin(np.abs(ends - x))) + 1
+        k = min(max(k, lo + 1), len(pieces) - (len(lengths) - 1 - len(cuts)))
+        cuts.append(k)
+        lo = k
+    bounds = [0, *cuts, len(pieces)]
+    return [PathVector(space, pieces[a:b]) for a, b in pairwise(bounds)]

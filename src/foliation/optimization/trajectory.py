@@ -71,7 +71,7 @@ from pydantic import AfterValidator, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
 from foliation.configuration.space import COORDINATE_SUFFIXES, ConfigurationSpace
-from foliation.errors import MissingExtraError, PathFileError, show_numbers
+from foliation.errors import PathFileError, show_numbers
 from foliation.fileio import load_json, read_text, write_text_atomic
 from foliation.inputs import Finite, LayoutEntry, Section, check_document
 from foliation.paths.path import Path, PathVector, StraightPath
@@ -512,8 +512,8 @@ def _runs(space: ConfigurationSpace, pieces: list[Path], states: Sequence[str | 
           opts: RetimingOptions) -> list[list[int]]:
     """Group pieces (their indices) into runs traversed without stopping: consecutive
     straight pieces (and pieces of length zero) of the same state whose directions differ
-    at each corner by at most ``corner_tolerance`` per coordinate (no limit by default);
-    a curved piece is a run of its own."""
+    at each corner by at most ``corner_tolerance`` per coordinate; a curved piece is a
+    run of its own."""
     runs: list[list[int]] = []
     open_run = False  # whether the last run takes more straight pieces
     prev_dir = None
@@ -521,7 +521,7 @@ def _runs(space: ConfigurationSpace, pieces: list[Path], states: Sequence[str | 
     for k, (piece, state) in enumerate(zip(pieces, states, strict=True)):
         straight = _is_straight(piece)
         zero = not straight and piece.length <= 0
-        d = (space.difference(piece.q0, piece.q1) / piece.length) if straight else None
+        d = (space.difference(piece.q0, piece.q1) / piece.length) if _is_straight(piece) else None
         join = (open_run and state == prev_state and (zero or straight)
                 and (d is None or prev_dir is None
                      or float(np.max(np.abs(d - prev_dir))) <= opts.corner_tolerance))

@@ -78,7 +78,7 @@ LINE_SEARCH_NAMES = typing.get_args(LineSearchName)
 CONSTRAINT_TYPES = typing.get_args(ConstraintType)
 MAX_SHORTCUT_ITERATIONS = 100_000
 """Most random (and partial) shortcut attempts a problem file may ask for."""
-DEFAULT_OPTIMIZATION_TIME = 1.0
+DEFAULT_OPTIMIZATION_TIME = 2.0
 """Default CPU budget of path optimization (s); the same as
 :data:`foliation.optimization.solution.DEFAULT_OPTIMIZATION_TIME` (a test compares)."""
 MAX_NEWTON_ITERATIONS = 10_000
@@ -286,6 +286,9 @@ class OptimizationSection(Section):
     """Random shortcut attempts (0: none)."""
     partial_shortcut_iterations: Annotated[int, Field(ge=0, le=MAX_SHORTCUT_ITERATIONS)] = 30
     """Partial shortcut attempts, one joint group moved straight at a time (0: none)."""
+    round_corners: bool = True
+    """Round the sharp corners of the shortened path on its leaves (validated and
+    certified like every piece), so that a timed trajectory runs through them."""
     time_limit: NonNegativeFinite = DEFAULT_OPTIMIZATION_TIME
     """CPU seconds for the whole optimization (0: none); the shortcuts stop when it is
     spent, checked every few attempts."""
