@@ -12,7 +12,7 @@ import yaml
 
 from foliation.cli.main import main
 from foliation.optimization.solution import ROUND, OptimizationOptions, solution
-from foliation.optimization.trajectory import RetimingOptions, retime
+from foliation.optimization.trajectory import RetimingOptions, knot_turns, retime
 from foliation.paths.metrics import path_configurations, path_metrics, state_changes
 from foliation.paths.path import PathVector, StraightPath
 from foliation.problems import load_problem, resolve_problem
@@ -111,6 +111,7 @@ def test_retimed_grasp_ball_stops_only_at_changes_of_state_and_true_corners(gras
     pieces = sol.path.paths
     bounds = np.cumsum([p.length for p in pieces])
     changes = {k for k in range(1, len(pieces)) if states[k] != states[k - 1]}
+    turns = knot_turns(pb.space, pieces)
     assert len(changes) == 2
     opts = RetimingOptions()
     traj = retime(sol.path, pb.space, opts, labels, states=states)
@@ -120,16 +121,15 @@ def test_retimed_grasp_ball_stops_only_at_changes_of_state_and_true_corners(gras
     assert stop_s[0] == 0 and stop_s[-1] == pytest.approx(sol.path.length)
     change_s = [float(bounds[k - 1]) for k in changes]
     for s in change_s:  # at rest where the grasp closes and where the ball is put down
-        assert min(abs(x - s) for x in stop_s) < 1e-9
+        k = int(np.argmin(np.abs(traj.s - s)))
+        assert traj.s[k] == pytest.approx(s, abs=1e-9) and np.all(traj.v[k] == 0)
     for s in stop_s[1:-1]:  # elsewhere only at corners sharper than the tolerance
         k = int(np.argmin(np.abs(bounds - s))) + 1
         assert abs(bounds[k - 1] - s) < 1e-9
         if k in changes:
             continue
         assert labels[k] is not None and states[k] == states[k - 1]
-        d0 = pb.space.difference(pieces[k - 1].q0, pieces[k - 1].q1) / pieces[k - 1].length
-        d1 = pb.space.difference(pieces[k].q0, pieces[k].q1) / pieces[k].length
-        assert np.max(np.abs(d1 - d0)) > opts.corner_tolerance
+        assert turns[k - 1] > opts.corner_tolerance
     # without stops at corners: at rest at the start, the end and the two changes of state
     smooth = retime(sol.path, pb.space, RetimingOptions(corner_tolerance=math.inf), labels, states=states)
     assert smooth.stats["stops"] == 4

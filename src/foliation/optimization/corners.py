@@ -26,6 +26,7 @@ from itertools import pairwise
 
 import numpy as np
 
+from foliation.optimization.trajectory import CORNER_WINDOW, knot_turns
 from foliation.paths.path import Path, PathVector, StraightPath
 from foliation.planners.motion import Motion, straight_pieces
 
@@ -46,20 +47,13 @@ def _flat(path: Path) -> list[StraightPath]:
 
 
 def corner_directions(space, pieces: list[StraightPath]) -> list[tuple[int, float]]:
-    """``(k, change)`` per knot between pieces ``k - 1`` and ``k`` (pieces of length zero
-    skipped): the largest change of any coordinate of the unit direction (weighted norm
-    1), the measure of :class:`~foliation.optimization.trajectory.RetimingOptions`'
+    """``(k, turn)`` per knot between pieces ``k - 1`` and ``k`` (pieces of length zero
+    skipped): the turn of :func:`~foliation.optimization.trajectory.knot_turns`, the
+    measure of :class:`~foliation.optimization.trajectory.RetimingOptions`'
     ``corner_tolerance``."""
-    out = []
-    prev = None
-    for k, p in enumerate(pieces):
-        if p.length <= 0:
-            continue
-        d = space.difference(p.q0, p.q1) / p.length
-        if prev is not None:
-            out.append((k, float(np.max(np.abs(d - prev)))))
-        prev = d
-    return out
+    idx = [k for k, p in enumerate(pieces) if p.length > 0]
+    turns = knot_turns(space, [pieces[k] for k in idx])
+    return list(zip(idx[1:], turns, strict=True))
 
 
 def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: float = 0.2,
@@ -105,37 +99,65 @@ def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: fl
     pv = PathVector(space, list(pieces))
     out: list[Path] = []
     done, s_prev = 0, 0.0
-    for i, cl in enumerate(clusters):
+    i = 0
+    while i < len(clusters):
         if deadline is not None and deadline():
             break
+        cl = clusters[i]
         right = clusters[i + 1][0] if i + 1 < len(clusters) else L
         lo = max(s_prev, 0.5 * (s_prev + cl[0]) if i > 0 else 0.0)
         hi = 0.5 * (cl[-1] + right) if i + 1 < len(clusters) else L
-        curve = None
-        for through in (False, True):  # inside the corners, else outside
-            r = radius
-            for _ in range(3):
-                # the curve starts and ends at knots: configurations on the leaf, so that
-                # the projected legs meet them exactly
-                a = _nearest(knots[(knots >= lo) & (knots < cl[0])], cl[0] - r)
-                b = _nearest(knots[(knots > cl[-1]) & (knots <= hi)], cl[-1] + r)
-                if a is not None and b is not None:
-                    curve = _curve(motion, [pv(x) for x in (a, *cl, b)], tolerance, knot_step, max_points,
-                                   project, through)
-                if curve is not None:
-                    break
-                r *= 0.5
-            if curve is not None:
-                break
-        if curve is None or a is None or b is None:
+        found = _round_cluster(motion, pv, knots, cl, lo, hi, radius, tolerance, knot_step, max_points,
+                               project)
+        if found is None:
+            if len(cl) > 1:  # each of its corners on its own
+                clusters[i:i + 1] = [[x] for x in cl]
+                continue
+            i += 1
             continue
+        a, b, curve = found
         out.extend(pv.extract(s_prev, a).paths if a > s_prev else [])
         out.extend(curve.paths)
         s_prev = b
         done += len(cl)
+        i += 1
     out.extend(pv.extract(s_prev, L).paths if s_prev < L else [])
     flat = [p for p in _flat(PathVector(space, out)) if p.length > 0] or list(pieces[:1])
     return PathVector(space, _absorb_slivers(motion, flat)), done
+
+
+def _round_cluster(motion: Motion, pv: PathVector, knots: np.ndarray, cl: list[float], lo: float, hi: float,
+                   radius: float, tolerance: float, knot_step: float, max_points: int, project
+                   ) -> tuple[float, float, PathVector] | None:
+    """``(a, b, curve)``: the curve from knot ``a`` to knot ``b`` (within ``[lo, hi]``)
+    that rounds the corners at ``cl``, or None: inside the corners, else outside them,
+    each at ``radius`` then at its half and its quarter."""
+    space = motion.space
+    for through in (False, True):
+        r = radius
+        for _ in range(3):
+            # the curve starts and ends at knots: configurations on the leaf, so that the
+            # projected legs meet them exactly
+            a = _nearest(knots[(knots >= lo) & (knots < cl[0])], cl[0] - r)
+            b = _nearest(knots[(knots > cl[-1]) & (knots <= hi)], cl[-1] + r)
+            if a is not None and b is not None:
+                curve = _curve(motion, [pv(x) for x in (a, *cl, b)], tolerance, knot_step, max_points,
+                               project, through)
+                if curve is not None and _smooth(space, pv, a, b, curve, tolerance):
+                    return a, b, curve
+            r *= 0.5
+    return None
+
+
+def _smooth(space, pv: PathVector, a: float, b: float, curve: PathVector, tolerance: float) -> bool:
+    """Whether the path through ``curve`` from ``p(a)`` to ``p(b)`` turns by at most
+    ``tolerance`` at every knot, its joins included (projection can bend a curve drawn
+    smooth: an object's pose recomputed from the robot's)."""
+    w = 2 * CORNER_WINDOW
+    before = pv.extract(max(a - w, 0.0), a).paths if a > 0 else []
+    after = pv.extract(b, min(b + w, pv.length)).paths if b < pv.length else []
+    pieces = [p for p in _flat(PathVector(space, [*before, *curve.paths, *after])) if p.length > 0]
+    return all(c <= tolerance for _, c in corner_directions(space, pieces))
 
 
 def _nearest(candidates: np.ndarray, x: float) -> float | None:
@@ -144,9 +166,11 @@ def _nearest(candidates: np.ndarray, x: float) -> float | None:
     return float(candidates[np.argmin(np.abs(candidates - x))])
 
 
-SLIVER = 1e-6
-"""Pieces shorter than this (path parameter) are slivers: where a projection recomputed an
-object's pose, the gap of the solver's tolerance; their direction is noise."""
+SLIVER = 1e-3
+"""Pieces shorter than this (path parameter) are slivers: the gap that
+:meth:`Motion.path_between <foliation.planners.motion.Motion.path_between>` closes where a
+projection recomputed an object's pose (at most its ``max_gap``, 1e-3); their direction is
+noise."""
 
 
 def _absorb_slivers(motion: Motion, pieces: list[StraightPath]) -> list[StraightPath]:

@@ -81,7 +81,7 @@ __all__ = [
     "TrajectorySegment", "Trajectory", "velocity_limits", "acceleration_limits", "retime",
     "coordinate_names", "trajectory_document", "trajectory_from_document", "trajectory_csv",
     "trajectory_from_csv", "write_trajectory", "read_trajectory", "toppra_available",
-    "MAX_TRAJECTORY_SAMPLES", "SampleLimitError", "TrajectoryFile",
+    "MAX_TRAJECTORY_SAMPLES", "SampleLimitError", "TrajectoryFile", "knot_turns", "CORNER_WINDOW",
 ]
 
 log = logging.getLogger(__name__)
@@ -478,9 +478,20 @@ class _Chain:
         self.ends = np.cumsum(lengths)
         starts = self.ends - lengths
         self.length = float(self.ends[-1])
-        self.d = np.array([space.difference(p.q0, p.q1) / p.length for p in pieces])
         self.mids = starts + 0.5 * lengths
         self.knots = [float(x) for x in self.ends[:-1]]
+        # directions: each piece's own, or for a piece shorter than CORNER_WINDOW (whose
+        # direction is noise) that of the chord over the window around it
+        pv = PathVector(space, list(pieces))
+        d = []
+        for p, m in zip(pieces, self.mids, strict=True):
+            if p.length >= CORNER_WINDOW or self.length <= CORNER_WINDOW:
+                d.append(space.difference(p.q0, p.q1) / p.length)
+                continue
+            a = pv(max(m - 0.5 * CORNER_WINDOW, 0.0))
+            b = pv(min(m + 0.5 * CORNER_WINDOW, self.length))
+            d.append(space.difference(a, b) / space.distance(a, b))
+        self.d = np.array(d)
         jumps = np.abs(np.diff(self.d, axis=0))
         with np.errstate(divide="ignore"):
             caps = np.min(np.where(jumps > 0, amax * dt / np.where(jumps > 0, jumps, 1.0), np.inf), axis=1)
@@ -504,6 +515,34 @@ class _Chain:
         return self.d[j] + u * dd, dd / h
 
 
+CORNER_WINDOW = 2e-3
+"""Path parameter over which the direction on each side of a knot is measured
+(:func:`knot_turns`): turns between pieces shorter than it (the gaps of at most 1e-3 that
+a projection closes) are measured over it, not from the pieces' own noisy directions;
+longer pieces (the 0.01 chords of projected curves) are measured by their own."""
+
+
+def knot_turns(space: ConfigurationSpace, pieces: Sequence[Path], window: float = CORNER_WINDOW
+               ) -> list[float]:
+    """The turn at each knot between consecutive pieces, ``len(pieces) - 1`` numbers: the
+    largest change of any coordinate of the unit direction (weighted norm 1) from the
+    chord over ``window`` before the knot to the chord over ``window`` after it (within
+    the pieces given; 0 where a chord has length zero). On pieces longer than ``window``
+    it is the change between the pieces' own directions."""
+    if len(pieces) < 2:
+        return []
+    pv = PathVector(space, list(pieces))
+    ends = np.cumsum([p.length for p in pieces])
+    L = float(ends[-1])
+    out = []
+    for s in ends[:-1]:
+        a, k, b = pv(max(s - window, 0.0)), pv(float(s)), pv(min(s + window, L))
+        da, db = space.difference(a, k), space.difference(k, b)
+        na, nb = space.distance(a, k), space.distance(k, b)
+        out.append(float(np.max(np.abs(db / nb - da / na))) if na > 0 and nb > 0 else 0.0)
+    return out
+
+
 def _is_straight(piece: Path) -> TypeGuard[StraightPath]:
     return isinstance(piece, StraightPath) and piece.length > 0
 
@@ -511,29 +550,30 @@ def _is_straight(piece: Path) -> TypeGuard[StraightPath]:
 def _runs(space: ConfigurationSpace, pieces: list[Path], states: Sequence[str | None],
           opts: RetimingOptions) -> list[list[int]]:
     """Group pieces (their indices) into runs traversed without stopping: consecutive
-    straight pieces (and pieces of length zero) of the same state whose directions differ
-    at each corner by at most ``corner_tolerance`` per coordinate; a curved piece is a
-    run of its own."""
+    straight pieces (and pieces of length zero) of the same state that turn at each
+    knot by at most ``corner_tolerance`` (:func:`knot_turns`); a curved piece is a run of
+    its own."""
     runs: list[list[int]] = []
-    open_run = False  # whether the last run takes more straight pieces
-    prev_dir = None
-    prev_state: object = object()
-    for k, (piece, state) in enumerate(zip(pieces, states, strict=True)):
-        straight = _is_straight(piece)
-        zero = not straight and piece.length <= 0
-        d = (space.difference(piece.q0, piece.q1) / piece.length) if _is_straight(piece) else None
-        join = (open_run and state == prev_state and (zero or straight)
-                and (d is None or prev_dir is None
-                     or float(np.max(np.abs(d - prev_dir))) <= opts.corner_tolerance))
-        if join:
-            runs[-1].append(k)
-        else:
-            runs.append([k])
-            open_run = straight or zero
-            prev_dir = None
-        if d is not None:
-            prev_dir = d
-        prev_state = state
+    start = 0
+    while start < len(pieces):
+        if not (_is_straight(pieces[start]) or pieces[start].length <= 0):
+            runs.append([start])
+            start += 1
+            continue
+        end = start + 1
+        while (end < len(pieces) and states[end] == states[start]
+               and (_is_straight(pieces[end]) or pieces[end].length <= 0)):
+            end += 1
+        block = list(range(start, end))
+        turns = knot_turns(space, [pieces[k] for k in block])
+        run = [block[0]]
+        for k, turn in zip(block[1:], turns, strict=True):
+            if turn > opts.corner_tolerance or opts.corner_tolerance == 0:
+                runs.append(run)
+                run = []
+            run.append(k)
+        runs.append(run)
+        start = end
     return runs
 
 
