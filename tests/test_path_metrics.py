@@ -178,3 +178,43 @@ def test_problem_file_time_limit_refused_when_negative(tmp_path, capsys):
     p.write_text(yaml.safe_dump(doc))
     assert main(["solve", str(p), "-q"]) == 2
     assert "time_limit" in capsys.readouterr().err
+
+
+# -- corner rounding ----------------------------------------------------------------------
+
+def test_a_sharp_corner_is_rounded_on_a_valid_curve_and_the_trajectory_runs_through():
+    from foliation.optimization.corners import corner_directions, round_corners
+
+    spec = load_problem(resolve_problem("ur5-obstacles"))
+    pb = spec.build()
+    space, q0 = pb.space, pb.q_init
+    q1 = space.integrate(q0, np.array([0, 0, 0, 0.3, 0, 0]))
+    q2 = space.integrate(q1, np.array([0, 0, 0, 0, 0.3, 0]))
+    path = PathVector(space, [StraightPath(space, q0, q1), StraightPath(space, q1, q2)])
+    motion = pb.motion_of(None)
+    assert all(motion.validator.validate(p).valid for p in path.paths)
+    rounded, n = round_corners(motion, path, tolerance=0.1)
+    assert n == 1
+    np.testing.assert_allclose(rounded.initial, q0)
+    np.testing.assert_allclose(rounded.end, q2)
+    assert max(c for _, c in corner_directions(space, rounded.paths)) <= 0.1
+    assert all(motion.validator.validate(p).valid for p in rounded.paths)
+    assert rounded.length < path.length  # the curve cuts the corner
+    assert retime(path, space).stats["stops"] == 3
+    assert retime(rounded, space).stats["stops"] == 2
+    # nothing to round: the path comes back as it was
+    same, n = round_corners(motion, PathVector(space, [StraightPath(space, q0, q1)]))
+    assert n == 0 and len(same.paths) == 1
+
+
+def test_rounding_keeps_labels_and_certification(grasp_ball, solved):
+    _, pb = grasp_ball
+    result, sol = solved
+    plain = solution(pb, result, np.random.default_rng(1),
+                     OptimizationOptions(30, 30, round_corners=False, time_limit=60.0))
+    assert plain.optimization_stats["corners_rounded"] == 0
+    assert sol.optimization_stats["corners_rounded"] > 0
+    assert [lab["transition"] for lab in plain.labels] == [lab["transition"] for lab in sol.labels]
+    stops = [retime(s.path, pb.space, RetimingOptions(), s.piece_transitions(), states=s.piece_states())
+             .stats["stops"] for s in (plain, sol)]
+    assert stops[1] < stops[0]

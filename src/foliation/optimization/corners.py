@@ -136,11 +136,10 @@ def _round_cluster(motion: Motion, pv: PathVector, knots: np.ndarray, cl: list[f
     for through in (False, True):
         r = radius
         for _ in range(3):
-            # the curve starts and ends at knots: configurations on the leaf, so that the
-            # projected legs meet them exactly
-            a = _nearest(knots[(knots >= lo) & (knots < cl[0])], cl[0] - r)
-            b = _nearest(knots[(knots > cl[-1]) & (knots <= hi)], cl[-1] + r)
-            if a is not None and b is not None:
+            # the curve starts and ends on the path's straight pieces (where the path
+            # projector closes a gap of the solver's tolerance, the sliver is absorbed)
+            a, b = max(cl[0] - r, lo), min(cl[-1] + r, hi)
+            if a < cl[0] and b > cl[-1]:
                 curve = _curve(motion, [pv(x) for x in (a, *cl, b)], tolerance, knot_step, max_points,
                                project, through)
                 if curve is not None and _smooth(space, pv, a, b, curve, tolerance):

@@ -250,7 +250,11 @@ def _round_segment_corners(motions, seg_paths: list[PathVector], labels: list[di
         state = _state_of(motions.graph, seg_paths[i].initial)
         while (j < len(seg_paths) and labels[j]["state"] == labels[i]["state"]
                and motions.motion_key(labels[j]["transition"]) == key
-               and _state_of(motions.graph, seg_paths[j].initial) is state  # not a state's own configuration
+               # the boundary is not a configuration the path must pass: the previous
+               # segment's transition ends in the state it lies in (not in a waypoint
+               # state, a pregrasp, or another state)
+               and _reaches(motions.graph, labels[j - 1]).name == labels[i]["state"]
+               and _state_of(motions.graph, seg_paths[j].initial) is state
                and motions.same_leaf(labels[i]["transition"], seg_paths[i].initial, seg_paths[j].end)):
             j += 1
         block = [p for sp in seg_paths[i:j] for p in sp.paths]
@@ -260,6 +264,12 @@ def _round_segment_corners(motions, seg_paths: list[PathVector], labels: list[di
         out.extend(_split(space, rounded, [sp.length for sp in seg_paths[i:j]]) if n else seg_paths[i:j])
         i = j
     return out, total
+
+
+def _reaches(graph, label: dict):
+    """The state a segment's transition goes to (its source when travelled backwards)."""
+    t = graph.transition(label["transition"])
+    return t.source if label.get("reversed") else t.target
 
 
 def _state_of(graph, q: np.ndarray):

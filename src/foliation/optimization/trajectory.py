@@ -1,46 +1,56 @@
-"""Time parameterization: a timed trajectory that follows a validated path exactly.
+"""Time parameterization: a timed trajectory that follows a certified path exactly.
 
 A planned path ``p(s)``, ``s`` in ``[0, L]`` (the weighted distance of the configuration
 space), says *where* to go; a trajectory says *when*: ``q(t) = p(s(t))``. The path itself
 is retimed, never replaced by a spline through its waypoints, so every configuration of
-the trajectory is one that path validation accepted.
+the trajectory is one that path validation accepted and ``foliation check`` certifies.
+(Where a path's corners are rounded, it is done before, on the path, by
+:mod:`foliation.optimization.corners`, whose curves are validated and certified like
+every piece.)
 
-The path's pieces are grouped into segments. A segment is a run of consecutive pieces with
-the same label (constraint graph transition) that are straight and meet at corners whose
-change of direction is at most ``corner_tolerance``: the chords of a projected curve, or a
-straight motion split into pieces. :func:`retime` finds, for each segment, a time-optimal
-``s(t)`` that starts and ends at rest (so that grasps and releases happen with the robot
-standing still, and sharp corners are taken from rest) under box limits on the tangent
-velocity ``v = p'(s) s'`` and acceleration ``a = p'(s) s'' + p''(s) s'^2``::
+The path's pieces are grouped into runs traversed without stopping. A run is a maximal
+sequence of consecutive straight pieces of the same state (the containing state of their
+transitions, given per piece as ``states``) that turn at each knot by at most
+``corner_tolerance`` (:func:`knot_turns`: the change of the unit direction from one
+piece to the next, pieces shorter than :data:`CORNER_WINDOW` measured over it): the
+chords of a projected or rounded curve, the waypoints of one leaf, the changes of
+transition within one state (a transit, then the approach of a grasp). The robot stops
+only between runs: where the state changes (a grasp closes, an object is put down:
+contact made or broken) and at corners that remain sharp, which a trajectory that
+follows a polyline exactly must take from rest.
+:func:`retime` finds, for each run, a time-optimal ``s(t)`` from rest to rest under box
+limits on the tangent velocity ``v = p'(s) s'`` and acceleration
+``a = p'(s) s'' + p''(s) s'^2``::
 
     |v_i(t)| <= v_max_i,     |a_i(t)| <= a_max_i     for every tangent coordinate i
 
-Inside a segment of several pieces, ``q(t)`` still follows the polyline exactly; ``v`` and
-``a`` are those of the smooth curve the chords approximate (``p'`` interpolated linearly
-between the pieces' midpoints), and each corner is passed slowly enough that the
-polyline's velocity jump there is at most ``a_max dt`` (what one sample period allows).
+Inside a run of several pieces, ``q(t)`` follows the polyline exactly; ``v`` and ``a``
+are those of the smooth curve the chords approximate (``p'`` interpolated linearly
+between the pieces' midpoints; a piece shorter than :data:`CORNER_WINDOW`, the gap a
+projection closes, takes the direction of the chord over that window), and each corner
+is passed slowly enough that the polyline's velocity jump there is at most ``a_max dt``
+(what one sample period allows).
 
 ``p'(s)`` and ``p''(s)`` are tangent vectors (shape ``(nv,)``) obtained from the space's
 ``difference`` over a small ``ds``, so rotations of free-flyers are handled on the
-manifold. Two methods:
+manifold. Profiles:
 
-* ``toppra`` (extra ``trajectory``): TOPP-RA with the path parameter as toppra's path
-  variable, on a grid of ``grid_step``; time between grid points at constant ``s''``.
-  It is used for curved pieces (a :class:`~foliation.paths.constrained.ConstrainedPath`);
-  straight ones get the trapezoid, which is exact there, and segments of several
-  straight pieces the grid pass below, whatever the method.
-* ``trapezoid`` (no dependency): a trapezoidal ``s'(t)`` profile per segment, its cruise
-  speed and acceleration set by the most limiting coordinate over the segment. On a
-  straight segment ``p'`` is constant and ``p''`` zero, so this is exactly time optimal;
-  on curved segments it is conservative. Segments of several pieces get the
-  time-optimal ``s'(s)`` on a grid (knots, midpoints and ``grid_step``) from a forward
-  (accelerate) and a backward (brake) pass under the same limits and the corner caps.
+* a run of several straight pieces: the time-optimal ``s'(s)`` on a grid (knots,
+  midpoints and ``grid_step``) from a forward (accelerate) and a backward (brake) pass
+  under the limits and the corner caps, whatever the method (toppra on the same chain,
+  its corner caps as a varying velocity limit, exceeds the limits between its grid
+  points where ``p''`` jumps, and the uniform slow-down that repairs it made a
+  grasp-ball trajectory 40 % longer for 10 times the CPU);
+* one straight piece: a trapezoidal ``s'(t)``, exactly time optimal there;
+* one curved piece (a :class:`~foliation.paths.constrained.ConstrainedPath`): TOPP-RA
+  (``toppra``, a dependency; ``auto`` is toppra) with the path parameter as toppra's path
+  variable on a grid of ``grid_step``, or the conservative trapezoid (``trapezoid``).
 
-``auto`` uses toppra when it is installed, else the trapezoid. Each segment's duration is
-rounded up to a multiple of ``dt`` (slowing it down by less than ``dt``, which keeps the
-limits), so segment boundaries fall on samples and samples are exactly ``dt`` apart; a
-segment whose samples would exceed a limit (between grid points) is slowed down uniformly
-until none does.
+Each run's duration is rounded up to a multiple of ``dt`` (slowing it down by less than
+``dt``, which keeps the limits), so runs start and end on samples and samples are exactly
+``dt`` apart; a run whose samples would exceed a limit (between grid points) is slowed
+down uniformly until none does. The trajectory's ``stats`` count its ``stops`` (instants
+of zero velocity, its start and end included) and give their times.
 
 Velocity limits come from the URDF (``model.velocityLimit``, one per tangent coordinate);
 coordinates without a finite positive limit (free-flyer objects, unlimited joints) take
@@ -81,7 +91,8 @@ __all__ = [
     "TrajectorySegment", "Trajectory", "velocity_limits", "acceleration_limits", "retime",
     "coordinate_names", "trajectory_document", "trajectory_from_document", "trajectory_csv",
     "trajectory_from_csv", "write_trajectory", "read_trajectory", "toppra_available",
-    "MAX_TRAJECTORY_SAMPLES", "SampleLimitError", "TrajectoryFile", "knot_turns", "CORNER_WINDOW",
+    "MAX_TRAJECTORY_SAMPLES", "SampleLimitError", "TrajectoryFile", "knot_turns", "piece_directions",
+    "CORNER_WINDOW",
 ]
 
 log = logging.getLogger(__name__)
@@ -105,7 +116,8 @@ class RetimingOptions:
 
     Attributes:
         dt: sampling period of the output (s).
-        method: ``auto`` (toppra if installed, else trapezoid), ``toppra`` or ``trapezoid``.
+        method: ``auto`` (toppra, a dependency: the same result on every install),
+            ``toppra`` or ``trapezoid`` (the profiles of the module docstring).
         velocity_limits: tangent velocity limits, shape ``(nv,)`` (rad/s, m/s); ``None``:
             the model's ``velocityLimit`` with the defaults below where it has none.
         acceleration_limits: tangent acceleration limits, shape ``(nv,)`` (rad/s^2,
@@ -364,7 +376,7 @@ def _trapezoid(space, piece: Path, vmax: np.ndarray, amax: np.ndarray, opts: Ret
 
 
 def toppra_available() -> bool:
-    """Whether the optional ``toppra`` package can be imported."""
+    """Whether ``toppra`` (a dependency of foliation) can be imported."""
     try:
         import toppra  # noqa: F401
     except ImportError:
@@ -482,16 +494,7 @@ class _Chain:
         self.knots = [float(x) for x in self.ends[:-1]]
         # directions: each piece's own, or for a piece shorter than CORNER_WINDOW (whose
         # direction is noise) that of the chord over the window around it
-        pv = PathVector(space, list(pieces))
-        d = []
-        for p, m in zip(pieces, self.mids, strict=True):
-            if p.length >= CORNER_WINDOW or self.length <= CORNER_WINDOW:
-                d.append(space.difference(p.q0, p.q1) / p.length)
-                continue
-            a = pv(max(m - 0.5 * CORNER_WINDOW, 0.0))
-            b = pv(min(m + 0.5 * CORNER_WINDOW, self.length))
-            d.append(space.difference(a, b) / space.distance(a, b))
-        self.d = np.array(d)
+        self.d = piece_directions(space, pieces)
         jumps = np.abs(np.diff(self.d, axis=0))
         with np.errstate(divide="ignore"):
             caps = np.min(np.where(jumps > 0, amax * dt / np.where(jumps > 0, jumps, 1.0), np.inf), axis=1)
@@ -516,31 +519,43 @@ class _Chain:
 
 
 CORNER_WINDOW = 2e-3
-"""Path parameter over which the direction on each side of a knot is measured
-(:func:`knot_turns`): turns between pieces shorter than it (the gaps of at most 1e-3 that
-a projection closes) are measured over it, not from the pieces' own noisy directions;
-longer pieces (the 0.01 chords of projected curves) are measured by their own."""
+"""Pieces shorter than this (path parameter; the gaps of at most 1e-3 that a projection
+closes) take the direction of the chord over it around them (:func:`piece_directions`),
+not their own noisy one; longer pieces (the 0.01 chords of projected curves) keep theirs."""
+
+
+def piece_directions(space: ConfigurationSpace, pieces: Sequence[Path], window: float = CORNER_WINDOW
+                     ) -> np.ndarray:
+    """The unit direction (weighted norm 1) of each piece, shape ``(n, nv)``: its own, or
+    for a piece shorter than ``window`` (whose direction is noise: the gap a projection
+    closes) that of the chord over ``window`` around its middle (within the pieces given;
+    zero for a path of length zero)."""
+    pv = PathVector(space, list(pieces))
+    L = pv.length
+    ends = np.cumsum([p.length for p in pieces])
+    out = np.zeros((len(pieces), space.nv))
+    for k, p in enumerate(pieces):
+        if p.length >= window or p.length >= L:
+            a, b = p(0.0), p(p.length)
+        else:
+            m = float(ends[k]) - 0.5 * p.length
+            a, b = pv(max(m - 0.5 * window, 0.0)), pv(min(m + 0.5 * window, L))
+        n = space.distance(a, b)
+        if n > 0:
+            out[k] = space.difference(a, b) / n
+    return out
 
 
 def knot_turns(space: ConfigurationSpace, pieces: Sequence[Path], window: float = CORNER_WINDOW
                ) -> list[float]:
     """The turn at each knot between consecutive pieces, ``len(pieces) - 1`` numbers: the
-    largest change of any coordinate of the unit direction (weighted norm 1) from the
-    chord over ``window`` before the knot to the chord over ``window`` after it (within
-    the pieces given; 0 where a chord has length zero). On pieces longer than ``window``
-    it is the change between the pieces' own directions."""
+    largest change of any coordinate of the unit direction (weighted norm 1) from one
+    piece to the next, directions by :func:`piece_directions` (pieces shorter than
+    ``window`` take the chord over it around them)."""
     if len(pieces) < 2:
         return []
-    pv = PathVector(space, list(pieces))
-    ends = np.cumsum([p.length for p in pieces])
-    L = float(ends[-1])
-    out = []
-    for s in ends[:-1]:
-        a, k, b = pv(max(s - window, 0.0)), pv(float(s)), pv(min(s + window, L))
-        da, db = space.difference(a, k), space.difference(k, b)
-        na, nb = space.distance(a, k), space.distance(k, b)
-        out.append(float(np.max(np.abs(db / nb - da / na))) if na > 0 and nb > 0 else 0.0)
-    return out
+    d = piece_directions(space, pieces, window)
+    return [float(x) for x in np.max(np.abs(np.diff(d, axis=0)), axis=1)]
 
 
 def _is_straight(piece: Path) -> TypeGuard[StraightPath]:

@@ -22,7 +22,10 @@ z, w; path parameters ``t`` are in the weighted distance of the configuration sp
       "samples": {"step": 0.01, "t": [...], "q": [[...], ...]},   # first and last included
       "stats": {"wall_time_s": ..., "cpu_time_s": ..., "iterations": ..., "nodes": ...,
                 "collision_checks": ..., "components": ..., "length_before_optimization": ...,
-                "goals_sampled": ...},  # goal configurations drawn from goal sets, if any
+                "goals_sampled": ...,   # goal configurations drawn from goal sets, if any
+                "optimization": {...},  # foliation solve: CPU, budget, attempts, corners rounded
+                "metrics": {...},       # the common metric (foliation.paths.metrics)
+                "trajectory": {...}},   # with --trajectory: duration_s, stops, method
       "roadmap": {"nodes": [[...], ...], "edges": [[i, j], ...]}  # only with --roadmap
     }
 
