@@ -35,6 +35,11 @@ def test_compare_runner_one_seed(tmp_path):
     assert data["foliation_source"]["path"] and "compare.py" in data["command"]
     assert "our process CPU (s)" in table and "our arm length (rad)" in table
     assert "our length / optimized" in table
+    for r in rows:  # the common metric, measured by compare.py from the samples
+        common = r["our_runs"][0]["common"]
+        assert common["robot_joint_length"]["ur5"] > 0 and common["trajectory_duration_s"] > 0
+        assert r["ours"]["common_robot_length_median"] == common["robot_joint_length_total"]
+    assert "robot joint length HPP / ours (rad, m)" in table
 
 
 def _load(name, path):
@@ -140,3 +145,26 @@ def test_solutions_are_checked_with_the_command_line(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     (row,) = json.loads((tmp_path / "c.json").read_text())["rows"]
     assert row["solved"] == 1 and row["accepted"] == 1
+
+
+def test_common_metric_reorders_named_samples():
+    import numpy as np
+
+    from foliation.problems import load_problem, resolve_problem
+
+    metrics = _load("bench_metrics_common", ROOT / "benchmarks" / "metrics.py")
+    pb = load_problem(resolve_problem("grasp-ball")).build()
+    q0 = pb.q_init.copy()
+    q1 = q0.copy()
+    q1[0] += 0.5  # the shoulder pan
+    q1[7] += 0.2  # the ball, 0.2 m along y
+    names = [None] * pb.space.nq
+    for j in pb.space.joints:
+        for i in range(j.nq):
+            names[j.q_offset + i] = j.name if j.nq == 1 else f"{j.name}[{i}]"
+    order = list(range(pb.space.nq))[::-1]  # the samples' columns in another order
+    qs = np.array([q0, q1])[:, order]
+    m = metrics.common_metrics(pb, qs, [names[k] for k in order])
+    assert abs(m["robot_joint_length"]["ur5"] - 0.5) < 1e-9
+    assert abs(m["object_translation_m"]["pokeball"] - 0.2) < 1e-9
+    assert m["trajectory_duration_s"] > 0 and m["trajectory_stops"] == 2

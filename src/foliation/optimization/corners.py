@@ -2,19 +2,24 @@
 
 A path of straight pieces has corners where two shortcut pieces meet. A trajectory that
 follows it exactly must stand still at a corner (its velocity changes direction at once),
-so :func:`round_corners` replaces each corner sharper than ``tolerance`` by a curve
-through it: a quadratic Bezier curve from ``p(s - r)`` to ``p(s + r)`` with the corner as
-its control point, drawn on the configuration space (``interpolate``), each of its points
-projected onto the path's leaf, joined by the motion's valid paths
-(:meth:`Motion.path_between <foliation.planners.motion.Motion.path_between>`: projected,
-collision free with its collision semantics) and re-cut into certified straight pieces
-(:func:`~foliation.planners.motion.straight_pieces`); where that curve, which cuts the
-corner, is not valid, the Catmull-Rom spline through the corner, which passes outside
-it. The curve has enough points that
-consecutive pieces turn by less than ``tolerance``, so the retimed trajectory runs through
-it (:func:`~foliation.optimization.trajectory.retime`). A corner whose curve is not valid
-is tried with half the radius, twice, then kept. The result is a path of straight pieces
-like its input, certified in the same way and checked by ``foliation check``.
+so :func:`round_corners` replaces the corners sharper than ``tolerance`` (the measure of
+:func:`~foliation.optimization.trajectory.knot_turns`) by curves. Corners closer than
+twice ``radius`` form one cluster; its curve goes from ``p(s_first - r)`` to
+``p(s_last + r)``: the Bezier curve whose control points are the cluster's corners
+(inside the corners, shorter), else, if that one is not valid, the Catmull-Rom spline
+through them (outside the corners, clear of an obstacle a corner wraps around); each at
+``r = radius``, then its half and its quarter. The curve is drawn in the tangent space
+at its middle control point, with enough points that its direction turns by less than
+``tolerance`` between them; each point is projected onto the path's leaf, consecutive
+points are joined by the motion's valid paths (:meth:`Motion.path_between
+<foliation.planners.motion.Motion.path_between>`: projected, collision free with its
+collision semantics), and those are re-cut into certified straight pieces
+(:func:`~foliation.planners.motion.straight_pieces`). A curve is kept only if the path
+through it turns by at most ``tolerance`` at every knot, its two ends included; a cluster
+whose curves are all refused is tried corner by corner, then kept. The result is a path
+of straight pieces like its input, certified in the same way and checked by ``foliation
+check``; the retimed trajectory runs through its curves
+(:func:`~foliation.optimization.trajectory.retime`).
 """
 
 from __future__ import annotations
@@ -63,7 +68,7 @@ def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: fl
     than ``tolerance`` rounded (module docstring).
 
     Corners closer than ``2 radius`` to each other are one cluster, rounded by one
-    Bezier curve whose control points are the cluster's corners.
+    curve whose control points are the cluster's corners.
 
     Args:
         motion: the motion the path follows (a transition's; its solver, validator).
@@ -86,7 +91,6 @@ def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: fl
     if not corners:
         return PathVector(space, list(pieces)), 0
     ends = np.cumsum([p.length for p in pieces])
-    knots = np.concatenate([[0.0], ends])
     L = float(ends[-1])
     clusters: list[list[float]] = []
     for k in corners:
@@ -107,8 +111,7 @@ def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: fl
         right = clusters[i + 1][0] if i + 1 < len(clusters) else L
         lo = max(s_prev, 0.5 * (s_prev + cl[0]) if i > 0 else 0.0)
         hi = 0.5 * (cl[-1] + right) if i + 1 < len(clusters) else L
-        found = _round_cluster(motion, pv, knots, cl, lo, hi, radius, tolerance, knot_step, max_points,
-                               project)
+        found = _round_cluster(motion, pv, cl, lo, hi, radius, tolerance, knot_step, max_points, project)
         if found is None:
             if len(cl) > 1:  # each of its corners on its own
                 clusters[i:i + 1] = [[x] for x in cl]
@@ -126,12 +129,12 @@ def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: fl
     return PathVector(space, _absorb_slivers(motion, flat)), done
 
 
-def _round_cluster(motion: Motion, pv: PathVector, knots: np.ndarray, cl: list[float], lo: float, hi: float,
+def _round_cluster(motion: Motion, pv: PathVector, cl: list[float], lo: float, hi: float,
                    radius: float, tolerance: float, knot_step: float, max_points: int, project
                    ) -> tuple[float, float, PathVector] | None:
-    """``(a, b, curve)``: the curve from knot ``a`` to knot ``b`` (within ``[lo, hi]``)
-    that rounds the corners at ``cl``, or None: inside the corners, else outside them,
-    each at ``radius`` then at its half and its quarter."""
+    """``(a, b, curve)``: the curve from ``p(a)`` to ``p(b)`` (within ``[lo, hi]``) that
+    rounds the corners at ``cl``, or None: inside the corners, else outside them, each at
+    ``radius`` then at its half and its quarter."""
     space = motion.space
     for through in (False, True):
         r = radius
@@ -157,12 +160,6 @@ def _smooth(space, pv: PathVector, a: float, b: float, curve: PathVector, tolera
     after = pv.extract(b, min(b + w, pv.length)).paths if b < pv.length else []
     pieces = [p for p in _flat(PathVector(space, [*before, *curve.paths, *after])) if p.length > 0]
     return all(c <= tolerance for _, c in corner_directions(space, pieces))
-
-
-def _nearest(candidates: np.ndarray, x: float) -> float | None:
-    if candidates.size == 0:
-        return None
-    return float(candidates[np.argmin(np.abs(candidates - x))])
 
 
 SLIVER = 1e-3
