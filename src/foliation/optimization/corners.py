@@ -2,8 +2,8 @@
 
 A path of straight pieces has corners where two shortcut pieces meet. A trajectory that
 follows it exactly must stand still at a corner (its velocity changes direction at once),
-so :func:`round_corners` replaces the corners sharper than ``tolerance`` (the measure of
-:func:`~foliation.optimization.trajectory.knot_turns`) by curves. Corners closer than
+so :func:`round_corners` replaces the corners sharper than ``tolerance`` (those where
+:func:`~foliation.optimization.trajectory.sharp_knots` would stop it) by curves. Corners closer than
 twice ``radius`` form one cluster; its curve goes from ``p(s_first - r)`` to
 ``p(s_last + r)``: the Bezier curve whose control points are the cluster's corners
 (inside the corners, shorter), else, if that one is not valid, the Catmull-Rom spline
@@ -15,7 +15,7 @@ points are joined by the motion's valid paths (:meth:`Motion.path_between
 <foliation.planners.motion.Motion.path_between>`: projected, collision free with its
 collision semantics), and those are re-cut into certified straight pieces
 (:func:`~foliation.planners.motion.straight_pieces`). A curve is kept only if the path
-through it turns by at most ``tolerance`` at every knot, its two ends included; a cluster
+through it has no sharp knot, its two ends included; a cluster
 whose curves are all refused is tried corner by corner, then kept. The result is a path
 of straight pieces like its input, certified in the same way and checked by ``foliation
 check``; the retimed trajectory runs through its curves
@@ -31,7 +31,7 @@ from itertools import pairwise
 
 import numpy as np
 
-from foliation.optimization.trajectory import CORNER_WINDOW, knot_turns
+from foliation.optimization.trajectory import CORNER_WINDOW, knot_turns, sharp_knots
 from foliation.paths.path import Path, PathVector, StraightPath
 from foliation.planners.motion import Motion, straight_pieces
 
@@ -87,7 +87,8 @@ def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: fl
     """
     space = motion.space
     pieces = _flat(path)
-    corners = [k for k, c in corner_directions(space, pieces) if c > tolerance]
+    idx = [k for k, p in enumerate(pieces) if p.length > 0]
+    corners = [idx[k] for k in sharp_knots(space, [pieces[k] for k in idx], tolerance)]
     if not corners:
         return PathVector(space, list(pieces)), 0
     ends = np.cumsum([p.length for p in pieces])
@@ -152,14 +153,15 @@ def _round_cluster(motion: Motion, pv: PathVector, cl: list[float], lo: float, h
 
 
 def _smooth(space, pv: PathVector, a: float, b: float, curve: PathVector, tolerance: float) -> bool:
-    """Whether the path through ``curve`` from ``p(a)`` to ``p(b)`` turns by at most
-    ``tolerance`` at every knot, its joins included (projection can bend a curve drawn
-    smooth: an object's pose recomputed from the robot's)."""
+    """Whether the path through ``curve`` from ``p(a)`` to ``p(b)`` has no sharp knot
+    (:func:`~foliation.optimization.trajectory.sharp_knots`), its joins included
+    (projection can bend a curve drawn smooth: an object's pose recomputed from the
+    robot's)."""
     w = 2 * CORNER_WINDOW
     before = pv.extract(max(a - w, 0.0), a).paths if a > 0 else []
     after = pv.extract(b, min(b + w, pv.length)).paths if b < pv.length else []
     pieces = [p for p in _flat(PathVector(space, [*before, *curve.paths, *after])) if p.length > 0]
-    return all(c <= tolerance for _, c in corner_directions(space, pieces))
+    return not sharp_knots(space, pieces, tolerance)
 
 
 SLIVER = 1e-3

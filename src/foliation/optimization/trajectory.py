@@ -11,9 +11,10 @@ every piece.)
 The path's pieces are grouped into runs traversed without stopping. A run is a maximal
 sequence of consecutive straight pieces of the same state (the containing state of their
 transitions, given per piece as ``states``) that turn at each knot by at most
-``corner_tolerance`` (:func:`knot_turns`: the change of the unit direction from one
-piece to the next, pieces shorter than :data:`CORNER_WINDOW` measured over it): the
-chords of a projected or rounded curve, the waypoints of one leaf, the changes of
+``corner_tolerance`` (:func:`sharp_knots`: the change of the unit direction from one
+piece to the next, pieces shorter than :data:`CORNER_WINDOW` measured over it, knots
+between two such pieces being points of a curve): the chords of a projected or rounded
+curve, the waypoints of one leaf, the changes of
 transition within one state (a transit, then the approach of a grasp). The robot stops
 only between runs: where the state changes (a grasp closes, an object is put down:
 contact made or broken) and at corners that remain sharp, which a trajectory that
@@ -92,7 +93,7 @@ __all__ = [
     "coordinate_names", "trajectory_document", "trajectory_from_document", "trajectory_csv",
     "trajectory_from_csv", "write_trajectory", "read_trajectory", "toppra_available",
     "MAX_TRAJECTORY_SAMPLES", "SampleLimitError", "TrajectoryFile", "knot_turns", "piece_directions",
-    "CORNER_WINDOW",
+    "sharp_knots", "CORNER_WINDOW",
 ]
 
 log = logging.getLogger(__name__)
@@ -558,6 +559,16 @@ def knot_turns(space: ConfigurationSpace, pieces: Sequence[Path], window: float 
     return [float(x) for x in np.max(np.abs(np.diff(d, axis=0)), axis=1)]
 
 
+def sharp_knots(space: ConfigurationSpace, pieces: Sequence[Path], tolerance: float) -> list[int]:
+    """The knots where a trajectory along ``pieces`` must stop: ``k`` for the knot between
+    pieces ``k - 1`` and ``k`` that turns by more than ``tolerance`` (:func:`knot_turns`),
+    unless both pieces are shorter than :data:`CORNER_WINDOW` (a point of a finely drawn
+    curve: its curvature bounds the speed there, it is no corner)."""
+    turns = knot_turns(space, pieces)
+    return [k for k, turn in enumerate(turns, start=1)
+            if turn > tolerance and max(pieces[k - 1].length, pieces[k].length) >= CORNER_WINDOW]
+
+
 def _is_straight(piece: Path) -> TypeGuard[StraightPath]:
     return isinstance(piece, StraightPath) and piece.length > 0
 
@@ -580,10 +591,10 @@ def _runs(space: ConfigurationSpace, pieces: list[Path], states: Sequence[str | 
                and (_is_straight(pieces[end]) or pieces[end].length <= 0)):
             end += 1
         block = list(range(start, end))
-        turns = knot_turns(space, [pieces[k] for k in block])
+        sharp = set(sharp_knots(space, [pieces[k] for k in block], opts.corner_tolerance))
         run = [block[0]]
-        for k, turn in zip(block[1:], turns, strict=True):
-            if turn > opts.corner_tolerance or opts.corner_tolerance == 0:
+        for i, k in enumerate(block[1:], start=1):
+            if i in sharp or opts.corner_tolerance == 0:
                 runs.append(run)
                 run = []
             run.append(k)
