@@ -275,34 +275,26 @@ def _duration_lower_bound(sol, space, retiming) -> float:
     """A lower bound (s) of the duration of the retimed solution.
 
     On each straight piece every tangent coordinate moves at most at its velocity limit;
-    and the robot stands still wherever the state changes and at every corner sharper
-    than ``corner_tolerance`` (see :class:`~foliation.optimization.trajectory.RetimingOptions`),
-    so between two such stops each coordinate also starts and stops within its acceleration
-    limit.
+    and the robot stands still between the runs of
+    :func:`~foliation.optimization.trajectory.stop_runs` (where the state changes, at
+    corners sharper than ``corner_tolerance``), so within each run each coordinate also
+    starts and stops within its acceleration limit.
     """
-    from foliation.optimization.trajectory import acceleration_limits, velocity_limits
+    from foliation.optimization.trajectory import acceleration_limits, stop_runs, velocity_limits
 
     vmax = velocity_limits(space, retiming)
     amax = acceleration_limits(space, retiming)
     pieces = list(sol.path.paths)
-    labels = sol.piece_states() or [None] * len(pieces)
+    states = sol.piece_states() or [None] * len(pieces)
     total = 0.0
-    travel, cruise = np.zeros(space.nv), 0.0
-    label, direction = None, None
-    for k, (piece, lab) in enumerate(zip(pieces, labels, strict=True)):
-        d = space.difference(piece.initial, piece.end)
-        u = d / piece.length if piece.length > 0 else None
-        sharp = (u is not None and direction is not None
-                 and float(np.max(np.abs(u - direction))) > retiming.corner_tolerance)
-        stop = k > 0 and (lab != label or sharp)
-        if stop:
-            total += _rest_to_rest(travel, cruise, vmax, amax)
-            travel, cruise = np.zeros(space.nv), 0.0
-        travel += np.abs(d)
-        cruise += float(np.max(np.abs(d) / vmax))
-        label = lab
-        direction = u if u is not None else direction
-    return total + _rest_to_rest(travel, cruise, vmax, amax)
+    for run in stop_runs(space, pieces, states, retiming):
+        travel, cruise = np.zeros(space.nv), 0.0
+        for k in run:
+            d = space.difference(pieces[k].initial, pieces[k].end)
+            travel += np.abs(d)
+            cruise += float(np.max(np.abs(d) / vmax))
+        total += _rest_to_rest(travel, cruise, vmax, amax)
+    return total
 
 
 def _rest_to_rest(travel: np.ndarray, cruise: float, vmax: np.ndarray, amax: np.ndarray) -> float:

@@ -93,7 +93,7 @@ __all__ = [
     "coordinate_names", "trajectory_document", "trajectory_from_document", "trajectory_csv",
     "trajectory_from_csv", "write_trajectory", "read_trajectory", "toppra_available",
     "MAX_TRAJECTORY_SAMPLES", "SampleLimitError", "TrajectoryFile", "knot_turns", "piece_directions",
-    "sharp_knots", "CORNER_WINDOW",
+    "sharp_knots", "stop_runs", "CORNER_WINDOW",
 ]
 
 log = logging.getLogger(__name__)
@@ -601,6 +601,15 @@ def _runs(space: ConfigurationSpace, pieces: list[Path], states: Sequence[str | 
         runs.append(run)
         start = end
     return runs
+
+
+def stop_runs(space: ConfigurationSpace, pieces: Sequence[Path], states: Sequence[str | None] | None = None,
+              options: RetimingOptions | None = None) -> list[list[int]]:
+    """The runs :func:`retime` times from rest to rest: lists of piece indices, in order
+    (the robot stops between them: where ``states`` change, at sharp knots, around curved
+    pieces)."""
+    opts = options or RetimingOptions()
+    return _runs(space, list(pieces), list(states) if states is not None else [None] * len(pieces), opts)
 
 
 def _grid(geom, opts: RetimingOptions, min_points: int = 2) -> np.ndarray:
