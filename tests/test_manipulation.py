@@ -85,9 +85,10 @@ def test_solve_grasp_ball_and_check(tmp_path, problem, seed):
     assert independent_check(problem, doc)
 
 
-def test_manipulation_trajectory_stops_only_where_the_transition_changes(tmp_path):
+def test_manipulation_trajectory_stops_where_the_state_changes(tmp_path):
     """Projected segments are many short straight pieces: the trajectory runs through
-    them and stands still at grasps, releases and sharp corners only."""
+    them and through changes of transition within one state, and stands still where the
+    state changes (the grasp, the release) and at corners that stay sharp only."""
     from foliation.optimization.trajectory import read_trajectory
 
     out, tf = tmp_path / "path.json", tmp_path / "traj.json"
@@ -95,14 +96,22 @@ def test_manipulation_trajectory_stops_only_where_the_transition_changes(tmp_pat
                  "--trajectory", str(tf), "-q"]) == 0
     doc, traj = json.loads(out.read_text()), read_trajectory(tf)
     pieces = len(doc["waypoints"]) - 1
-    assert len(traj.segments) < pieces / 10, f"{len(traj.segments)} stops for {pieces} pieces"
+    stops = traj.stats["stops"]
+    assert stops < pieces / 10, f"{stops} stops for {pieces} pieces"
+    assert doc["stats"]["trajectory"]["stops"] == stops
 
     def runs(labels):
         return [a for i, a in enumerate(labels) if i == 0 or labels[i - 1] != a]
-    assert runs([g.transition for g in traj.segments]) == runs([g["transition"] for g in doc["segments"]])
+    assert runs([(g.transition, g.state) for g in traj.segments]) == \
+        runs([(g["transition"], g["state"]) for g in doc["segments"]])
+    changes = 0
     for a, b in zip(traj.segments[:-1], traj.segments[1:]):
-        k = round(a.t1 / traj.dt)
-        assert np.all(traj.v[k] == 0), f"moving between {a.transition} and {b.transition}"
+        if a.state != b.state:
+            k = round(a.t1 / traj.dt)
+            assert traj.t[k] == pytest.approx(a.t1)
+            assert np.all(traj.v[k] == 0), f"moving between {a.state} and {b.state}"
+            changes += 1
+    assert changes == 2 and stops >= changes + 2
     assert np.all(np.abs(traj.v) <= traj.velocity_limit * (1 + 1e-6))
     assert np.all(np.abs(traj.a) <= traj.acceleration_limit * (1 + 1e-6))
 
