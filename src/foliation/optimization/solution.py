@@ -12,22 +12,39 @@ so that callers such as the command line never ask.
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
+from foliation.optimization.corners import round_corners
 from foliation.optimization.shortcut import (
     PartialShortcutOptions,
     ShortcutOptions,
     partial_shortcut,
     random_shortcut,
 )
+from foliation.paths.metrics import PathMetrics, path_configurations, path_metrics
 from foliation.paths.path import PathVector
 from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import PlanningResult
 
-__all__ = ["OptimizationOptions", "Solution", "solution"]
+__all__ = ["OptimizationOptions", "Solution", "solution", "DEFAULT_OPTIMIZATION_TIME", "ROUND",
+           "SHORTCUT_SHARE"]
+
+
+DEFAULT_OPTIMIZATION_TIME = 2.0
+"""Default CPU budget of the optimization (s), ``OptimizationOptions.time_limit``."""
+
+SHORTCUT_SHARE = 0.7
+"""Fraction of ``OptimizationOptions.time_limit`` the shortcuts may use; the corner
+rounding has the rest (and what the shortcuts left)."""
+
+ROUND = 5
+"""Attempts per round: the budget is checked between rounds of this many attempts (per
+run of a manipulation path), so a round may overrun it by one round's CPU."""
 
 
 @dataclass(frozen=True)
@@ -39,16 +56,64 @@ class OptimizationOptions:
     path); 0 skips the random shortcut."""
     partial_shortcut_iterations: int = 30
     """Partial shortcut attempts (one joint group moved straight at a time); 0 skips it."""
+    round_corners: bool = True
+    """Round the sharp corners of the shortened path on its leaves
+    (:func:`~foliation.optimization.corners.round_corners`), so that a retimed trajectory
+    does not stop there."""
+    time_limit: float = DEFAULT_OPTIMIZATION_TIME
+    """CPU seconds for the whole optimization: the shortcuts run in rounds of
+    :data:`ROUND` attempts and stop at the first round that ends past
+    :data:`SHORTCUT_SHARE` of it, the corner rounding at the first corner past it (0: no
+    optimization)."""
 
     def __post_init__(self):
         for name in ("shortcut_iterations", "partial_shortcut_iterations"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {v!r}")
+        t = self.time_limit
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not (math.isfinite(t) and t >= 0):
+            raise ValueError(f"time_limit must be a finite number of CPU seconds >= 0, got {t!r}")
 
     @property
     def enabled(self) -> bool:
-        return bool(self.shortcut_iterations or self.partial_shortcut_iterations)
+        return bool(self.shortcut_iterations or self.partial_shortcut_iterations) and self.time_limit > 0
+
+
+class _Budget:
+    """The CPU clock of one optimization: rounds of attempts until the iterations or
+    the time are spent."""
+
+    def __init__(self, options: OptimizationOptions):
+        self.limit = options.time_limit
+        self.t0 = time.process_time()
+        self.spent = False
+        self.attempts = {"shortcut": 0, "partial_shortcut": 0}
+        self.corners = 0
+
+    def rounds(self, kind: str, iterations: int):
+        """The sizes of the rounds of ``iterations`` attempts, while the shortcuts' share
+        of the time remains."""
+        done = 0
+        while done < iterations:
+            if time.process_time() - self.t0 >= SHORTCUT_SHARE * self.limit:
+                self.spent = True
+                return
+            k = min(ROUND, iterations - done)
+            yield k
+            done += k
+            self.attempts[kind] += k
+
+    def out_of_time(self) -> bool:
+        """Whether the budget is spent (and remember it)."""
+        out = time.process_time() - self.t0 >= self.limit
+        self.spent = self.spent or out
+        return out
+
+    def stats(self) -> dict:
+        return {"cpu_time_s": time.process_time() - self.t0, "time_limit_s": self.limit,
+                "budget_spent": self.spent, "attempts": dict(self.attempts),
+                "corners_rounded": self.corners}
 
 
 @dataclass(frozen=True)
@@ -63,6 +128,9 @@ class Solution:
             or ``None``.
         length_before_optimization: the planner's path length.
         optimization_cpu_s: CPU time of the shortcuts (``None`` when none ran).
+        optimization_stats: ``cpu_time_s``, ``time_limit_s``, ``budget_spent`` (whether
+            the budget stopped the shortcuts) and ``attempts`` per shortcut kind (empty
+            when none ran).
     """
 
     path: PathVector
@@ -70,13 +138,30 @@ class Solution:
     labels: list[dict] | None
     length_before_optimization: float
     optimization_cpu_s: float | None
+    optimization_stats: dict = field(default_factory=dict)
+
+    def metrics(self, robot, space) -> PathMetrics:
+        """The common metric of the path (:func:`~foliation.paths.metrics.path_metrics`)
+        from its waypoints, its changes of state counted from the segments' states."""
+        states = [lab.get("state") for lab in self.labels] if self.labels is not None else None
+        return path_metrics(robot, space, path_configurations(self.path), states)
 
     def piece_transitions(self) -> list[str | None] | None:
         """The transition of each straight piece (``None`` without labels)."""
         if self.labels is None:
             return None
         assert self.segment_paths is not None  # labelled segments have their paths
-        return [lab.get("transition") for sp, lab in zip(self.segment_paths, self.labels, strict=True)
+        return self._per_piece("transition")
+
+    def piece_states(self) -> list[str | None] | None:
+        """The state of each straight piece (its segment's; ``None`` without labels)."""
+        if self.labels is None:
+            return None
+        return self._per_piece("state")
+
+    def _per_piece(self, key: str) -> list[str | None]:
+        assert self.segment_paths is not None and self.labels is not None
+        return [lab.get(key) for sp, lab in zip(self.segment_paths, self.labels, strict=True)
                 for _ in (sp.paths if isinstance(sp, PathVector) else [sp])]
 
 
@@ -100,16 +185,21 @@ def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np
     path = result.path
     assert path is not None  # a solved result
     before = path.length
-    cpu = None
+    cpu, stats = None, {}
     if options is not None and options.enabled:
-        t0 = time.process_time()
-        if options.shortcut_iterations:
-            path = random_shortcut(problem, path, rng, ShortcutOptions(options.shortcut_iterations))
-        if options.partial_shortcut_iterations:
-            path = partial_shortcut(problem, path, rng,
-                                    PartialShortcutOptions(options.partial_shortcut_iterations))
-        cpu = time.process_time() - t0
-    return Solution(problem.straighten(path), None, None, before, cpu)
+        budget = _Budget(options)
+        for k in budget.rounds("shortcut", options.shortcut_iterations):
+            path = random_shortcut(problem, path, rng, ShortcutOptions(k))
+        for k in budget.rounds("partial_shortcut", options.partial_shortcut_iterations):
+            path = partial_shortcut(problem, path, rng, PartialShortcutOptions(k))
+        path = problem.straighten(path)
+        if options.round_corners and not budget.out_of_time():
+            path, n = round_corners(problem.motion_of(None), path, deadline=budget.out_of_time)
+            budget.corners = n
+        stats = budget.stats()
+        cpu = stats["cpu_time_s"]
+        return Solution(path, None, None, before, cpu, stats)
+    return Solution(problem.straighten(path), None, None, before, cpu, stats)
 
 
 def _manipulation_solution(problem, result, rng: np.random.Generator,
@@ -122,17 +212,86 @@ def _manipulation_solution(problem, result, rng: np.random.Generator,
 
     edges = result.edges
     before = sum(e.path.length for e in edges)
-    cpu = None
-    if options is not None and options.enabled:
-        t0 = time.process_time()
-        if options.shortcut_iterations:
-            edges = shortcut_along_transitions(problem.motions, edges, rng,
-                                               ShortcutOptions(options.shortcut_iterations))
-        if options.partial_shortcut_iterations:
-            edges = partial_shortcut_along_transitions(
-                problem.motions, edges, rng, PartialShortcutOptions(options.partial_shortcut_iterations))
-        cpu = time.process_time() - t0
+    cpu, stats = None, {}
+    budget = _Budget(options) if options is not None and options.enabled else None
+    if budget is not None:
+        assert options is not None
+        for k in budget.rounds("shortcut", options.shortcut_iterations):
+            edges = shortcut_along_transitions(problem.motions, edges, rng, ShortcutOptions(k))
+        for k in budget.rounds("partial_shortcut", options.partial_shortcut_iterations):
+            edges = partial_shortcut_along_transitions(problem.motions, edges, rng, PartialShortcutOptions(k))
     segs = solution_segments(problem.motions, result, edges=edges)
     seg_paths = [s.path for s in segs]
-    labels = [{"transition": s.transition, "state": s.state, "reversed": s.reversed} for s in segs]
-    return Solution(PathVector(problem.space, seg_paths), seg_paths, labels, before, cpu)
+    labels = [s.as_label() for s in segs]
+    if budget is not None:
+        assert options is not None
+        if options.round_corners and not budget.out_of_time():
+            seg_paths, budget.corners = _round_segment_corners(problem.motions, seg_paths, labels,
+                                                               budget.out_of_time)
+        stats = budget.stats()
+        cpu = stats["cpu_time_s"]
+    return Solution(PathVector(problem.space, seg_paths), seg_paths, labels, before, cpu, stats)
+
+
+def _round_segment_corners(motions, seg_paths: list[PathVector], labels: list[dict], deadline
+                           ) -> tuple[list[PathVector], int]:
+    """Round the corners of a manipulation path (:func:`~foliation.optimization.corners.
+    round_corners`) over each block of consecutive segments whose transitions certify the
+    same paths (the same path constraints and collision pairs, on the same leaf: a transit
+    then a grasp approach in one state), split back at the knots nearest the blocks'
+    former segment boundaries; segments keep their labels."""
+    space = motions.space
+    out: list[PathVector] = []
+    total = 0
+    i = 0
+    while i < len(seg_paths):
+        j = i + 1
+        key = motions.motion_key(labels[i]["transition"])
+        state = _state_of(motions.graph, seg_paths[i].initial)
+        while (j < len(seg_paths) and labels[j]["state"] == labels[i]["state"]
+               and motions.motion_key(labels[j]["transition"]) == key
+               # the boundary is not a configuration the path must pass: the previous
+               # segment's transition ends in the state it lies in (not in a waypoint
+               # state, a pregrasp, or another state)
+               and _reaches(motions.graph, labels[j - 1]).name == labels[i]["state"]
+               and _state_of(motions.graph, seg_paths[j].initial) is state
+               and motions.same_leaf(labels[i]["transition"], seg_paths[i].initial, seg_paths[j].end)):
+            j += 1
+        block = [p for sp in seg_paths[i:j] for p in sp.paths]
+        rounded, n = round_corners(motions.motion(labels[i]["transition"]), PathVector(space, block),
+                                   deadline=deadline)
+        total += n
+        out.extend(_split(space, rounded, [sp.length for sp in seg_paths[i:j]]) if n else seg_paths[i:j])
+        i = j
+    return out, total
+
+
+def _reaches(graph, label: dict):
+    """The state a segment's transition goes to (its source when travelled backwards)."""
+    t = graph.transition(label["transition"])
+    return t.source if label.get("reversed") else t.target
+
+
+def _state_of(graph, q: np.ndarray):
+    from foliation.manipulation.graph import StateMembershipError
+
+    try:
+        return graph.state_of(q)
+    except StateMembershipError:
+        return None
+
+
+def _split(space, path: PathVector, lengths: list[float]) -> list[PathVector]:
+    """``path`` cut into ``len(lengths)`` parts at the knots nearest the cumulative
+    ``lengths`` (each part at least one piece)."""
+    pieces = list(path.paths)
+    ends = np.cumsum([p.length for p in pieces])
+    cuts: list[int] = []
+    lo = 0
+    for x in np.cumsum(lengths)[:-1]:
+        k = int(np.argmin(np.abs(ends - x))) + 1
+        k = min(max(k, lo + 1), len(pieces) - (len(lengths) - 1 - len(cuts)))
+        cuts.append(k)
+        lo = k
+    bounds = [0, *cuts, len(pieces)]
+    return [PathVector(space, pieces[a:b]) for a, b in pairwise(bounds)]
