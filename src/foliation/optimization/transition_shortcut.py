@@ -131,7 +131,7 @@ def remove_detours(motions: GraphMotions, edges: list[Edge], max_attempts: int =
     while changed:
         changed = False
         nodes = [edges[0].path.initial] + [e.path.end for e in edges]
-        states = []
+        states: list[str | None] = []
         for q in nodes:
             try:
                 states.append(graph.state_of(q).name)
