@@ -5,7 +5,8 @@ returns a :class:`Solution`: straight pieces, grouped in segments. A motion plan
 path (plain or constrained) is shortened by the random and partial shortcuts of
 :mod:`foliation.optimization.shortcut`, and a constrained one is then re-projected into
 certified straight pieces; a manipulation path is shortened run by run along its
-transitions (:mod:`foliation.optimization.transition_shortcut`), and each of its roadmap
+transitions (:mod:`foliation.optimization.transition_shortcut`), after its detours through
+other states that come back to a leaf are removed, and each of its roadmap
 edges becomes a labelled segment. Which of the two happens depends on the problem's class,
 so that callers such as the command line never ask.
 """
@@ -90,6 +91,7 @@ class _Budget:
         self.spent = False
         self.attempts = {"shortcut": 0, "partial_shortcut": 0}
         self.corners = 0
+        self.detours = 0
 
     def rounds(self, kind: str, iterations: int):
         """The sizes of the rounds of ``iterations`` attempts, while the shortcuts' share
@@ -113,7 +115,7 @@ class _Budget:
     def stats(self) -> dict:
         return {"cpu_time_s": time.process_time() - self.t0, "time_limit_s": self.limit,
                 "budget_spent": self.spent, "attempts": dict(self.attempts),
-                "corners_rounded": self.corners}
+                "corners_rounded": self.corners, "edges_removed_with_detours": self.detours}
 
 
 @dataclass(frozen=True)
@@ -207,6 +209,7 @@ def _manipulation_solution(problem, result, rng: np.random.Generator,
     from foliation.manipulation.planner import solution_segments
     from foliation.optimization.transition_shortcut import (
         partial_shortcut_along_transitions,
+        remove_detours,
         shortcut_along_transitions,
     )
 
@@ -216,6 +219,10 @@ def _manipulation_solution(problem, result, rng: np.random.Generator,
     budget = _Budget(options) if options is not None and options.enabled else None
     if budget is not None:
         assert options is not None
+        n_edges = len(edges)
+        edges = remove_detours(problem.motions, list(edges),
+                               deadline=budget.t0 + SHORTCUT_SHARE * budget.limit)
+        budget.detours = n_edges - len(edges)
         for k in budget.rounds("shortcut", options.shortcut_iterations):
             edges = shortcut_along_transitions(problem.motions, edges, rng, ShortcutOptions(k))
         for k in budget.rounds("partial_shortcut", options.partial_shortcut_iterations):

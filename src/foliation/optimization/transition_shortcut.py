@@ -143,10 +143,11 @@ def remove_detours(motions: GraphMotions, edges: list[Edge], max_attempts: int =
                         if states[i] is not None and states[i] == states[j] and states[i] in loops),
                        key=lambda ij: ij[0] - ij[1])
         for i, j in spans:
-            inner = edges[i:j]
-            if all(e.label in loops[states[i]] for e in inner):
+            state = states[i]
+            assert state is not None  # spans join configurations in a state
+            if all(e.label in loops[state] for e in edges[i:j]):
                 continue  # a run within the state: the shortcuts' work
-            for loop in loops[states[i]]:
+            for loop in loops[state]:
                 key = (i, j, loop)
                 if key in tried or not motions.same_leaf(loop, nodes[i], nodes[j]):
                     continue
