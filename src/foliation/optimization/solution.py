@@ -33,15 +33,19 @@ from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import PlanningResult
 
 __all__ = ["OptimizationOptions", "Solution", "solution", "DEFAULT_OPTIMIZATION_TIME", "ROUND",
-           "SHORTCUT_SHARE"]
+           "SHORTCUT_SHARE", "LEAF_SHARE"]
 
 
 DEFAULT_OPTIMIZATION_TIME = 2.0
 """Default CPU budget of the optimization (s), ``OptimizationOptions.time_limit``."""
 
 SHORTCUT_SHARE = 0.7
-"""Fraction of ``OptimizationOptions.time_limit`` the shortcuts may use; the corner
-rounding has the rest (and what the shortcuts left)."""
+"""Fraction of ``OptimizationOptions.time_limit`` the shortcuts may use; the leaf
+straightening may go on to :data:`LEAF_SHARE`, the corner rounding has the rest (and what
+the others left)."""
+
+LEAF_SHARE = 0.85
+"""Fraction of ``OptimizationOptions.time_limit`` at which the leaf straightening stops."""
 
 ROUND = 5
 """Attempts per round: the budget is checked between rounds of this many attempts (per
@@ -57,6 +61,9 @@ class OptimizationOptions:
     path); 0 skips the random shortcut."""
     partial_shortcut_iterations: int = 30
     """Partial shortcut attempts (one joint group moved straight at a time); 0 skips it."""
+    leaf_iterations: int = 2
+    """Sweeps of the elastic band that pulls each constrained run taut on its leaf after
+    the shortcuts (:func:`~foliation.optimization.leaf.straighten_on_leaf`); 0 skips it."""
     round_corners: bool = True
     """Round the sharp corners of the shortened path on its leaves
     (:func:`~foliation.optimization.corners.round_corners`), so that a retimed trajectory
@@ -68,7 +75,7 @@ class OptimizationOptions:
     optimization)."""
 
     def __post_init__(self):
-        for name in ("shortcut_iterations", "partial_shortcut_iterations"):
+        for name in ("shortcut_iterations", "partial_shortcut_iterations", "leaf_iterations"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {v!r}")
@@ -92,6 +99,7 @@ class _Budget:
         self.attempts = {"shortcut": 0, "partial_shortcut": 0}
         self.corners = 0
         self.detours = 0
+        self.leaf_gain = 0.0
 
     def rounds(self, kind: str, iterations: int):
         """The sizes of the rounds of ``iterations`` attempts, while the shortcuts' share
@@ -106,6 +114,12 @@ class _Budget:
             done += k
             self.attempts[kind] += k
 
+    def leaf_deadline(self) -> bool:
+        """Whether the leaf straightening's share of the time is spent."""
+        out = time.process_time() - self.t0 >= LEAF_SHARE * self.limit
+        self.spent = self.spent or out
+        return out
+
     def out_of_time(self) -> bool:
         """Whether the budget is spent (and remember it)."""
         out = time.process_time() - self.t0 >= self.limit
@@ -115,7 +129,8 @@ class _Budget:
     def stats(self) -> dict:
         return {"cpu_time_s": time.process_time() - self.t0, "time_limit_s": self.limit,
                 "budget_spent": self.spent, "attempts": dict(self.attempts),
-                "corners_rounded": self.corners, "edges_removed_with_detours": self.detours}
+                "corners_rounded": self.corners, "edges_removed_with_detours": self.detours,
+                "leaf_straightening_gain": self.leaf_gain}
 
 
 @dataclass(frozen=True)
@@ -194,6 +209,13 @@ def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np
             path = random_shortcut(problem, path, rng, ShortcutOptions(k))
         for k in budget.rounds("partial_shortcut", options.partial_shortcut_iterations):
             path = partial_shortcut(problem, path, rng, PartialShortcutOptions(k))
+        motion = problem.motion_of(None)
+        if options.leaf_iterations and motion.solver is not None and not budget.leaf_deadline():
+            from foliation.optimization.leaf import straighten_on_leaf
+
+            shorter = straighten_on_leaf(motion, path, options.leaf_iterations, deadline=budget.leaf_deadline)
+            budget.leaf_gain = path.length - shorter.length
+            path = shorter if isinstance(shorter, PathVector) else PathVector(problem.space, [shorter])
         path = problem.straighten(path)
         if options.round_corners and not budget.out_of_time():
             path, n = round_corners(problem.motion_of(None), path, deadline=budget.out_of_time)
@@ -211,6 +233,7 @@ def _manipulation_solution(problem, result, rng: np.random.Generator,
         partial_shortcut_along_transitions,
         remove_detours,
         shortcut_along_transitions,
+        straighten_along_transitions,
     )
 
     edges = result.edges
@@ -227,6 +250,11 @@ def _manipulation_solution(problem, result, rng: np.random.Generator,
             edges = shortcut_along_transitions(problem.motions, edges, rng, ShortcutOptions(k))
         for k in budget.rounds("partial_shortcut", options.partial_shortcut_iterations):
             edges = partial_shortcut_along_transitions(problem.motions, edges, rng, PartialShortcutOptions(k))
+        if options.leaf_iterations and not budget.leaf_deadline():
+            length = sum(e.path.length for e in edges)
+            edges = straighten_along_transitions(problem.motions, edges, options.leaf_iterations,
+                                                 budget.leaf_deadline)
+            budget.leaf_gain = length - sum(e.path.length for e in edges)
     segs = solution_segments(problem.motions, result, edges=edges)
     seg_paths = [s.path for s in segs]
     labels = [s.as_label() for s in segs]

@@ -35,11 +35,11 @@ from foliation.optimization.shortcut import (
     partial_shortcut_path,
     shortcut_path,
 )
-from foliation.paths.path import PathVector
+from foliation.paths.path import Path, PathVector
 from foliation.planners.roadmap import Edge
 
 __all__ = ["TransitionShortcutOptions", "shortcut_along_transitions",
-           "partial_shortcut_along_transitions", "remove_detours"]
+           "partial_shortcut_along_transitions", "remove_detours", "straighten_along_transitions"]
 
 
 TransitionShortcutOptions = ShortcutOptions
@@ -165,3 +165,21 @@ def remove_detours(motions: GraphMotions, edges: list[Edge], max_attempts: int =
             if changed:
                 break
     return edges
+
+
+def straighten_along_transitions(motions: GraphMotions, edges: list[Edge], iterations: int = 2,
+                                 deadline=None) -> list[Edge]:
+    """Pull each run of same-transition, same-leaf edges taut on its leaf
+    (:func:`~foliation.optimization.leaf.straighten_on_leaf`); return the new edges (one
+    per run). ``deadline``: called between knot moves, ``True`` stops."""
+    from foliation.optimization.leaf import straighten_on_leaf
+
+    space = motions.space
+    out: list[Edge] = []
+    for run in _runs(motions, edges):
+        label = run[0].label
+        current: Path = PathVector(space, [e.path for e in run])
+        if label is not None and (deadline is None or not deadline()):
+            current = straighten_on_leaf(motions.motion(label), current, iterations, deadline=deadline)
+        out.append(Edge(run[0].start, run[-1].end, current, label))
+    return out

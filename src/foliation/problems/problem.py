@@ -494,6 +494,7 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
     doc["validation"] = {"method": v.method, "step": v.step, "min_clearance": v.min_clearance}
     doc["optimization"] = {"shortcut_iterations": spec.optimization.shortcut_iterations,
                            "partial_shortcut_iterations": spec.optimization.partial_shortcut_iterations,
+                           "leaf_iterations": spec.optimization.leaf_iterations,
                            "round_corners": spec.optimization.round_corners,
                            "time_limit": spec.optimization.time_limit}
     solver = _solver_document(spec.solver)

@@ -286,6 +286,9 @@ class OptimizationSection(Section):
     """Random shortcut attempts (0: none)."""
     partial_shortcut_iterations: Annotated[int, Field(ge=0, le=MAX_SHORTCUT_ITERATIONS)] = 30
     """Partial shortcut attempts, one joint group moved straight at a time (0: none)."""
+    leaf_iterations: Annotated[int, Field(ge=0, le=100)] = 2
+    """Sweeps of the elastic band that pulls each run taut on its leaf after the
+    shortcuts, constraints kept (0: none)."""
     round_corners: bool = True
     """Round the sharp corners of the shortened path on its leaves (validated and
     certified like every piece), so that a timed trajectory runs through them."""
