@@ -13,6 +13,7 @@ from collections.abc import Iterable
 
 __all__ = [
     "BoundsError",
+    "CampaignFileError",
     "ConfigurationError",
     "ConstraintError",
     "FoliationError",
@@ -142,6 +143,10 @@ class ProblemFileError(InputError):
 
 class PathFileError(InputError):
     """A path or trajectory file is malformed or does not match its problem."""
+
+
+class CampaignFileError(InputError):
+    """A campaign file is malformed: unknown key, wrong type, a problem that is not found."""
 
 
 def format_key_path(key_path: Iterable[str | int]) -> str:
