@@ -8,7 +8,7 @@ from pathlib import Path
 ROOT = Path(__file__).parent.parent / "src" / "foliation"
 
 ORDER = ["errors", "fileio", "model", "configuration", "collision", "constraints", "solver", "paths",
-         "validation", "planners", "manipulation", "optimization", "problems", "viewer", "cli"]
+         "validation", "planners", "manipulation", "optimization", "problems", "campaign", "viewer", "cli"]
 
 
 def layer(module: str) -> str | None:

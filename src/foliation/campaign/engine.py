@@ -280,7 +280,17 @@ def _context():
     return _CONTEXT
 
 
+def _die_with_parent() -> None:
+    """Linux: this process gets SIGKILL when its parent (the forkserver, which exits with
+    its supervisor) dies, so that no run outlives a killed campaign."""
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
 def _child(task: Task, conn) -> None:
+    _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver decides when a run stops
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     soft = math.ceil(task.cpu_budget_s + task.grace_s)

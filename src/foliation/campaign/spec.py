@@ -228,7 +228,7 @@ class Campaign:
     def digest(self) -> str:
         """A hash of what decides the runs (to refuse resuming another campaign)."""
         doc = self.file.model_dump(mode="json", by_alias=True,
-                                   exclude={"description", "problems", "seeds"})
+                                   exclude={"description", "problems", "seeds", "store_paths"})
         doc["problems"] = [p.model_dump(mode="json") for p in self.problems]
         doc["seeds"] = self.seeds
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]

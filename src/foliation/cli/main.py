@@ -1,6 +1,7 @@
 """The ``foliation`` command.
 
-Subcommands, one module each: ``solve``, ``check``, ``examples``, ``graph``, ``ik`` (inverse
+Subcommands, one module each: ``solve``, ``campaign`` (many runs into a database, and
+reports), ``check``, ``examples``, ``graph``, ``ik`` (inverse
 kinematics), ``view`` (web
 viewer, extra ``viewer``), ``plot`` (trajectory plots, extra ``plot``), ``schema`` (the JSON
 Schema of problem files). Exit codes: 0
@@ -17,7 +18,7 @@ import re
 import signal
 import sys
 
-from foliation.cli import check, examples, graph, ik, plot, schema, solve, view
+from foliation.cli import campaign, check, examples, graph, ik, plot, schema, solve, view
 from foliation.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from foliation.errors import FoliationError
 
@@ -25,7 +26,7 @@ __all__ = ["main", "entry_point", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "E
 
 log = logging.getLogger("foliation")
 
-SUBCOMMANDS = {"solve": solve, "check": check, "examples": examples, "graph": graph,
+SUBCOMMANDS = {"solve": solve, "campaign": campaign, "check": check, "examples": examples, "graph": graph,
                "view": view, "plot": plot, "schema": schema, "ik": ik}
 """Subcommand name -> module with ``add_parser(subparsers)`` and ``run(args) -> int``."""
 
