@@ -41,7 +41,7 @@ from foliation.campaign.spec import COORDINATES, Campaign, PlannerEntry, Randomi
 from foliation.errors import CampaignFileError, FoliationError
 
 __all__ = ["STATUSES", "Task", "RunEvent", "tasks_of", "execute", "run_isolated", "run_campaign",
-           "stop_all"]
+           "allow_runs", "stop_all"]
 
 log = logging.getLogger("foliation")
 
@@ -345,6 +345,11 @@ def run_isolated(task: Task) -> dict:
                                   f"{task.grace_s:g} s grace)"}
     why = f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
     return {**base, "status": "crash", "failure_reason": f"the run's process died ({why})"}
+
+
+def allow_runs() -> None:
+    """Let :func:`run_isolated` start runs again (after :func:`stop_all`)."""
+    _STOPPING.clear()
 
 
 def stop_all() -> None:

@@ -41,8 +41,9 @@ class LocalExecutor:
         self.jobs = jobs or len(os.sched_getaffinity(0))
 
     def map_unordered(self, fn: Callable[[Any], dict], tasks: Iterable[Any]) -> Iterator[dict]:
-        from foliation.campaign.engine import stop_all
+        from foliation.campaign.engine import allow_runs, stop_all
 
+        allow_runs()
         pool = cf.ThreadPoolExecutor(max_workers=self.jobs, thread_name_prefix="foliation-run")
         tasks_ = list(tasks)
         futures = [pool.submit(fn, t) for t in tasks_]
@@ -51,8 +52,10 @@ class LocalExecutor:
             for f in cf.as_completed(futures):
                 exc = f.exception()
                 yield _lost(of[f], exc) if exc is not None else f.result()
-        finally:
+        except BaseException:  # interrupted, or the consumer stopped: kill the runs in progress
             stop_all()
+            raise
+        finally:
             pool.shutdown(wait=True, cancel_futures=True)
 
 
