@@ -209,7 +209,8 @@ def test_randomized_queries_are_drawn_from_the_seed_and_checked(tmp_path):
     assert all(r["solved"] for r in good)
     starts = []
     for r in good:
-        doc = json.load(gzip.open(Path(str(db) + ".paths") / r["path_file"], "rt"))
+        with gzip.open(Path(str(db) + ".paths") / r["path_file"], "rt") as fh:
+            doc = json.load(fh)
         names = [e["name"] for e in doc["layout"]]
         off = doc["layout"][names.index("pokeball/root_joint")]["q_offset"]
         q0, q1 = np.asarray(doc["waypoints"][0]), np.asarray(doc["waypoints"][-1])
@@ -224,7 +225,8 @@ def test_randomized_queries_are_drawn_from_the_seed_and_checked(tmp_path):
 
 
 @pytest.mark.parametrize(("text", "where"), [
-    ("planners: [{name: a, time_limt: 3}]", "planners[0]: unknown key 'time_limt'; did you mean 'time_limit'?"),
+    ("planners: [{name: a, time_limt: 3}]",
+     "planners[0]: unknown key 'time_limt'; did you mean 'time_limit'?"),
     ("planners: [{name: a, clock: cpux}]", "planners[0].clock"),
     ("planners: [{name: a}]\nseeds: {count: 0}", "seeds.count"),
     ("planners: [{name: a}]\nproblems: [ur5-obstacle]", "problems[0]: ur5-obstacle: no such problem"),

@@ -177,7 +177,8 @@ class CampaignDatabase:
         """Insert one run and commit it."""
         from foliation.campaign.engine import STATUSES
 
-        values: dict[str, Any] = {"experimentid": self._experiments[(task.problem_label, task.validation_label)],
+        experiment = self._experiments[(task.problem_label, task.validation_label)]
+        values: dict[str, Any] = {"experimentid": experiment,
                                   "plannerid": self._planners[task.planner_label]}
         for name, (_, key) in RUN_COLUMNS.items():
             if key is not None:

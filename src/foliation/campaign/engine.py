@@ -113,7 +113,8 @@ def tasks_of(campaign: Campaign, paths_dir: Path | None = None) -> list[Task]:
                     key = f"{p.label}|{pl.name}|{v.label}|{seed}"
                     path_file = None
                     if paths_dir is not None:
-                        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in key.replace("|", "__"))
+                        safe = "".join(c if c.isalnum() or c in "-_." else "_"
+                                       for c in key.replace("|", "__"))
                         path_file = str(paths_dir / f"{safe}.path.json.gz")
                     out.append(Task(key, p.problem, p.label, pl.name, v.label, pl.model_dump(),
                                     v.model_dump(), seed,
@@ -135,7 +136,7 @@ def execute(task: Task) -> dict:
         _plan(task, out, start_cpu)
     except FoliationError as exc:
         out.update(status="error", failure_reason=f"{type(exc).__name__}: {exc}")
-    except Exception as exc:  # noqa: BLE001 - a run's bug is its result, never the campaign's
+    except Exception as exc:
         tb = traceback.extract_tb(exc.__traceback__)[-1]
         out.update(status="error", failure_reason=f"{type(exc).__name__}: {exc} ({Path(tb.filename).name}:"
                                                   f"{tb.lineno})")
@@ -334,15 +335,12 @@ def run_isolated(task: Task) -> dict:
         return result
     code = proc.exitcode
     base = {"key": task.key, "seed": task.seed, "solved": False, "total_wall_time": elapsed}
-    if code == -signal.SIGXCPU or code == -signal.SIGKILL and elapsed >= task.wall_budget_s + task.grace_s:
-        budget = "CPU" if code == -signal.SIGXCPU else "wall"
-        limit = task.cpu_budget_s if budget == "CPU" else task.wall_budget_s
-        return {**base, "status": "timeout",
-                "failure_reason": f"killed past its {budget} budget ({limit:g} s + {task.grace_s:g} s grace)"}
+    if code == -signal.SIGXCPU:
+        return {**base, "status": "timeout", "failure_reason": f"killed past its CPU budget "
+                f"({task.cpu_budget_s:g} s + {task.grace_s:g} s grace)"}
     if elapsed >= task.wall_budget_s + task.grace_s:
-        return {**base, "status": "timeout",
-                "failure_reason": f"killed past its wall budget ({task.wall_budget_s:g} s + "
-                                  f"{task.grace_s:g} s grace)"}
+        return {**base, "status": "timeout", "failure_reason": f"killed past its wall budget "
+                f"({task.wall_budget_s:g} s + {task.grace_s:g} s grace)"}
     why = f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
     return {**base, "status": "crash", "failure_reason": f"the run's process died ({why})"}
 

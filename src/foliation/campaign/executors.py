@@ -112,8 +112,9 @@ class RayExecutor:
 
 def _lost(task, exc: BaseException) -> dict:
     """The result of a run whose supervisor failed (a lost Ray worker or node)."""
+    first = (str(exc).splitlines() or [""])[0]
     return {"key": task.key, "seed": task.seed, "solved": False, "status": "crash",
-            "failure_reason": f"the run was lost: {type(exc).__name__}: {(str(exc).splitlines() or [''])[0][:200]}"}
+            "failure_reason": f"the run was lost: {type(exc).__name__}: {first[:200]}"}
 
 
 def make_executor(kind: str = "local", jobs: int | None = None, address: str | None = None):

@@ -31,7 +31,7 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field, field_validator
 
@@ -62,7 +62,10 @@ COORDINATES = {"x": 0, "y": 1, "z": 2, "q": 0}
 coordinates (a free-flyer's or planar joint's translation), ``q`` the coordinate of a
 one-dof joint (revolute, prismatic)."""
 
-Range = fixed_length(list[float], 2, "a range [low, high]")
+if TYPE_CHECKING:  # what the validators below return
+    Range = list[float]
+else:
+    Range = fixed_length(list[float], 2, "a range [low, high]")
 JointRanges = dict[Name, dict[Literal["x", "y", "z", "q"], Range]]
 
 
@@ -163,6 +166,16 @@ def _schema(v: int) -> int:
     return v
 
 
+if TYPE_CHECKING:
+    ProblemItem = str | ProblemEntry
+    Seeds = list[int] | SeedRange
+else:
+    ProblemItem = either("a problem name or a mapping with keys among problem, name, randomize",
+                         string=Name, mapping=ProblemEntry)
+    Seeds = either("a list of seeds or a mapping with keys count, start",
+                   list=Annotated[list[NonNegativeInt], Field(min_length=1)], mapping=SeedRange)
+
+
 class CampaignFile(Section):
     """A campaign file (module docstring)."""
 
@@ -170,16 +183,13 @@ class CampaignFile(Section):
     """Campaign file format version (1)."""
     name: Name
     """Campaign name (the experiments are named ``name/problem/validation``)."""
-    problems: Annotated[list[either("a problem name or a mapping with keys among problem, name, "
-                                    "randomize", string=Name, mapping=ProblemEntry)],
-                        Field(min_length=1)]
+    problems: Annotated[list[ProblemItem], Field(min_length=1)]
     """Problems: bundled names, files, or :class:`ProblemEntry` mappings."""
     planners: Annotated[list[PlannerEntry], Field(min_length=1)]
     """Planner settings."""
     validations: Annotated[list[ValidationEntry], Field(min_length=1)] = [ValidationEntry()]
     """Validation settings (default: certified)."""
-    seeds: either("a list of seeds or a mapping with keys count, start",
-                  list=Annotated[list[NonNegativeInt], Field(min_length=1)], mapping=SeedRange)
+    seeds: Seeds
     """Seeds of the runs: every problem x planner x validation runs once per seed."""
     budget: Budget = Budget()
     """Per-run budget."""
