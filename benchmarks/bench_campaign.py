@@ -61,6 +61,7 @@ def main(argv=None) -> None:
     from foliation.campaign.executors import LocalExecutor, RayExecutor
 
     rows = []
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         c = _campaign(tmp, args.runs)
@@ -79,12 +80,14 @@ def main(argv=None) -> None:
             finally:
                 ray.shutdown()
             rows.append(("ray", 2, wall, runs, start))
+    load_after = os.getloadavg()[0]
     m = machine()
     one = rows[0][2]
     lines = [f"# Campaign throughput ({args.runs} runs)", "",
              f"`PYTHONPATH=src python benchmarks/bench_campaign.py --runs {args.runs}` on {m['cpus']} CPUs "
-             f"({m['processor']}), commit {m['commit']}, {m['date']}; the machine is shared, so the "
-             "figures carry its load.", "",
+             f"({m['processor']}), commit {m['commit']}, {m['date']}; the machine is shared: load "
+             f"average {load_before:.2f} before, {load_after:.2f} after (ours included), so the "
+             "figures carry the other work's load.", "",
              f"Each run: ur5-obstacles, bi-RRT, discretized 0.05, no optimization, its own process "
              f"(forked from a preloaded forkserver), loading the problem and planning.", "",
              "| executor | jobs | campaign wall (s) | speed-up vs 1 job | mean run wall inside its "
