@@ -8,7 +8,8 @@ optimization, one seed per run), run three times into fresh databases: local poo
 1 job, local pool with 2 jobs, Ray with 2 CPUs (a local instance, its start-up timed
 apart). Reported: wall time of each campaign, the speed-up of 2 jobs over 1, and the
 overhead per run of each executor (campaign wall x jobs / runs, less the runs' own mean
-wall time as measured inside each run's process). Writes ``results/campaign.md``.
+wall time as measured inside each run's process); a run's CPU beside its wall time tells
+how much of a slow-down is the machine's other load. Writes ``results/campaign.md``.
 """
 
 from __future__ import annotations
@@ -88,20 +89,23 @@ def main(argv=None) -> None:
              f"({m['processor']}), commit {m['commit']}, {m['date']}; the machine is shared: load "
              f"average {load_before:.2f} before, {load_after:.2f} after (ours included), so the "
              "figures carry the other work's load.", "",
-             f"Each run: ur5-obstacles, bi-RRT, discretized 0.05, no optimization, its own process "
-             f"(forked from a preloaded forkserver), loading the problem and planning.", "",
+             "Each run: ur5-obstacles, bi-RRT, discretized 0.05, no optimization, its own process "
+             "(forked from a preloaded forkserver), loading the problem and planning.", "",
              "| executor | jobs | campaign wall (s) | speed-up vs 1 job | mean run wall inside its "
-             "process (s) | overhead per run (s) | solved |", "|---|---:|---:|---:|---:|---:|---:|"]
+             "process (s) | its CPU (s) | overhead per run (s) | solved |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for kind, jobs, wall, runs, start in rows:
         inside = statistics.fmean(r["total_wall_time"] for r in runs)
+        cpu = statistics.fmean(r["total_cpu_time"] for r in runs)
         overhead = wall * jobs / len(runs) - inside
         solved = sum(bool(r["solved"]) for r in runs)
         extra = f" (+ {start:.1f} s to start Ray)" if start is not None else ""
         lines.append(f"| {kind} | {jobs} | {wall:.1f}{extra} | {one / wall:.2f} | {inside:.3f} | "
-                     f"{overhead:.3f} | {solved}/{len(runs)} |")
+                     f"{cpu:.3f} | {overhead:.3f} | {solved}/{len(runs)} |")
     if len(rows) == 3:
-        lines += ["", f"Ray against the local pool (2 jobs each): "
-                      f"{(rows[2][2] - rows[1][2]) / args.runs * 1000:+.0f} ms per run of campaign wall time."]
+        per_run = (rows[2][2] - rows[1][2]) / args.runs * 1000
+        lines += ["", f"Ray against the local pool (2 jobs each): {per_run:+.0f} ms per run of "
+                      "campaign wall time."]
     text = "\n".join(lines) + "\n"
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "campaign.md").write_text(text)

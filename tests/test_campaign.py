@@ -178,6 +178,54 @@ budget: {wall_s: 0.2, grace_s: 0.1}
         assert r["time"] == 100.0  # OMPL's convention: a failed run counts the time limit
 
 
+def _grandchildren() -> list[int]:
+    """The processes whose parent is a child of this one (the runs, forked by the forkserver)."""
+    parents: dict[int, int] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                parents[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+    children = {p for p, pp in parents.items() if pp == os.getpid()}
+    return [p for p, pp in parents.items() if pp in children]
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_a_killed_run_is_a_crash_and_the_campaign_goes_on(tmp_path):
+    import threading
+
+    f = _write(tmp_path, """
+schema: 1
+name: killed
+problems: [ur5-obstacles]
+planners: [{name: default, time_limit: 10, optimize: false}]
+validations: [{method: discretized, step: 0.05}]
+seeds: {count: 3}
+""")
+    db = tmp_path / "r.db"
+    codes = []
+    t = threading.Thread(target=lambda: codes.append(main(["campaign", "run", str(f), "-o", str(db),
+                                                           "-q", "-j", "1"])))
+    before = set(_grandchildren())
+    t.start()
+    killed = None
+    deadline = time.monotonic() + 60
+    while killed is None and time.monotonic() < deadline:
+        new = [p for p in _grandchildren() if p not in before]
+        if new:
+            killed = new[0]
+            os.kill(killed, signal.SIGKILL)
+        time.sleep(0.01)
+    t.join(120)
+    assert killed is not None and codes == [0]
+    runs = read_runs(db)
+    assert len(runs) == 3
+    crashed = [r for r in runs if r["status_name"] == "crash"]
+    assert len(crashed) == 1 and "SIGKILL" in crashed[0]["failure_reason"]
+    assert sum(r["solved"] for r in runs) == 2
+
+
 RANDOM = """
 schema: 1
 name: random-grasp
