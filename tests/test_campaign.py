@@ -242,6 +242,7 @@ planners: [{name: default, time_limit: 20}]
 validations: [{method: discretized, step: 0.05}]
 seeds: {count: 3}
 store_paths: true
+check_paths: true
 """
 
 
@@ -255,6 +256,7 @@ def test_randomized_queries_are_drawn_from_the_seed_and_checked(tmp_path):
                                  for r in bad)
     good = [r for r in runs if r["problem"] == "grasp-ball-random"]
     assert all(r["solved"] for r in good)
+    assert all(r["path_valid"] for r in good), [r["path_check"] for r in good]  # re-checked
     starts = []
     for r in good:
         with gzip.open(Path(str(db) + ".paths") / r["path_file"], "rt") as fh:

@@ -16,3 +16,4 @@ planners:
 validations:
   - {method: certified}
 seeds: {start: 0, count: 50}
+check_paths: true

@@ -70,7 +70,8 @@ RUN_COLUMNS = {
     "length_before_optimization": ("REAL", "length_before_optimization"),
     "optimization_time": ("REAL", "optimization_time"), "query_attempts": ("INTEGER", "query_attempts"),
     "planner_status": ("TEXT", "planner_status"), "failure_reason": ("TEXT", "failure_reason"),
-    "path_file": ("TEXT", "path_file"), "metrics": ("TEXT", None),
+    "path_file": ("TEXT", "path_file"), "path_valid": ("BOOLEAN", "path_valid"),
+    "path_check": ("TEXT", "path_check"), "metrics": ("TEXT", None),
 }
 """Column -> (SQL type, key of the run's result it is read from)."""
 

@@ -66,6 +66,8 @@ class Task:
         cpu_budget_s, wall_budget_s: what the run may use (s); ``grace_s`` more before it
             is killed.
         path_file: where to write the solution's path file (gzip JSON), or ``None``.
+        check_path: re-check the solution's path file against the problem
+            (:func:`foliation.problems.check.check_path`).
     """
 
     key: str
@@ -81,6 +83,7 @@ class Task:
     wall_budget_s: float = 60.0
     grace_s: float = 5.0
     path_file: str | None = None
+    check_path: bool = False
 
 
 @dataclass(frozen=True)
@@ -119,7 +122,7 @@ def tasks_of(campaign: Campaign, paths_dir: Path | None = None) -> list[Task]:
                     out.append(Task(key, p.problem, p.label, pl.name, v.label, pl.model_dump(),
                                     v.model_dump(), seed,
                                     p.randomize.model_dump() if p.randomize is not None else None,
-                                    cpu, wall, f.budget.grace_s, path_file))
+                                    cpu, wall, f.budget.grace_s, path_file, f.check_paths))
     return out
 
 
@@ -199,18 +202,26 @@ def _plan(task: Task, out: dict, start_cpu: float) -> None:
                state_changes=metrics.state_changes, segments=len(sol.path.paths),
                transitions=len(sol.labels) if sol.labels is not None else None,
                metrics=metrics.as_dict())
-    if task.path_file is not None:
-        _write_path(task, spec, problem, result, sol, out)
+    if task.path_file is not None or task.check_path:
+        _path_file(task, spec, problem, result, sol, out)
 
 
-def _write_path(task: Task, spec, problem, result, sol, out: dict) -> None:
+def _path_file(task: Task, spec, problem, result, sol, out: dict) -> None:
+    """Write the solution's path file (``task.path_file``) and check it (``task.check_path``)."""
+    from foliation.problems.check import check_path
     from foliation.problems.pathfile import path_document
 
     doc = path_document(problem.space, spec.name, result, sol.path, problem.q_init, problem.q_goals,
                         0.01, task.seed, str(spec.source) if spec.source else None,
                         {"length": sol.path.length, "metrics": out["metrics"]}, False,
                         sol.labels, sol.segment_paths)
-    p = Path(task.path_file)  # type: ignore[arg-type]
+    doc = json.loads(json.dumps(doc))  # as a reader of the file sees it
+    if task.check_path:
+        res = check_path(problem, doc, task.key)
+        out.update(path_valid=res.valid, path_check=res.message)
+    if task.path_file is None:
+        return
+    p = Path(task.path_file)
     p.parent.mkdir(parents=True, exist_ok=True)
     tmp = p.with_name(p.name + ".tmp")
     with gzip.open(tmp, "wt", encoding="utf-8") as fh:

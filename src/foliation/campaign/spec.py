@@ -195,6 +195,9 @@ class CampaignFile(Section):
     """Per-run budget."""
     store_paths: bool = False
     """Write each solution's path file (gzip) beside the database."""
+    check_paths: bool = False
+    """Re-check each solution's path file against its problem (and drawn query) as
+    ``foliation check`` does: certified collision-free, constraints satisfied."""
     description: str = ""
 
     _check_schema = field_validator("schema_")(lambda v: _schema(v))
