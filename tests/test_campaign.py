@@ -317,3 +317,26 @@ def test_median_interval_is_the_order_statistics_of_the_binomial():
     rng = np.random.default_rng(0)
     covered = sum(lo <= 0.0 <= hi for _, lo, hi in (median_ci(rng.normal(size=30)) for _ in range(400)))
     assert covered / 400 >= 0.93
+
+
+def test_progress_bar_counts_runs_and_failures_and_is_quiet_off_a_terminal(monkeypatch):
+    import io
+
+    from foliation.campaign.engine import RunEvent
+    from foliation.cli import campaign as cli_campaign
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    assert cli_campaign._progress_bar(False, 3) is None  # pytest's stderr is no terminal
+    err = Tty()
+    monkeypatch.setattr(sys, "stderr", err)
+    assert cli_campaign._progress_bar(True, 3) is None  # -q
+    bar = cli_campaign._progress_bar(False, 3)
+    assert bar is not None
+    bar.update(RunEvent(2, 1, 3))  # resumed: one run recorded before
+    bar.update(RunEvent(3, 1, 3))
+    bar.close()
+    out = err.getvalue()
+    assert "3/3" in out and "failed=1" in out

@@ -94,7 +94,7 @@ class _Bar:
     def __init__(self, total: int):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+        self.bar = tqdm(total=total, unit="run", file=sys.stderr)
         self.started = False
 
     def update(self, ev) -> None:
