@@ -17,8 +17,11 @@ The constraint goals of problem files (``goals:`` entries with ``frame``, ``obje
 
 from __future__ import annotations
 
+import abc
 from collections import Counter
 from collections.abc import Callable, Sequence
+from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -38,7 +41,7 @@ GOAL_TOLERANCE = 1e-3
 accepted as reaching the goal (the path check's constraint tolerance)."""
 
 
-class GoalSet:
+class GoalSet(abc.ABC):
     """Base of goal sets: what the planners and the path check use.
 
     Attributes:
@@ -47,18 +50,18 @@ class GoalSet:
 
     name: str = "goal"
 
+    @abc.abstractmethod
     def sample(self, rng: np.random.Generator) -> np.ndarray | None:
         """A valid goal configuration drawn at random, or ``None`` if this attempt failed."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def find(self, rng: np.random.Generator, attempts: int) -> IKResult:
         """Up to ``attempts`` samples, stopping at the first goal configuration; the
         result says why none was found."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def contains(self, q: np.ndarray, tolerance: float = GOAL_TOLERANCE) -> bool:
         """Whether ``q`` reaches the goal (constraints within ``tolerance``, and the state)."""
-        raise NotImplementedError
 
 
 class ConstraintGoal(GoalSet):
@@ -67,40 +70,45 @@ class ConstraintGoal(GoalSet):
     Args:
         space: configuration space.
         constraints: the goal constraints (constant right-hand sides).
-        validate: ``q -> None`` or the failure (bounds, collisions) of an invalid
-            configuration; for states, one per state (same order as ``states``).
+        validate: without states, ``q -> None`` or the failure (bounds, collisions) of
+            an invalid configuration.
         base: coordinates kept by the random starts where not drawn (the initial
             configuration).
         randomized: bool ``(nq,)``, coordinates the random starts draw in the bounds
             besides those the constraints depend on (a free robot); default none.
-        graph, states: the constraint graph and the states the goal configurations lie
-            in (their constraints hold too); ``None``: no graph.
+        motions, states: the motions of a constraint graph
+            (:class:`~foliation.manipulation.motions.GraphMotions`) and the states the
+            goal configurations lie in: their constraints hold too, and a configuration
+            is valid with the state's collision checker
+            (:meth:`~foliation.manipulation.motions.GraphMotions.state_checker`).
         options: Newton options.
         name: for messages.
     """
 
     def __init__(self, space, constraints: Sequence[Constraint],
-                 validate: Callable[[np.ndarray], ValidationFailure | None]
-                 | Sequence[Callable[[np.ndarray], ValidationFailure | None]],
-                 base: np.ndarray, randomized: np.ndarray | None = None, graph=None,
+                 validate: Callable[[np.ndarray], ValidationFailure | None] | None,
+                 base: np.ndarray, randomized: np.ndarray | None = None, motions=None,
                  states: Sequence | None = None, options: SolverOptions | None = None, name: str = "goal"):
         self.space = space
         self.name = name
         self.constraints = tuple(constraints)
-        self.graph = graph
+        self.graph: Any = motions.graph if motions is not None else None
         self.states = tuple(states) if states is not None else None
         options = options or DEFAULT_IK_OPTIONS
         if self.states is not None:
             if not self.states:
                 raise PlanningError(f"{name}: no state can hold this goal")
-            validators = list(validate) if isinstance(validate, Sequence) else [validate] * len(self.states)
+            from foliation.validation.validators import validate_configuration
+
             self._samplers = []
-            for st, v in zip(self.states, validators, strict=True):
-                cons = list(self.constraints) + list(st.constraints) + list(graph.global_constraints)
-                self._samplers.append(ConstraintSampler(space, cons, v, base, options,
-                                                        accept=self._in_state(st), randomized=randomized))
+            for st in self.states:
+                cons = list(self.constraints) + list(st.constraints) + list(motions.graph.global_constraints)
+                self._samplers.append(ConstraintSampler(
+                    space, cons, partial(validate_configuration, space, motions.state_checker(st)), base,
+                    options, accept=self._in_state(st), randomized=randomized))
         else:
-            assert callable(validate)
+            if validate is None:
+                raise PlanningError(f"{name}: a goal set without states needs a validity test")
             self._samplers = [ConstraintSampler(space, self.constraints, validate, base, options,
                                                 randomized=randomized)]
         self._goal_solver = Solver(space, [c for c in self.constraints if isinstance(c, ImplicitConstraint)],

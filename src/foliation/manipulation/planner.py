@@ -51,7 +51,7 @@ from foliation.planners.roadmap import Edge
 from foliation.validation.result import FailureReason
 from foliation.validation.validators import validate_configuration
 
-__all__ = ["ManipulationProblem", "ManipulationRRT", "state_checker", "ManipulationResult", "TransitionStats",
+__all__ = ["ManipulationProblem", "ManipulationRRT", "ManipulationResult", "TransitionStats",
            "SolutionSegment", "solution_segments"]
 
 log = logging.getLogger(__name__)
@@ -100,17 +100,14 @@ class ManipulationProblem(Problem):
     def state_goal(self, state: State, constraints=(), randomized: np.ndarray | None = None,
                    name: str | None = None):
         """The goal set of the valid configurations of ``state`` that satisfy
-        ``constraints`` (collision semantics of the state's loops); random starts draw
+        ``constraints`` (checked with :meth:`state_checker`); random starts draw
         every coordinate unless ``randomized`` says which."""
         from foliation.goals import ConstraintGoal
-        from foliation.validation.validators import validate_configuration
 
-        checker = state_checker(self.graph, self.motions, state)
         space = self.space
-        return ConstraintGoal(
-            space, constraints, lambda q: validate_configuration(space, checker, q), self.q_init,
-            np.ones(space.nq, dtype=bool) if randomized is None else randomized, self.graph, [state],
-            name=name or f"state {state.name!r}")
+        return ConstraintGoal(space, constraints, None, self.q_init,
+                              np.ones(space.nq, dtype=bool) if randomized is None else randomized,
+                              self.motions, [state], name=name or f"state {state.name!r}")
 
     def make_planner(self, name: str | None = None, options=None, progress=None, **settings):
         self._planner_name(name)
@@ -150,13 +147,6 @@ class ManipulationProblem(Problem):
         (:meth:`GraphMotions.state_checker
         <foliation.manipulation.motions.GraphMotions.state_checker>`)."""
         return self.motions.state_checker(state)
-
-
-def state_checker(graph: ConstraintGraph, motions: GraphMotions, state: State):
-    """The collision checker of configurations of ``state``: every pair but those the
-    state's constraints link rigidly (:meth:`GraphMotions.state_checker
-    <foliation.manipulation.motions.GraphMotions.state_checker>`)."""
-    return motions.state_checker(state)
 
 
 @dataclass

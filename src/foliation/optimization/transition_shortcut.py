@@ -22,6 +22,7 @@ run's start) and joined by the transition's valid paths.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from functools import partial
 
 import numpy as np
@@ -59,20 +60,28 @@ def _runs(motions: GraphMotions, edges: list[Edge]) -> list[list[Edge]]:
     return runs
 
 
+def _per_run(motions: GraphMotions, edges: list[Edge], improve: Callable[[str, PathVector], Path]
+             ) -> list[Edge]:
+    """One edge per run of same-transition, same-leaf edges, its path ``improve(label,
+    run path)`` (unlabelled runs kept as they are)."""
+    out: list[Edge] = []
+    for run in _runs(motions, edges):
+        label = run[0].label
+        path = PathVector(motions.space, [e.path for e in run])
+        new = improve(label, path) if label is not None else path
+        out.append(Edge(run[0].start, run[-1].end, new, label))
+    return out
+
+
 def shortcut_along_transitions(motions: GraphMotions, edges: list[Edge], rng: np.random.Generator,
                                options: TransitionShortcutOptions | None = None) -> list[Edge]:
     """Shorten a manipulation path given as oriented edges; return the new edges (one per
     run of same-transition, same-leaf edges, in order)."""
     opts = options or TransitionShortcutOptions()
-    space = motions.space
-    out: list[Edge] = []
-    for run in _runs(motions, edges):
-        label = run[0].label
-        current = PathVector(space, [e.path for e in run])
-        if label is not None:
-            current = shortcut_path(space, current, partial(motions.valid_path_between, label), rng, opts)
-        out.append(Edge(run[0].start, run[-1].end, current, label))
-    return out
+
+    def improve(label: str, path: PathVector) -> Path:
+        return shortcut_path(motions.space, path, partial(motions.valid_path_between, label), rng, opts)
+    return _per_run(motions, edges, improve)
 
 
 def partial_shortcut_along_transitions(motions: GraphMotions, edges: list[Edge], rng: np.random.Generator,
@@ -80,24 +89,19 @@ def partial_shortcut_along_transitions(motions: GraphMotions, edges: list[Edge],
     """Partial shortcuts of a manipulation path given as oriented edges, each on its own
     leaf; return the new edges (one per run of same-transition, same-leaf edges)."""
     opts = options or PartialShortcutOptions()
-    space = motions.space
-    groups = joint_groups(space, opts.groups)
-    out: list[Edge] = []
-    for run in _runs(motions, edges):
-        label = run[0].label
-        current = PathVector(space, [e.path for e in run])
-        if label is not None:
-            solver = motions.path_solver(label)
-            rhs = solver.rhs_from_configuration(current.initial)
+    groups = joint_groups(motions.space, opts.groups)
 
-            def project(q, solver=solver, rhs=rhs):
-                res = solver.solve(q, rhs)
-                return res.q if res.success else None
+    def improve(label: str, path: PathVector) -> Path:
+        solver = motions.path_solver(label)
+        rhs = solver.rhs_from_configuration(path.initial)
 
-            current = partial_shortcut_path(space, current, partial(motions.valid_path_between, label),
-                                            rng, groups, opts, project)
-        out.append(Edge(run[0].start, run[-1].end, current, label))
-    return out
+        def project(q):
+            res = solver.solve(q, rhs)
+            return res.q if res.success else None
+
+        return partial_shortcut_path(motions.space, path, partial(motions.valid_path_between, label),
+                                     rng, groups, opts, project)
+    return _per_run(motions, edges, improve)
 
 
 def _loops(motions: GraphMotions) -> dict[str, list[str]]:
@@ -168,18 +172,14 @@ def remove_detours(motions: GraphMotions, edges: list[Edge], max_attempts: int =
 
 
 def straighten_along_transitions(motions: GraphMotions, edges: list[Edge], iterations: int = 2,
-                                 deadline=None) -> list[Edge]:
+                                 deadline: Callable[[], bool] | None = None) -> list[Edge]:
     """Pull each run of same-transition, same-leaf edges taut on its leaf
     (:func:`~foliation.optimization.leaf.straighten_on_leaf`); return the new edges (one
     per run). ``deadline``: called between knot moves, ``True`` stops."""
     from foliation.optimization.leaf import straighten_on_leaf
 
-    space = motions.space
-    out: list[Edge] = []
-    for run in _runs(motions, edges):
-        label = run[0].label
-        current: Path = PathVector(space, [e.path for e in run])
-        if label is not None and (deadline is None or not deadline()):
-            current = straighten_on_leaf(motions.motion(label), current, iterations, deadline=deadline)
-        out.append(Edge(run[0].start, run[-1].end, current, label))
-    return out
+    def improve(label: str, path: PathVector) -> Path:
+        if deadline is not None and deadline():
+            return path
+        return straighten_on_leaf(motions.motion(label), path, iterations, deadline=deadline)
+    return _per_run(motions, edges, improve)

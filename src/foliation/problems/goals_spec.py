@@ -108,16 +108,9 @@ class GoalContext:
         if self.graph is None:
             return ConstraintGoal(space, cons + self.path_constraints, self.validate, self.q_init, randomized,
                                   name=name)
-        from foliation.manipulation.planner import state_checker
-        from foliation.validation.validators import validate_configuration
-
         if states is None:
             states = [s for s in self.graph.states if not s.waypoint]
-        validators = []
-        for st in states:
-            checker = state_checker(self.graph, self.motions, st)
-            validators.append(lambda q, c=checker: validate_configuration(space, c, q))
-        return ConstraintGoal(space, cons, validators, self.q_init, randomized, self.graph, states, name=name)
+        return ConstraintGoal(space, cons, None, self.q_init, randomized, self.motions, states, name=name)
 
 
 def _pose_goal(ctx: GoalContext, g: PoseGoal, w: Where) -> GoalSet:

@@ -331,17 +331,17 @@ def _project(motions, q, state: str | None, where: Where, limits: tuple[float, f
         raise where.error(f"the configuration is out of bounds: {msg}")
     solver = motions.state_solver(state)
     res = solver.solve(q)
+    moves = _moves(space, q, res.q, limits) if res.success else []
+    if res.success and not moves:
+        return res.q
     unsatisfied = ", ".join(f"{n!r} (residual {r:.3g})" for n, r in solver.unsatisfied(q)) or "none"
     if not res.success:
         raise where.error(f"{key}: could not project the configuration onto state {state!r} "
                           f"({res.status.value}, residual {res.residual:.3g}); constraints "
                           f"not satisfied where it starts: {unsatisfied}")
-    moves = _moves(space, q, res.q, limits)
-    if moves:
-        raise where.error(f"{key}: projecting onto state {state!r} would move {'; '.join(moves)} "
-                          f"(projection_limits: {limits[0]:g} m, {limits[1]:g} rad), to satisfy "
-                          f"{unsatisfied}: give a configuration closer to the state")
-    return res.q
+    raise where.error(f"{key}: projecting onto state {state!r} would move {'; '.join(moves)} "
+                      f"(projection_limits: {limits[0]:g} m, {limits[1]:g} rad), to satisfy "
+                      f"{unsatisfied}: give a configuration closer to the state")
 
 
 def _moves(space: ConfigurationSpace, q0: np.ndarray, q1: np.ndarray, limits: tuple[float, float]
