@@ -25,6 +25,9 @@ __all__ = ["CollisionChecker", "CollisionReport"]
 
 _LOWER_BOUND = operator.attrgetter("distance_lower_bound")
 
+BOUNDS_CACHE_SIZE = 256
+"""Collision-free configurations whose distance lower bounds a checker keeps."""
+
 
 @dataclass(frozen=True)
 class CollisionReport:
@@ -73,13 +76,19 @@ class CollisionChecker:
         self._active_idx = np.arange(len(self.pairs))
         self._active_idx.flags.writeable = False
         self._active_results = list(self._results)
+        self._bounds_cache: dict[bytes, np.ndarray] = {}
         if active is not None:
             self.set_active(active)
         self.calls = 0
-        self._hulls: dict[int, object] = {}
-        self._pair_hulls: dict[int, tuple] = {}  # pair -> (geometry a, b, hull a, hull b)
-        self._dreq = coal.DistanceRequest()
-        self._dres = coal.DistanceResult()
+        self._hull_gmodel: pin.GeometryModel | None = None
+        self._hull_gdata: pin.GeometryData | None = None
+        self._hull_stale = True  # hull placements behind the last configuration
+        # broadphase: a dynamic AABB tree per joint subtree; the narrow phase runs only on
+        # active pairs whose boxes overlap, with the same collision requests
+        self._manager = pin.TreeBroadPhaseManager_DynamicAABBTreeCollisionManager(
+            self._model, self._gmodel, self._gdata)
+        self._callback = pin.CollisionCallBackDefault(self._gmodel, self._gdata, True)
+        self._hit: np.ndarray | None = None  # colliding configuration of the last broadphase check
 
     @property
     def active(self) -> np.ndarray:
@@ -100,11 +109,21 @@ class CollisionChecker:
         self._active_idx = np.nonzero(a)[0]
         self._active_idx.flags.writeable = False
         self._active_results = [self._results[k] for k in self._active_idx]
+        self._bounds_cache.clear()
 
     def in_collision(self, q: np.ndarray) -> bool:
-        """Whether ``q`` is in collision (stops at the first colliding pair)."""
+        """Whether ``q`` is in collision (stops at the first colliding pair).
+
+        Goes through the broadphase: only pairs whose axis-aligned boxes overlap reach
+        coal's narrow phase (the per-pair results of the others are left from earlier
+        checks; :meth:`first_report` checks the pairs in order to name one).
+        """
         self.calls += 1
-        return bool(pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True))
+        self._hull_stale = True
+        if pin.computeCollisions(self._model, self._data, self._manager, self._callback, q):
+            self._hit = q
+            return True
+        return False
 
     def check(self, q: np.ndarray) -> CollisionReport | None:
         """``None`` if ``q`` is collision free, else a report naming the first colliding pair."""
@@ -116,6 +135,11 @@ class CollisionChecker:
         """The report of the first active colliding pair of the last check made by
         :meth:`in_collision`, :meth:`check` or :meth:`distance_lower_bounds` (call it only
         after one that found a collision)."""
+        if self._hit is not None:
+            # the broadphase's first pair depends on the state of its trees: name the
+            # lowest-index colliding pair instead, as the plain loop finds it
+            q, self._hit = self._hit, None
+            pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True)
         for k in np.nonzero(self._active)[0]:
             r = self._results[k]
             if r.isCollision():
@@ -125,6 +149,8 @@ class CollisionChecker:
     def all_collisions(self, q: np.ndarray) -> list[CollisionReport]:
         """Every active colliding pair in ``q`` (checks all pairs)."""
         self.calls += 1
+        self._hull_stale = True
+        self._hit = None
         pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, False)
         out = []
         for k in np.nonzero(self._active)[0]:
@@ -139,18 +165,33 @@ class CollisionChecker:
         Returns:
             ``(report, bounds)``: ``report`` is ``None`` when collision free, and then
             ``bounds`` (shape ``(n_active,)``, metres, in the order of the active pairs)
-            are lower bounds of the exact distances of the pairs. On collision ``bounds``
-            is empty.
+            are lower bounds of the exact distances of the pairs (read-only). On
+            collision ``bounds`` is empty. The bounds of the last
+            :data:`BOUNDS_CACHE_SIZE` free configurations are kept: checking one again
+            only places the geometries (they are a function of ``q`` and the active pairs).
         """
+        key = q.tobytes()
+        bounds = self._bounds_cache.get(key)
+        if bounds is not None:  # a configuration checked again (a roadmap node): place only
+            self.place(q)
+            return None, bounds
         self.calls += 1
+        self._hull_stale = True
+        self._hit = None
         if pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True):
             return self.first_report(), np.empty(0)
         # map over the kept wrappers: about twice as fast as indexing with numpy integers
-        return None, np.array(list(map(_LOWER_BOUND, self._active_results)))
+        bounds = np.array(list(map(_LOWER_BOUND, self._active_results)))
+        bounds.flags.writeable = False
+        if len(self._bounds_cache) >= BOUNDS_CACHE_SIZE:
+            del self._bounds_cache[next(iter(self._bounds_cache))]
+        self._bounds_cache[key] = bounds
+        return None, bounds
 
     def place(self, q: np.ndarray) -> None:
         """Place the geometries at ``q`` (forward kinematics) for per-pair queries."""
         self.calls += 1
+        self._hull_stale = True
         pin.updateGeometryPlacements(self._model, self._data, self._gmodel, self._gdata, q)
 
     def pair_lower_bound(self, pair: int) -> float:
@@ -166,40 +207,41 @@ class CollisionChecker:
         configuration of the last check.
 
         A lower bound of the exact distance (each hull contains its mesh; primitive shapes
-        are their own hull), minus coal's GJK tolerance, and cheap (~5-10 us): GJK on
-        convex shapes instead of a traversal of two meshes. Hulls are built on first use.
+        are their own hull), minus coal's GJK tolerance, and cheap (~3 us): GJK on
+        convex shapes instead of a traversal of two meshes. The hulls live in a second
+        geometry model on the same joints, built on first use.
         """
-        k = int(pair)
-        entry = self._pair_hulls.get(k)
-        if entry is None:
-            cp = self._gmodel.collisionPairs[k]
-            entry = self._pair_hulls[k] = (cp.first, cp.second, self._hull(cp.first), self._hull(cp.second))
-        a, b, ha, hb = entry
-        oMg = self._gdata.oMg
-        self._dres.clear()
-        d = coal.distance(ha, coal.Transform3s(oMg[a]), hb, coal.Transform3s(oMg[b]), self._dreq, self._dres)
-        return float(d) - 1e-6
+        if self._hull_stale:
+            if self._hull_gdata is None:
+                self.prepare_hulls()
+            pin.updateGeometryPlacements(self._model, self._data, self._hull_gmodel, self._hull_gdata)
+            self._hull_stale = False
+        return float(pin.computeDistance(self._hull_gmodel, self._hull_gdata, int(pair)).min_distance) - 1e-6
 
     def _hull(self, g: int):
-        h = self._hulls.get(g)
-        if h is None:
-            geom = self._gmodel.geometryObjects[g].geometry
-            if isinstance(geom, coal.BVHModelBase):
-                if geom.convex is None:  # kept by the mesh: shared by every checker of the robot
-                    geom.buildConvexHull(False, "Qt")
-                h = geom.convex
-            else:
-                h = geom
-            self._hulls[g] = h
-        return h
+        geom = self._gmodel.geometryObjects[g].geometry
+        if isinstance(geom, coal.BVHModelBase):
+            if geom.convex is None:  # kept by the mesh: shared by every checker of the robot
+                geom.buildConvexHull(False, "Qt")
+            return geom.convex
+        return geom
 
     def prepare_hulls(self) -> None:
-        """Build the convex hulls :meth:`hull_distance` uses for every active pair now
-        (qhull, ~0.5 ms per mesh) rather than on first use."""
-        for k in self._active_idx:
-            cp = self._gmodel.collisionPairs[int(k)]
-            self._hull(cp.first)
-            self._hull(cp.second)
+        """Build the convex hulls :meth:`hull_distance` uses now (qhull, ~0.5 ms per
+        mesh, once per mesh) rather than on first use."""
+        if self._hull_gdata is not None:
+            return
+        hm = self._gmodel.copy()
+        for g in range(hm.ngeoms):
+            hm.geometryObjects[g].geometry = self._hull(g)
+        hd = pin.GeometryData(hm)
+        with warnings.catch_warnings():  # as for the collision requests: no warm start
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for req in hd.distanceRequests:
+                req.enable_cached_gjk_guess = False
+                req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+        self._hull_gmodel, self._hull_gdata = hm, hd
+        self._hull_stale = True
 
     def exact_distance(self, pair: int) -> float:
         """Exact distance (m) of pair ``pair`` in the configuration of the last check.

@@ -33,6 +33,15 @@ following checks. At each new configuration only the pairs whose carried bound w
 a step of twice the previous one are checked again (one coal call per pair); the others
 keep their carried bounds.
 
+Before certifying, configurations are checked every ``probe_step`` of path parameter
+(a plain collision check through the broadphase). A path found colliding there is refused
+with that collision, and its prefix is certified only until a pair that comes closer is
+within ``backoff``: a path that ends in an obstacle costs about what a discretized check
+costs, instead of advancing in ever smaller steps towards the contact. When a pair comes
+within ``backoff`` between two probes, a few configurations just ahead of it are checked
+too. At re-checks the pair's convex-hull distance is tried first (exact for the hulls, and
+cheaper than coal's mesh traversal); coal's own bound is used when the hulls overlap.
+
 **Guarantee.** For a straight path on which it returns ``valid``, no pair of checked
 bodies touches at any parameter, however thin the obstacles: exact for the collision
 geometry that coal sees (meshes as given, primitives exact, point clouds as the occupied
@@ -179,12 +188,19 @@ class CertifiedValidator(PathValidator):
             path's start), so that planners do not leave nodes touching obstacles.
         max_checks: collision calls allowed per straight piece before giving up
             (reported as ``CLEARANCE``).
+        probe_step: before certifying a straight path, configurations are checked every
+            ``probe_step`` of path parameter (the end always): a path found colliding
+            there is refused at once, its prefix certified only up to where it comes
+            within ``backoff`` of the collision (0 disables probing).
     """
 
     def __init__(self, robot: CompositeRobot, space: ConfigurationSpace, checker: CollisionChecker,
                  min_clearance: float = 1e-4, backoff: float = 0.01, max_checks: int = 100_000,
-                 refine_below: float = 0.05, max_refine: int = 4):
+                 refine_below: float = 0.05, max_refine: int = 4, probe_step: float = 0.05):
         super().__init__(space, checker)
+        if not probe_step >= 0:
+            raise ValueError(f"probe_step must be >= 0, got {probe_step}")
+        self.probe_step = float(probe_step)
         if not refine_below >= 0 or max_refine < 0:
             raise ValueError("refine_below must be >= 0 and max_refine >= 0")
         self.refine_below = float(refine_below)
@@ -285,16 +301,61 @@ class CertifiedValidator(PathValidator):
                     f.reason, t_knots[i] + f.t * scale, f.q, f.collision, f.message)
         return path.length, None
 
-    def _back(self, u: float, speed: float) -> float:
+    def _back(self, u: float, speed: float, distance: float | None = None) -> float:
+        """``u`` moved back by ``distance`` (default ``backoff``) metres of travel at
+        ``speed`` (never before the path's start)."""
         if speed <= 0 or u <= 0:
             return u
-        return max(0.0, u - self.backoff / speed)
+        return max(0.0, u - (self.backoff if distance is None else distance) / speed)
+
+    def _probe(self, path: StraightPath) -> ValidationFailure | None:
+        """The first collision among configurations every ``probe_step`` of ``path``
+        (its end included, its start excluded), or ``None``."""
+        L, q0, q1 = path.length, path.q0, path.q1
+        n = max(int(np.ceil(L / self.probe_step - 1e-12)), 1) if self.probe_step > 0 else 1
+        interpolate, collides = self.space.group.interpolate, self.checker.in_collision
+        for i in range(1, n + 1):
+            q = q1 if i == n else interpolate(q0, q1, i / n)
+            if collides(q):
+                rep = self.checker.first_report()
+                return ValidationFailure(FailureReason.COLLISION, L * i / n, q, rep, str(rep))
+        return None
 
     def _validate_straight(self, path: StraightPath):
-        q0, q1, L = path.q0, path.q1, path.length
         failure = _path_bounds_failure(self.space, path)
         if failure is not None:
             return 0.0, failure
+        return self._advance(path, self._probe(path) if self.probe_step > 0 else None)
+
+    def _local_probe(self, path: StraightPath, u: float, du: float, limit: float
+                     ) -> ValidationFailure | None:
+        """The first collision at ``u + du * 2**j`` (``j = 1, 2, ...``, below ``limit``)."""
+        q0, q1, L = path.q0, path.q1, path.length
+        du = max(du, 1e-9)
+        v = u + 2.0 * du
+        while v < limit:
+            q = self.space.group.interpolate(q0, q1, v)
+            if self.checker.in_collision(q):
+                rep = self.checker.first_report()
+                return ValidationFailure(FailureReason.COLLISION, v * L, q, rep, str(rep))
+            du *= 2.0
+            v = u + 2.0 * du
+        return None
+
+    def _advance(self, path: StraightPath, hit: ValidationFailure | None
+                 ) -> tuple[float, ValidationFailure | None]:
+        """Conservative advancement along ``path`` from ``u = 0``.
+
+        Without ``hit`` it certifies the whole path or reports the first failure. With
+        ``hit`` (a collision found further on, by the probes or by a local probe ahead of
+        a pair coming within ``backoff``), it certifies the prefix up to where a pair
+        that comes closer falls within ``backoff``, and reports ``hit``.
+        """
+        q0, q1, L = path.q0, path.q1, path.length
+        end = hit.t / L if hit is not None and L > 0 else 1.0
+        probe_du = self.probe_step / L if self.probe_step > 0 and L > 0 else 1.0
+        local_probes = 2  # rounds of local probes left on this path
+        refine = self.refine_below > 0 and self.max_refine > 0
         V = self.velocity_bounds(q0, q1)
         moving = V > 0
         Vm = V[moving]
@@ -307,8 +368,10 @@ class CertifiedValidator(PathValidator):
         if rep is not None:
             return 0.0, ValidationFailure(FailureReason.COLLISION, 0.0, q0, rep, str(rep))
         if Vm.size == 0:
-            return L, None
+            return (L, None) if hit is None else (0.0, hit)
         floor = lb[moving] - LOWER_BOUND_TOLERANCE  # lower bounds valid at the current u
+        floor0 = floor.copy()
+        hulled: set[int] = set()
         du_prev = 0.0
         for _ in range(self.max_checks):
             if u > 0.0:
@@ -318,7 +381,15 @@ class CertifiedValidator(PathValidator):
                 need = np.nonzero(floor < Vm * (2.0 * du_prev))[0]
                 q = self.space.interpolate(q0, q1, u)
                 ck.place(q)
+                hulled = set()  # pairs whose hull distance at u is known
                 for i in need:
+                    # the convex hulls' distance first: cheap and tight when positive
+                    b = ck.hull_distance(pair_ids[i]) if refine else 0.0
+                    if b > 0.0:
+                        hulled.add(i)
+                        if b > floor[i]:
+                            floor[i] = b
+                        continue
                     b = ck.pair_lower_bound(pair_ids[i])
                     if b <= 0.0:
                         pair = ck.pairs[pair_ids[i]]
@@ -331,14 +402,27 @@ class CertifiedValidator(PathValidator):
             ratio = floor / Vm
             k = int(np.argmin(ratio))
             for _r in range(self.max_refine):
-                if floor[k] >= self.refine_below:
+                if floor[k] >= self.refine_below or k in hulled:
                     break
+                hulled.add(k)
                 exact = ck.hull_distance(pair_ids[k])
                 if exact <= floor[k]:
                     break
                 floor[k] = exact
                 ratio[k] = exact / Vm[k]
                 k = int(np.argmin(ratio))
+            if floor[k] < self.backoff and floor[k] < 0.5 * floor0[k]:
+                if hit is None and local_probes > 0:
+                    # a pair comes close between two probes: look just ahead of it
+                    local_probes -= 1
+                    limit = min(end, (np.floor(u / probe_du) + 1.0) * probe_du)
+                    hit = self._local_probe(path, u, max(float(floor[k]), 0.0) / Vm[k], limit)
+                    if hit is not None:
+                        end = hit.t / L
+                if hit is not None:
+                    # the path collides further on and this pair comes closer: the
+                    # prefix ends about ``backoff`` away
+                    return self._back(u, Vm[k], self.backoff - max(float(floor[k]), 0.0)) * L, hit
             if floor[k] < self.min_clearance:
                 # last resort before refusing: the exact distance of that pair
                 exact = ck.exact_distance(pair_ids[k]) - 1e-6
@@ -356,8 +440,8 @@ class CertifiedValidator(PathValidator):
                     f"({floor[k]:.3g} m)")
             du_prev = ratio[k]
             u += du_prev
-            if u >= 1.0:
-                return L, None
+            if u >= end:  # with a hit, only if the bounds were wrong: refuse anyway
+                return (L, None) if hit is None else (end * L, hit)
         return last_ok * L, ValidationFailure(
             FailureReason.CLEARANCE, last_ok * L, path(last_ok * L), None,
             f"gave up after {self.max_checks} collision checks on one straight path")
