@@ -3,11 +3,18 @@
 The tables and columns of OMPL's ``ompl_benchmark_statistics.py`` (which Planner Arena
 loads): ``experiments`` (one per problem x validation setting), ``plannerConfigs`` (one
 per planner setting), ``enums`` (the ``status`` values), ``runs`` with OMPL's run
-properties (``time``: planning time in seconds on the planner's clock, ``memory``: peak
-resident memory of the run's process in MiB, ``solved``, ``status``, ``graph_states``,
+properties (``time``: planning time in seconds on the planner's clock, ``memory``: the
+run's own peak resident memory in MiB, ``solved``, ``status``, ``graph_states``,
 ``solution_length``, ...) and ``progress`` (empty). Our own columns follow in ``runs``:
 CPU and wall times, collision checks, transitions, changes of state, the robots'
-joint-space length, the failure reason, the run's key and seed. A table ``campaign``
+joint-space length, the failure reason, the run's key and seed.
+
+``memory`` of a foliation run is the peak resident memory of its process above what the
+process held when it was forked from the campaign's forkserver (``memory_start``, MiB:
+the preloaded library, shared by every run; :mod:`foliation.campaign.memory`); of an
+external solver's run, the peak resident memory of the solver's whole process (started
+afresh: its interpreter and libraries included), ``memory_start`` empty and the
+solver's JSON line in ``solver_record``. A table ``campaign``
 holds the campaign's name and digest, so that ``--resume`` refuses another campaign's
 database.
 
@@ -72,6 +79,7 @@ RUN_COLUMNS = {
     "planner_status": ("TEXT", "planner_status"), "failure_reason": ("TEXT", "failure_reason"),
     "path_file": ("TEXT", "path_file"), "path_valid": ("BOOLEAN", "path_valid"),
     "path_check": ("TEXT", "path_check"), "metrics": ("TEXT", None),
+    "memory_start": ("REAL", "memory_start"), "solver_record": ("TEXT", "solver_record"),
 }
 """Column -> (SQL type, key of the run's result it is read from)."""
 
@@ -117,6 +125,7 @@ class CampaignDatabase:
         db = cls(conn, campaign)
         if exists:
             db._check_same_campaign(p)
+            db._add_missing_columns()
         else:
             db._create()
         db._load_ids()
@@ -138,13 +147,16 @@ class CampaignDatabase:
                                                               warnings=False)))])
         date = time.strftime("%Y-%m-%d %H:%M:%S")
         for p in camp.problems:
-            for v in f.validations:
+            planners = camp.planners_of(p)
+            limit = p.time_limit if p.time_limit is not None else max(pl.time_limit for pl in planners)
+            for v in camp.validations_of(p):
                 setup = json.dumps({"problem": p.problem, "randomize": p.randomize.model_dump()
-                                    if p.randomize else None, "validation": v.model_dump()})
+                                    if p.randomize else None, "validation": v.model_dump(),
+                                    "planners": [pl.name for pl in planners]})
                 c.execute("INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, "
                           "version, hostname, cpuinfo, date, seed, setup, problem, validation) "
                           "VALUES (?, 0, ?, 0, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                          (f"{camp.name}/{p.label}/{v.label}", max(pl.time_limit for pl in f.planners),
+                          (f"{camp.name}/{p.label}/{v.label}", limit,
                            len(camp.seeds), _version(), socket.gethostname(), _cpuinfo(), date,
                            str(camp.seeds[0]), setup, p.label, v.label))
         for pl in f.planners:
@@ -160,6 +172,14 @@ class CampaignDatabase:
         if row is None or row[0] != self.campaign.digest():
             raise CampaignFileError(f"results database {str(p)!r} holds another campaign (or this "
                                     f"campaign's file changed); --force replaces it")
+
+    def _add_missing_columns(self) -> None:
+        """Add the run columns a database written by an earlier version lacks."""
+        have = {row[1] for row in self.conn.execute("PRAGMA table_info(runs)")}
+        for name, (sql, _) in RUN_COLUMNS.items():
+            if name not in have:
+                self.conn.execute(f"ALTER TABLE runs ADD COLUMN {name} {sql.replace(' UNIQUE', '')}")
+        self.conn.commit()
 
     def _load_ids(self) -> None:
         for eid, prob, val in self.conn.execute("SELECT id, problem, validation FROM experiments"):

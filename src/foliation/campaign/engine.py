@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from foliation.campaign.memory import PeakMemory
 from foliation.campaign.spec import COORDINATES, Campaign, PlannerEntry, Randomize, ValidationEntry
 from foliation.errors import CampaignFileError, FoliationError
 
@@ -108,31 +109,40 @@ def tasks_of(campaign: Campaign, paths_dir: Path | None = None) -> list[Task]:
     f = campaign.file
     out = []
     for p in campaign.problems:
-        for v in f.validations:
-            for pl in f.planners:
-                cpu = pl.time_limit + f.budget.setup_s
+        for v in campaign.validations_of(p):
+            for pl in campaign.planners_of(p):
+                time_limit = p.time_limit if p.time_limit is not None else pl.time_limit
+                cpu = time_limit + f.budget.setup_s
                 wall = f.budget.wall_s if f.budget.wall_s is not None else cpu
+                planner = {**pl.model_dump(), "time_limit": time_limit}
                 for seed in campaign.seeds:
                     key = f"{p.label}|{pl.name}|{v.label}|{seed}"
                     path_file = None
-                    if paths_dir is not None:
+                    if paths_dir is not None and pl.external is None:
                         safe = "".join(c if c.isalnum() or c in "-_." else "_"
                                        for c in key.replace("|", "__"))
                         path_file = str(paths_dir / f"{safe}.path.json.gz")
-                    out.append(Task(key, p.problem, p.label, pl.name, v.label, pl.model_dump(),
+                    out.append(Task(key, p.problem, p.label, pl.name, v.label, planner,
                                     v.model_dump(), seed,
                                     p.randomize.model_dump() if p.randomize is not None else None,
-                                    cpu, wall, f.budget.grace_s, path_file, f.check_paths))
+                                    cpu, wall, f.budget.grace_s, path_file,
+                                    f.check_paths and pl.external is None))
     return out
 
 
 # -- one run, in its own process ------------------------------------------------------------
 def execute(task: Task) -> dict:
-    """Run ``task`` in this process; return its result (the database's run columns).
+    """Run ``task`` in this process; return its result (the database's run columns but
+    ``memory``, which :func:`run_isolated` measures). An external planner's task runs its
+    solver's process (:func:`foliation.campaign.external.run_external`).
 
     Never raises for a failed run: a library error is a result with status ``error`` and
     its message as the failure reason.
     """
+    if task.planner.get("external") is not None:
+        from foliation.campaign.external import run_external
+
+        return run_external(task)
     start_wall, start_cpu = time.perf_counter(), time.process_time()
     out: dict[str, Any] = {"key": task.key, "seed": task.seed, "solved": False, "status": "error"}
     try:
@@ -145,7 +155,6 @@ def execute(task: Task) -> dict:
                                                   f"{tb.lineno})")
     out["total_wall_time"] = time.perf_counter() - start_wall
     out["total_cpu_time"] = time.process_time() - start_cpu
-    out["memory"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB -> MiB
     return out
 
 
@@ -286,7 +295,8 @@ def _context():
     global _CONTEXT
     if _CONTEXT is None:
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["foliation.campaign.engine", "foliation.problems.problem",
+        ctx.set_forkserver_preload(["foliation.campaign.engine", "foliation.campaign.external",
+                                    "foliation.problems.problem",
                                     "foliation.manipulation.planner", "foliation.optimization.solution"])
         _CONTEXT = ctx
     return _CONTEXT
@@ -301,26 +311,43 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
-def _child(task: Task, conn) -> None:
+def _child(task: Task, conn, work: Callable[[Task], dict]) -> None:
+    meter = PeakMemory()  # first: the run's memory is what it adds to the forked process
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver decides when a run stops
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     soft = math.ceil(task.cpu_budget_s + task.grace_s)
     with contextlib.suppress(ValueError, OSError):
         resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 5))
-    conn.send(execute(task))
+    result = work(task)
+    if "memory" not in result:  # an external solver's result holds its own process's
+        result.update(memory=meter.own_peak_mib(), memory_start=meter.start_mib)
+    conn.send(result)
     conn.close()
 
 
-def run_isolated(task: Task) -> dict:
+def run_isolated(task: Task, work: Callable[[Task], dict] = execute) -> dict:
     """Run ``task`` in a child process; its result, or a ``timeout`` or ``crash`` result.
 
-    The child is killed past ``wall_budget_s + grace_s`` of wall time, and by the kernel
-    (``RLIMIT_CPU``) past ``cpu_budget_s + grace_s`` of CPU.
+    The child is killed past ``wall_budget_s + grace_s`` of wall time (an external
+    planner's supervisor :data:`~foliation.campaign.external.MEASURE_S` later), and by the
+    kernel (``RLIMIT_CPU``) past ``cpu_budget_s + grace_s`` of CPU. Its ``memory`` is the
+    run's own peak resident memory (MiB), above the forked process's at its start
+    (``memory_start``; :mod:`foliation.campaign.memory`).
+
+    Args:
+        task: the run.
+        work: what the child runs (default :func:`execute`): a function of the task,
+            importable by name in the child, returning the run's result.
     """
     ctx = _context()
     recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(task, send), daemon=True)
+    proc = ctx.Process(target=_child, args=(task, send, work), daemon=True)
+    margin = 0.0
+    if task.planner.get("external") is not None:
+        from foliation.campaign.external import MEASURE_S
+
+        margin = MEASURE_S
     start = time.perf_counter()
     with _LIVE_LOCK:
         if _STOPPING.is_set():
@@ -330,7 +357,7 @@ def run_isolated(task: Task) -> dict:
     send.close()
     result = None
     try:
-        if recv.poll(task.wall_budget_s + task.grace_s):
+        if recv.poll(task.wall_budget_s + task.grace_s + margin):
             with contextlib.suppress(EOFError, OSError):
                 result = recv.recv()
         elapsed = time.perf_counter() - start
@@ -349,7 +376,7 @@ def run_isolated(task: Task) -> dict:
     if code == -signal.SIGXCPU:
         return {**base, "status": "timeout", "failure_reason": f"killed past its CPU budget "
                 f"({task.cpu_budget_s:g} s + {task.grace_s:g} s grace)"}
-    if elapsed >= task.wall_budget_s + task.grace_s:
+    if elapsed >= task.wall_budget_s + task.grace_s + margin:
         return {**base, "status": "timeout", "failure_reason": f"killed past its wall budget "
                 f"({task.wall_budget_s:g} s + {task.grace_s:g} s grace)"}
     why = f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
@@ -389,11 +416,15 @@ def run_campaign(campaign: Campaign, db_path: str | Path, executor, *, resume: b
         ``{"total", "done_before", "recorded", "solved", "failed"}``.
 
     Raises:
-        CampaignFileError: the database exists (and neither ``resume`` nor ``force``), or
-            belongs to another campaign.
+        CampaignFileError: a planner setting does not fit a problem, an external solver's
+            interpreter is missing (:func:`~foliation.campaign.checks.check_runs`: nothing
+            is written then); the database exists (and neither ``resume`` nor ``force``),
+            or belongs to another campaign.
     """
+    from foliation.campaign.checks import check_runs
     from foliation.campaign.database import CampaignDatabase
 
+    check_runs(campaign)  # every problem x planner setting, before the database or a run
     db = CampaignDatabase.open(db_path, campaign, resume=resume, force=force)
     store = campaign.file.store_paths if store_paths is None else store_paths
     paths_dir = Path(str(db_path) + ".paths") if store else None

@@ -24,6 +24,29 @@ keys refused with close matches, every error at once, each naming the file and t
 Problem files resolve relative to the campaign file, as bundled names otherwise. A run's
 budget: ``time_limit + setup_s`` seconds of CPU and of wall time (``wall_s`` overrides
 the wall budget); past it plus ``grace_s`` the run is killed and recorded as a timeout.
+
+A problem entry may restrict the planners and validations it runs with and set its own
+time limit (OMPL's time limit per experiment)::
+
+      - problem: ur5-obstacles
+        planners: [birrt, hpp-birrt]         # labels of planner settings (default: all)
+        validations: [{method: certified}]   # default: the campaign's
+        time_limit: 5                        # overrides every planner's time_limit
+
+A planner setting with an ``external`` section is a solver outside foliation, run in its
+own Python environment, each run a fresh process (:mod:`foliation.campaign.external`)::
+
+      - name: hpp
+        time_limit: 10
+        external:
+          script: ../hpp/hpp_solve.py        # relative to the campaign file
+          solves: {ur5-obstacles: [birrt, diffusing], grasp-ball: [manipulation]}
+          setup: bash benchmarks/hpp/setup_hpp.sh
+
+Planner names and the other settings that depend on the problem (the planners a problem
+can take, the Manipulation RRT's probabilities, randomized joints, what an external
+solver solves, its interpreter) are checked for every problem before any run starts
+(:func:`foliation.campaign.checks.check_runs`).
 """
 
 from __future__ import annotations
@@ -51,8 +74,8 @@ from foliation.inputs import (
 )
 
 __all__ = ["CAMPAIGN_SCHEMA", "CampaignFile", "ProblemEntry", "PlannerEntry", "ValidationEntry",
-           "Randomize", "SeedRange", "Budget", "Campaign", "load_campaign", "parse_campaign",
-           "CLOCKS", "COORDINATES"]
+           "ExternalSolver", "Randomize", "SeedRange", "Budget", "Campaign", "load_campaign",
+           "parse_campaign", "CLOCKS", "COORDINATES", "HPP_VENV_VARIABLE", "DEFAULT_HPP_VENV"]
 
 CAMPAIGN_SCHEMA = 1
 """Version of the campaign file format."""
@@ -67,6 +90,11 @@ if TYPE_CHECKING:  # what the validators below return
 else:
     Range = fixed_length(list[float], 2, "a range [low, high]")
 JointRanges = dict[Name, dict[Literal["x", "y", "z", "q"], Range]]
+HPP_VENV_VARIABLE = "FOLIATION_HPP_VENV"
+"""Environment variable naming the virtual environment of an external solver that names
+no ``python`` (the one ``benchmarks/hpp/setup_hpp.sh`` creates)."""
+DEFAULT_HPP_VENV = "~/.cache/foliation/hpp-venv"
+"""The virtual environment used when neither ``python`` nor ``$FOLIATION_HPP_VENV`` is given."""
 
 
 def _sorted_range(v: dict) -> dict:
@@ -91,19 +119,30 @@ class Randomize(Section):
     _check_initial = field_validator("initial", "goal")(_sorted_range)
 
 
-class ProblemEntry(Section):
-    """A problem of the campaign."""
+class ExternalSolver(Section):
+    """A planner outside foliation (:mod:`foliation.campaign.external`): a Python script
+    run by its own interpreter, one fresh process per run, that takes the command line of
+    ``benchmarks/hpp/hpp_solve.py`` and prints its one JSON line."""
 
-    problem: Name
-    """A problem file (relative to the campaign file) or a bundled example name."""
-    name: Name | None = None
-    """Label of the problem in the database (default: ``problem``)."""
-    randomize: Randomize | None = None
-    """Randomized queries (default: the problem's own query)."""
-
-    @property
-    def label(self) -> str:
-        return self.name or self.problem
+    script: Name
+    """The solver script, relative to the campaign file."""
+    python: Name | None = None
+    """Its interpreter: a Python executable, or a virtual environment (its
+    ``bin/python``); default: the virtual environment ``$FOLIATION_HPP_VENV``, else
+    ``~/.cache/foliation/hpp-venv`` (both made by ``benchmarks/hpp/setup_hpp.sh``)."""
+    solves: Annotated[dict[Name, Annotated[list[Name], Field(min_length=1)]], Field(min_length=1)]
+    """The problems it solves (bundled example names, or problem file names without their
+    suffix) -> its planners on each, the first its default (``--planner``)."""
+    validations: dict[Literal["certified", "discretized"], Name] = {"certified": "dichotomy",
+                                                                      "discretized": "discretized"}
+    """Its validation for each of ours (``--validation``); ``discretized`` also passes the
+    step (``--step``)."""
+    args: list[str] = []
+    """More arguments, for every run."""
+    problem_args: dict[Name, list[str]] = {}
+    """More arguments for the runs of one problem (a key of ``solves``)."""
+    setup: str = ""
+    """How to make its environment: said when the interpreter is missing."""
 
 
 class PlannerEntry(Section):
@@ -113,7 +152,8 @@ class PlannerEntry(Section):
     """Label of the setting in the database (``plannerConfigs.name``)."""
     planner: Name | None = None
     """Planner name (``birrt``, ``diffusing``, ``prm``, ``manipulation-rrt``); default: the
-    problem's."""
+    problem's. With ``external``: one of the external solver's planners on each problem
+    (default: the first it lists)."""
     time_limit: PositiveFinite = 10.0
     """Seconds of planning, counted on ``clock``."""
     clock: Literal["cpu", "wall"] = "cpu"
@@ -125,7 +165,10 @@ class PlannerEntry(Section):
     local_targets: Probability | None = None
     """Manipulation RRT: probability of state-changing targets from the near node."""
     optimize: bool = True
-    """Shorten solutions as ``foliation solve`` does (the problem's optimization)."""
+    """Shorten solutions as ``foliation solve`` does (the problem's optimization); an
+    external solver runs its own optimizer unless ``false`` (``--no-optimize``)."""
+    external: ExternalSolver | None = None
+    """A solver outside foliation (``planner`` then names one of its planners)."""
 
 
 class ValidationEntry(Section):
@@ -139,6 +182,28 @@ class ValidationEntry(Section):
     @property
     def label(self) -> str:
         return "certified" if self.method == "certified" else f"discretized-{self.step:g}"
+
+
+class ProblemEntry(Section):
+    """A problem of the campaign."""
+
+    problem: Name
+    """A problem file (relative to the campaign file) or a bundled example name."""
+    name: Name | None = None
+    """Label of the problem in the database (default: ``problem``)."""
+    randomize: Randomize | None = None
+    """Randomized queries (default: the problem's own query)."""
+    planners: Annotated[list[Name], Field(min_length=1)] | None = None
+    """Labels of the planner settings this problem runs with (default: every one)."""
+    validations: Annotated[list[ValidationEntry], Field(min_length=1)] | None = None
+    """Validation settings of this problem (default: the campaign's)."""
+    time_limit: PositiveFinite | None = None
+    """Seconds of planning of every planner on this problem, replacing the planners'
+    ``time_limit`` (OMPL's time limit of an experiment)."""
+
+    @property
+    def label(self) -> str:
+        return self.name or self.problem
 
 
 class SeedRange(Section):
@@ -212,6 +277,7 @@ class Campaign:
         source: the campaign file (``None``: built in Python).
         problems: one :class:`ProblemEntry` per problem, ``problem`` an absolute file path
             or a bundled name.
+        planners: the planner settings, an external solver's ``script`` an absolute path.
         seeds: the seeds, in order.
     """
 
@@ -221,6 +287,7 @@ class Campaign:
         base = source.parent if source is not None else Path.cwd()
         entries = [ProblemEntry(problem=p) if isinstance(p, str) else p for p in file.problems]
         self.problems = [_resolved(e, base, source, i) for i, e in enumerate(entries)]
+        self.planners = [_resolved_script(pl, base, source, i) for i, pl in enumerate(file.planners)]
         seeds = file.seeds
         self.seeds = (list(seeds) if isinstance(seeds, list)
                       else list(range(seeds.start, seeds.start + seeds.count)))
@@ -228,23 +295,77 @@ class Campaign:
         _check_unique(source, "planners", [p.name for p in file.planners])
         _check_unique(source, "validations", [v.label for v in file.validations])
         _check_unique(source, "seeds", [str(s) for s in self.seeds])
+        labels = [pl.name for pl in file.planners]
+        for i, p in enumerate(self.problems):
+            if p.validations is not None:
+                _check_unique(source, ("problems", i, "validations"), [v.label for v in p.validations])
+            if p.planners is not None:
+                _check_unique(source, ("problems", i, "planners"), p.planners)
+                for j, name in enumerate(p.planners):
+                    if name not in labels:
+                        raise CampaignFileError(_unknown("planner setting", name, labels),
+                                                file=_file(source), key_path=("problems", i, "planners", j))
 
     @property
     def name(self) -> str:
         return self.file.name
 
+    def planners_of(self, problem: ProblemEntry) -> list[PlannerEntry]:
+        """The planner settings ``problem`` runs with, in the file's order."""
+        if problem.planners is None:
+            return list(self.planners)
+        return [pl for pl in self.planners if pl.name in problem.planners]
+
+    def validations_of(self, problem: ProblemEntry) -> list[ValidationEntry]:
+        """The validation settings of ``problem``: its own, or the campaign's."""
+        return list(problem.validations if problem.validations is not None else self.file.validations)
+
     @property
     def run_count(self) -> int:
-        f = self.file
-        return len(self.problems) * len(f.planners) * len(f.validations) * len(self.seeds)
+        return sum(len(self.planners_of(p)) * len(self.validations_of(p)) for p in self.problems) \
+            * len(self.seeds)
 
     def digest(self) -> str:
         """A hash of what decides the runs (to refuse resuming another campaign)."""
         doc = self.file.model_dump(mode="json", by_alias=True,
                                    exclude={"description", "problems", "seeds", "store_paths"})
-        doc["problems"] = [p.model_dump(mode="json") for p in self.problems]
+        new_keys = ("planners", "validations", "time_limit")
+        doc["problems"] = [_without_unset(p.model_dump(mode="json"), new_keys) for p in self.problems]
+        doc["planners"] = [_without_unset(pl, ("external",)) for pl in doc["planners"]]
         doc["seeds"] = self.seeds
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _without_unset(doc: dict, keys: tuple[str, ...]) -> dict:
+    """``doc`` without the ``keys`` that are ``None`` (so that the digest of a campaign
+    that does not use them is the one it had before they existed)."""
+    return {k: v for k, v in doc.items() if not (k in keys and v is None)}
+
+
+def _file(source: Path | None) -> str | None:
+    return str(source) if source is not None else None
+
+
+def _unknown(kind: str, name: str, valid: list[str]) -> str:
+    from foliation.errors import close_matches
+
+    hint = close_matches(name, valid)
+    msg = f"no {kind} {name!r}"
+    return msg + (f"; did you mean {hint[0]!r}?" if hint else f"; expected one of {', '.join(valid)}")
+
+
+def _resolved_script(pl: PlannerEntry, base: Path, source: Path | None, i: int) -> PlannerEntry:
+    """The planner setting with its external solver's ``script`` an absolute path."""
+    ext = pl.external
+    if ext is None:
+        return pl
+    p = Path(ext.script).expanduser()
+    candidate = p if p.is_absolute() else base / p
+    if not candidate.is_file():
+        raise CampaignFileError(f"{ext.script}: no such solver script (relative to the campaign file: "
+                                f"{candidate})", file=_file(source),
+                                key_path=("planners", i, "external", "script"))
+    return pl.model_copy(update={"external": ext.model_copy(update={"script": str(candidate.resolve())})})
 
 
 def _resolved(entry: ProblemEntry, base: Path, source: Path | None, i: int) -> ProblemEntry:
@@ -267,12 +388,13 @@ def _resolved(entry: ProblemEntry, base: Path, source: Path | None, i: int) -> P
     raise CampaignFileError(msg, file=str(source) if source else None, key_path=("problems", i))
 
 
-def _check_unique(source: Path | None, key: str, labels: list[str]) -> None:
+def _check_unique(source: Path | None, key: str | tuple, labels: list[str]) -> None:
     seen: set[str] = set()
+    where = key if isinstance(key, tuple) else (key,)
     for i, label in enumerate(labels):
         if label in seen:
             raise CampaignFileError(f"{label!r} appears twice; give each a distinct name",
-                                    file=str(source) if source else None, key_path=(key, i))
+                                    file=str(source) if source else None, key_path=(*where, i))
         seen.add(label)
 
 
