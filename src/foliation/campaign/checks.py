@@ -55,7 +55,7 @@ def check_runs(campaign: Campaign) -> None:
         for pl in campaign.planners_of(p):
             j = index[pl.name]
             if pl.external is None:
-                _check_ours(p, spec, pl, j, errors)
+                _check_ours(p, i, spec, pl, j, errors)
             else:
                 _check_external(campaign, p, i, pl, j, errors)
         if p.randomize is not None:
@@ -64,7 +64,7 @@ def check_runs(campaign: Campaign) -> None:
         raise CampaignFileError.many(errors.found)
 
 
-def _check_ours(p: ProblemEntry, spec, pl: PlannerEntry, j: int, errors: _Errors) -> None:
+def _check_ours(p: ProblemEntry, i: int, spec, pl: PlannerEntry, j: int, errors: _Errors) -> None:
     from foliation.manipulation.planner import ManipulationProblem
     from foliation.planners.problem import PlanningProblem
 
@@ -74,8 +74,7 @@ def _check_ours(p: ProblemEntry, spec, pl: PlannerEntry, j: int, errors: _Errors
     if name not in valid:
         errors.add(("planners", j, "planner"),
                    f"problem {p.label!r} ({kind}) is solved by {', '.join(valid)}, not {name!r}"
-                   f"{_did_you_mean(name, valid)}; give this problem its own planner settings "
-                   f"(problems[].planners)")
+                   + (_did_you_mean(name, valid) or f"; leave {pl.name!r} out of problems[{i}].planners"))
     for key in ("leaf_sampling", "local_targets"):
         if getattr(pl, key) is not None and name != "manipulation-rrt":
             errors.add(("planners", j, key), f"{key} is a setting of the Manipulation RRT; problem "
@@ -118,8 +117,9 @@ def _check_external(campaign: Campaign, p: ProblemEntry, i: int, pl: PlannerEntr
     if name not in ext.solves:
         errors.add(("planners", j, "external", "solves"),
                    f"the external solver of {pl.name!r} does not solve problem {name!r} (it solves "
-                   f"{', '.join(ext.solves)}){_did_you_mean(name, ext.solves)}; leave {pl.name!r} out of "
-                   f"problems[{i}].planners")
+                   f"{', '.join(ext.solves)})"
+                   + (_did_you_mean(name, ext.solves)
+                      or f"; leave {pl.name!r} out of problems[{i}].planners"))
         return
     planners = ext.solves[name]
     if pl.planner is not None and pl.planner not in planners:

@@ -400,7 +400,7 @@ def stop_all() -> None:
 # -- the driver ----------------------------------------------------------------------------
 def run_campaign(campaign: Campaign, db_path: str | Path, executor, *, resume: bool = False,
                  force: bool = False, store_paths: bool | None = None,
-                 progress: Callable[[RunEvent], None] | None = None) -> dict:
+                 progress: Callable[[RunEvent], None] | None = None, checked: bool = False) -> dict:
     """Run every task of ``campaign`` not yet in the database ``db_path``; return counts.
 
     Args:
@@ -411,6 +411,7 @@ def run_campaign(campaign: Campaign, db_path: str | Path, executor, *, resume: b
         store_paths: write path files beside the database (default: the campaign's
             ``store_paths``).
         progress: called after each recorded run.
+        checked: the caller has already run :func:`~foliation.campaign.checks.check_runs`.
 
     Returns:
         ``{"total", "done_before", "recorded", "solved", "failed"}``.
@@ -424,7 +425,8 @@ def run_campaign(campaign: Campaign, db_path: str | Path, executor, *, resume: b
     from foliation.campaign.checks import check_runs
     from foliation.campaign.database import CampaignDatabase
 
-    check_runs(campaign)  # every problem x planner setting, before the database or a run
+    if not checked:
+        check_runs(campaign)  # every problem x planner setting, before the database or a run
     db = CampaignDatabase.open(db_path, campaign, resume=resume, force=force)
     store = campaign.file.store_paths if store_paths is None else store_paths
     paths_dir = Path(str(db_path) + ".paths") if store else None

@@ -27,8 +27,9 @@ then measures the samples with foliation's common metric
 sample's state by :meth:`ConstraintGraph.state_of`): the ``robot_joint_length``,
 ``state_changes`` and ``metrics`` columns of both sides come from one function, as in
 ``benchmarks/compare.py``. ``memory`` is the peak resident memory of the solver's whole
-process (its interpreter and libraries included: it starts from nothing), ``total_cpu_time``
-its whole CPU (user + system, start to exit).
+process (its interpreter and libraries included: it starts from nothing; it is forked
+from a bare interpreter, whose few MB are a floor), ``total_cpu_time`` its whole CPU
+(user + system, start to exit), both from ``wait4``.
 """
 
 from __future__ import annotations
@@ -37,9 +38,9 @@ import contextlib
 import json
 import math
 import os
-import resource
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -98,15 +99,48 @@ def command(task, samples: str | None) -> list[str]:
     return cmd
 
 
-def _limits(cpu_s: int):
-    def apply() -> None:  # in the run's process, before it starts the solver
-        with contextlib.suppress(ValueError, OSError):
-            resource.setrlimit(resource.RLIMIT_CPU, (cpu_s, cpu_s + 5))
-        with contextlib.suppress(Exception):
-            import ctypes
+# The solver's process is started by a bare interpreter (``python -I -S``, a few MB) that
+# forks and execs it and reports its rusage: a process forked from the run's supervisor
+# (which holds the library, ~150 MB) would count the supervisor's resident memory in its
+# peak (``ru_maxrss`` keeps the largest resident set of the process, its forked image
+# before ``exec`` included). The solver gets its CPU limit and dies with the launcher,
+# which dies with the supervisor.
+_LAUNCHER = """
+import ctypes, json, os, resource, sys
+def die_with_parent():
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, 9)  # PR_SET_PDEATHSIG, SIGKILL
+    except Exception:
+        pass
+die_with_parent()
+info, cpu, cmd = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+pid = os.fork()
+if pid == 0:
+    die_with_parent()
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))
+    try:
+        os.execv(cmd[0], cmd)
+    except OSError as exc:
+        sys.stderr.write(f"cannot start {cmd[0]}: {exc}\\n")
+        os._exit(127)
+_, status, ru = os.wait4(pid, 0)
+code = -os.WTERMSIG(status) if os.WIFSIGNALED(status) else os.WEXITSTATUS(status)
+with open(info, "w") as fh:
+    json.dump({"returncode": code, "maxrss_kib": ru.ru_maxrss, "cpu_s": ru.ru_utime + ru.ru_stime}, fh)
+"""
 
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    return apply
+
+def _launch(cmd: list[str], info: str, cpu_s: int) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-I", "-S", "-c", _LAUNCHER, info, str(cpu_s), *cmd],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
+
+
+def _die_with_parent() -> None:  # in the launcher's process, before it starts
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
 def run_external(task) -> dict:
@@ -114,31 +148,32 @@ def run_external(task) -> dict:
     database's run columns). Never raises for a failed run."""
     base: dict[str, Any] = {"key": task.key, "seed": task.seed, "solved": False, "status": "error"}
     with tempfile.TemporaryDirectory(prefix="foliation-external-") as tmp:
-        samples = str(Path(tmp) / "samples.npz")
+        samples, info = str(Path(tmp) / "samples.npz"), Path(tmp) / "process.json"
         cmd = command(task, samples)
         deadline = task.wall_budget_s + task.grace_s
         start = time.perf_counter()
         timed_out = False
-        try:
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                    stdin=subprocess.DEVNULL, start_new_session=True,
-                                    preexec_fn=_limits(math.ceil(task.cpu_budget_s + task.grace_s)))
-        except OSError as exc:
-            return {**base, "failure_reason": f"cannot start {cmd[0]}: {exc}"}
+        proc = _launch(cmd, str(info), math.ceil(task.cpu_budget_s + task.grace_s))
         try:
             out, err = proc.communicate(timeout=deadline)
         except subprocess.TimeoutExpired:
             timed_out = True
-            proc.kill()
+            with contextlib.suppress(OSError):
+                os.killpg(proc.pid, signal.SIGKILL)  # the launcher and the solver
             out, err = proc.communicate()
         wall = time.perf_counter() - start
-        ru = resource.getrusage(resource.RUSAGE_CHILDREN)  # the solver's process alone: reaped
-        base.update(total_wall_time=wall, total_cpu_time=ru.ru_utime + ru.ru_stime,
-                    memory=ru.ru_maxrss / 1024.0, memory_start=None)
+        base["total_wall_time"] = wall
         if timed_out:
             return {**base, "status": "timeout", "failure_reason": f"killed past its wall budget "
                     f"({task.wall_budget_s:g} s + {task.grace_s:g} s grace)"}
-        if proc.returncode == -signal.SIGXCPU:
+        try:
+            pinfo = json.loads(info.read_text())
+        except (OSError, ValueError):
+            return {**base, "status": "crash", "failure_reason": f"the solver's launcher died "
+                    f"(exit code {proc.returncode}): {err.strip()[-300:]}"}
+        base.update(total_cpu_time=pinfo["cpu_s"], memory=pinfo["maxrss_kib"] / 1024.0, memory_start=None)
+        code = pinfo["returncode"]
+        if code == -signal.SIGXCPU:
             return {**base, "status": "timeout", "failure_reason": f"killed past its CPU budget "
                     f"({task.cpu_budget_s:g} s + {task.grace_s:g} s grace)"}
         lines = [ln for ln in out.splitlines() if ln.startswith("{")]
@@ -147,7 +182,6 @@ def run_external(task) -> dict:
             with contextlib.suppress(ValueError):
                 record = json.loads(lines[-1])
         if not isinstance(record, dict):
-            code = proc.returncode
             why = f"signal {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
             tail = " | ".join(err.strip().splitlines()[-3:])[-400:]
             return {**base, "status": "crash" if code != 0 else "error",

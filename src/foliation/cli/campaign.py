@@ -5,8 +5,10 @@
     foliation campaign report results.db -o OUTDIR
 
 ``run`` exits 0 when every run is recorded (solved or not: failures are results), 2 on
-bad input (a malformed campaign file, an existing database without ``--resume`` or
-``--force``), 130/143 when interrupted (the runs recorded stay; ``--resume`` continues).
+bad input (a malformed campaign file, a planner setting that does not fit a problem, an
+external solver whose environment is missing, an existing database without ``--resume``
+or ``--force``: all checked before any run starts), 130/143 when interrupted (the runs
+recorded stay; ``--resume`` continues).
 A progress bar (tqdm) on stderr shows finished, failed and remaining runs with an ETA,
 unless ``-q`` or stderr is not a terminal.
 """
@@ -61,6 +63,7 @@ def _report(args) -> int:
 
 
 def _run(args) -> int:
+    from foliation.campaign.checks import check_runs
     from foliation.campaign.engine import run_campaign
     from foliation.campaign.executors import make_executor
     from foliation.campaign.spec import load_campaign
@@ -71,12 +74,13 @@ def _run(args) -> int:
     if args.address and args.executor != "ray":
         raise FoliationError("--address: only with --executor ray")
     campaign = load_campaign(args.campaign)
+    check_runs(campaign)  # before an executor starts or the database is written
     executor = make_executor(args.executor, args.jobs, args.address)
     bar = _progress_bar(args.quiet, campaign.run_count)
     try:
         counts = run_campaign(campaign, args.output, executor, resume=args.resume, force=args.force,
                               store_paths=True if args.store_paths else None,
-                              progress=bar.update if bar else None)
+                              progress=bar.update if bar else None, checked=True)
     finally:
         if bar:
             bar.close()
