@@ -245,3 +245,21 @@ planners:
     external: {script: solver.py, python: %s, solves: {grasp-ball-factory: [manipulation]}}
 seeds: [1]
 """
+
+
+def test_report_puts_both_sides_in_one_table(tmp_path):
+    f = _campaign(tmp_path, [1])
+    doc = yaml.safe_load(f.read_text())
+    doc["planners"].insert(0, {"name": "ours", "time_limit": 5, "optimize": False})
+    doc["validations"] = [{"method": "discretized", "step": 0.05}]
+    f.write_text(yaml.safe_dump(doc))
+    db, out = tmp_path / "r.db", tmp_path / "report"
+    assert main(["campaign", "run", str(f), "-o", str(db), "-q", "-j", "2"]) == 0
+    runs = {r["planner"]: r for r in read_runs(db)}
+    assert runs["ours"]["solved"] and runs["fake"]["solved"]
+    assert runs["ours"]["robot_joint_length"] > 0 and runs["fake"]["robot_joint_length"] > 0
+    assert main(["campaign", "report", str(db), "-o", str(out)]) == 0
+    md = (out / "report.md").read_text()
+    assert "| ur5-obstacles | discretized-0.05 | ours | 1 | 100 % |" in md
+    assert "| ur5-obstacles | discretized-0.05 | fake | 1 | 100 % |" in md
+    assert (out / "time.png").stat().st_size > 1000

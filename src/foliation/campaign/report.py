@@ -7,7 +7,11 @@
   and of the solution length (solved runs);
 * ``success.png``: the success rate per planner setting and experiment;
 * ``report.md``: per experiment and planner, the runs, the success rate, and the medians
-  of time, length and robot joint-space length with their 95 % confidence intervals.
+  of time, length, robot joint-space length and memory with their 95 % confidence
+  intervals.
+
+An external solver's runs (:mod:`foliation.campaign.external`) are rows of the same
+table and boxes of the same plots, beside foliation's.
 
 The interval of a median is distribution-free: the order statistics ``x_(j)`` and
 ``x_(n-j+1)`` with the largest ``j`` such that ``P(j <= B <= n - j) >= 0.95`` for
@@ -71,6 +75,7 @@ def summary_rows(runs: list[dict]) -> list[dict[str, Any]]:
                 "time": median_ci([r["time"] for r in rs]),
                 "length": median_ci([r["solution_length"] for r in solved]),
                 "robot_joint_length": median_ci([r["robot_joint_length"] for r in solved]),
+                "memory": median_ci([r.get("memory") for r in rs]),
                 "statuses": dict(statuses)})
     return rows
 
@@ -85,10 +90,10 @@ def _ci(m: tuple[float, float, float], digits: int = 3) -> str:
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """The summary as a markdown table (medians with their 95 % intervals)."""
     head = ("| problem | validation | planner | runs | solved | time (s) | length | robot joint length "
-            "| outcomes |\n|---|---|---|---:|---:|---|---|---|---|\n")
+            "| memory (MiB) | outcomes |\n|---|---|---|---:|---:|---|---|---|---|---|\n")
     lines = [f"| {r['problem']} | {r['validation']} | {r['planner']} | {r['runs']} | "
              f"{100 * r['success']:.0f} % | {_ci(r['time'])} | {_ci(r['length'])} | "
-             f"{_ci(r['robot_joint_length'])} | "
+             f"{_ci(r['robot_joint_length'])} | {_ci(r.get('memory', (math.nan,) * 3))} | "
              f"{', '.join(f'{k} {v}' for k, v in sorted(r['statuses'].items()))} |" for r in rows]
     return head + "\n".join(lines) + "\n"
 
@@ -150,7 +155,11 @@ def write_report(db_path: str | Path, out_dir: str | Path) -> list[Path]:
     md = out / "report.md"
     md.write_text(f"# Campaign report: {Path(db_path).name}\n\n{len(runs)} runs. Medians with "
                   f"distribution-free 95 % confidence intervals of the median; time: planning time "
-                  f"of every run (s, the planner's clock); lengths: solved runs.\n\n"
+                  f"of every run (s, the planner's clock; a failure counts its time limit); lengths: "
+                  f"solved runs, `length` each planner's own measure, `robot joint length` the "
+                  f"common one (summed joint-space distance of the robots, one function for every "
+                  f"planner); memory: each run's own peak resident memory (MiB; an external "
+                  f"solver's: its whole process).\n\n"
                   + markdown_table(rows))
     written.append(md)
     if runs:
