@@ -263,3 +263,39 @@ def test_report_puts_both_sides_in_one_table(tmp_path):
     assert "| ur5-obstacles | discretized-0.05 | ours | 1 | 100 % |" in md
     assert "| ur5-obstacles | discretized-0.05 | fake | 1 | 100 % |" in md
     assert (out / "time.png").stat().st_size > 1000
+
+
+def _processes_running(needle: str) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            except OSError:
+                continue
+            if needle in cmd and "--problem" in cmd:
+                out.append(int(d.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc")
+def test_sigterm_to_the_driver_leaves_no_solver_process(tmp_path):
+    import os
+    import signal
+    import subprocess
+
+    f = _campaign(tmp_path, [3], budget={"setup_s": 100, "grace_s": 1})  # seed 3 hangs
+    script = str(tmp_path / "fake_solver.py")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent.parent / "src")}
+    proc = subprocess.Popen([sys.executable, "-m", "foliation", "campaign", "run", str(f), "-o",
+                             str(tmp_path / "r.db"), "-q", "-j", "2"], env=env, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(_processes_running(script)) < 2:
+        time.sleep(0.1)
+    assert _processes_running(script), "the solver never started"
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(30) == 128 + signal.SIGTERM
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and _processes_running(script):
+        time.sleep(0.1)
+    assert _processes_running(script) == []
