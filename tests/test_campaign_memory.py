@@ -43,3 +43,28 @@ def test_a_real_run_records_its_own_peak_and_its_start():
                         "validations": [{"method": "discretized", "step": 0.05}], "seeds": [0]})
     r = run_isolated(tasks_of(c)[0])
     assert r["solved"] and 0 < r["memory"] < 400 and r["memory_start"] > 30
+
+
+def test_a_database_without_the_new_columns_is_resumed_with_them(tmp_path):
+    import sqlite3
+
+    from foliation.campaign.database import CampaignDatabase, read_runs
+    from foliation.campaign.engine import tasks_of
+    from foliation.campaign.spec import parse_campaign
+
+    c = parse_campaign({"schema": 1, "name": "m", "problems": ["ur5-obstacles"],
+                        "planners": [{"name": "a"}], "seeds": [0, 1]})
+    db = tmp_path / "r.db"
+    CampaignDatabase.open(db, c).close()
+    conn = sqlite3.connect(db)  # as an earlier version wrote it
+    conn.execute("ALTER TABLE runs DROP COLUMN memory_start")
+    conn.execute("ALTER TABLE runs DROP COLUMN solver_record")
+    conn.commit()
+    conn.close()
+    d = CampaignDatabase.open(db, c, resume=True)
+    t = tasks_of(c)[0]
+    d.record(t, {"key": t.key, "seed": 0, "solved": True, "status": "solved", "memory": 1.5,
+                 "memory_start": 70.0})
+    d.close()
+    (run,) = read_runs(db)
+    assert run["memory"] == 1.5 and run["memory_start"] == 70.0

@@ -11,6 +11,9 @@ run killed past its budget as ``timeout``, and the campaign goes on.
 a local pool, or Ray) and records each result in the database as it arrives, committed
 before the next is recorded; ``resume`` runs only the tasks the database does not hold.
 
+A task of an external planner (:mod:`foliation.campaign.external`) runs the same way: its
+forked process supervises the solver's own process, under the same budgets.
+
 The same seed gives the same run: the planner draws from ``default_rng(seed)`` (as
 ``foliation solve --seed``), a randomized query from ``default_rng([1, seed])``; with the
 CPU clock and a run that finishes within its limit, nothing else decides the result.
