@@ -109,10 +109,18 @@ def _plt():
     return plt
 
 
+_COLUMNS = 5
+"""Experiments per row of a box-plot figure."""
+
+
 def _box_figure(plt, groups, column: str, ylabel: str, solved_only: bool, path: Path) -> None:
     keys = sorted(groups)
-    fig, axes = plt.subplots(1, len(keys), figsize=(max(4.0, 3.2 * len(keys)), 3.6), squeeze=False)
-    for ax, key in zip(axes[0], keys, strict=True):
+    cols = min(len(keys), _COLUMNS)
+    rows = math.ceil(len(keys) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(4.0, 3.2 * cols), 3.6 * rows), squeeze=False)
+    for ax in axes.flat[len(keys):]:
+        ax.set_visible(False)
+    for ax, key in zip(axes.flat, keys, strict=False):
         planners = sorted(groups[key])
         data = [[r[column] for r in groups[key][p] if r[column] is not None
                  and (r["solved"] or not solved_only)] for p in planners]
