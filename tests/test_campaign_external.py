@@ -160,6 +160,11 @@ def test_a_missing_solver_environment_is_refused_before_any_run(tmp_path, capsys
     assert f"Python interpreter {tmp_path / 'no-venv'} (from external.python), which does not exist" in err
     assert "make it with `bash make_env.sh`" in err and "Traceback" not in err
     assert not db.exists()
+    # a virtual environment's folder: its bin/python
+    (tmp_path / "venv").mkdir()
+    f = _campaign(tmp_path, [1], python=str(tmp_path / "venv"))
+    assert main(["campaign", "run", str(f), "-o", str(db)]) == 2
+    assert f"{tmp_path / 'venv' / 'bin' / 'python'} (from external.python)" in capsys.readouterr().err
     # no interpreter named: $FOLIATION_HPP_VENV's, whose bin/python is missing
     f = _campaign(tmp_path, [1], python=None)
     monkeypatch.setenv("FOLIATION_HPP_VENV", str(tmp_path / "hpp-venv"))
