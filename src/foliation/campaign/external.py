@@ -30,6 +30,11 @@ sample's state by :meth:`ConstraintGraph.state_of`): the ``robot_joint_length``,
 process (its interpreter and libraries included: it starts from nothing; it is forked
 from a bare interpreter, whose few MB are a floor), ``total_cpu_time`` its whole CPU
 (user + system, start to exit), both from ``wait4``.
+
+Path files (``store_paths``) and their re-check (``check_paths``) are foliation's runs'
+only: an external solver's samples are measured, not stored; its own re-check, when its
+line has one, goes to ``path_valid`` and ``path_check``. On a Ray cluster, the script and
+the interpreter must exist at the same paths on every node.
 """
 
 from __future__ import annotations
