@@ -1,6 +1,6 @@
 # foliation's side of benchmarks/compare.py as a campaign: the problems and validation
 # settings of compare.py's SETTINGS, CPU budgets of its --quick mode, 5 seeds.
-# (The HPP side still runs through compare.py in HPP's own environment.)
+# (compare-hpp.yaml runs both sides, HPP as an external planner, in one database.)
 #
 #   foliation campaign run benchmarks/campaigns/compare-ours.yaml -o compare.db --jobs 2
 #   foliation campaign report compare.db -o benchmarks/results/compare-campaign
