@@ -63,7 +63,8 @@ class Task:
         key: unique name of the run in its campaign (``problem|planner|validation|seed``).
         problem: problem file path or bundled example name.
         problem_label, planner_label, validation_label: the labels of the database.
-        planner: the planner setting, as a dict of :class:`PlannerEntry`.
+        planner: the planner setting, as a dict of :class:`PlannerEntry`, its ``time_limit``
+            the run's (the problem's own when it gives one).
         validation: the validation setting, as a dict of :class:`ValidationEntry`.
         seed: the run's seed.
         randomize: the randomized query, as a dict of :class:`Randomize`, or ``None``.
