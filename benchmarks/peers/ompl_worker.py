@@ -30,9 +30,9 @@ from ompl import geometric as og
 from ompl import util as ou
 
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import serve, time_checks, timed  # noqa: E402
+from protocol import serve, time_checks, timed
 
-from foliation.problems import load_problem  # noqa: E402
+from foliation.problems import load_problem
 
 SCENES: dict[str, dict] = {}
 _SEEDED = []

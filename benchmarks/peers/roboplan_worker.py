@@ -26,7 +26,7 @@ import roboplan.core as rc
 import roboplan.rrt as rr
 
 sys.path.insert(0, str(Path(__file__).parent))
-from protocol import serve, time_checks, timed  # noqa: E402
+from protocol import serve, time_checks, timed
 
 SCENES: dict[str, dict] = {}
 COLOR = np.array([0.6, 0.6, 0.65, 1.0])
