@@ -4,6 +4,8 @@ ur5-obstacles with 0, 5, 20 and 80 random boxes; speed and soundness side by sid
     bash benchmarks/peers/setup_peers.sh          # once: the peers' virtual environments
     python benchmarks/bench_peers.py --seeds 20   # the full table (results/peers.{json,md})
     python benchmarks/bench_peers.py --quick      # 3 seeds, budget 10 s (results/peers-quick.*)
+    python benchmarks/bench_peers.py --seeds 20 --baseline-src /tmp/old/src --out peers-old-new
+                                                  # foliation's sides from another tree as well
 
 Sides, each a warm worker process answering one JSON line per request
 (``benchmarks/peers/protocol.py``), started once and reused for every run:
@@ -18,7 +20,7 @@ Sides, each a warm worker process answering one JSON line per request
   same URDF/SRDF, the environment as coal primitives (``peers/roboplan_worker.py``).
 
 VAMP (``vamp-planner``) has no wheel for this platform and its source build downloads its
-dependencies: it is not run (README, Peers).
+dependencies: it is not run (``VAMP_NOTE``; README, Peers).
 
 Scenes (``peers/scenes.py``): the bundled ur5-obstacles and the same problem file with 5,
 20 and 80 seeded random boxes (``--scene-seed``, nested: the first boxes of the larger
@@ -80,19 +82,25 @@ OMPL_VENV = Path(os.environ.get("FOLIATION_OMPL_VENV", Path.home() / ".cache/fol
 FINE_STEP = 0.002
 """Path parameter step of the sampling that looks for a colliding configuration on a
 refused path."""
-VAMP_NOTE = ("VAMP RRTC (`vamp-planner`) is not run: PyPI has no wheel of it for this platform and "
-             "its source release fetches its C++ dependencies while building, which this machine "
-             "cannot. Figures measured on an earlier machine (issue 21, ur5-obstacles, 60 seeds): "
-             "60/60 solved, CPU median 0.43 ms, 7 of 20 paths collision free on the exact meshes "
-             "(13 penetrate 1-16 mm: its 40-sphere UR5 does not cover them).")
+VAMP_NOTE = ("VAMP RRTC (`vamp-planner`) is not run: PyPI has no wheel of it for this platform, and "
+             "building its source release (0.6.4) fails here: its CMake downloads CPM.cmake (and through "
+             "it its C++ dependencies) from GitHub, which this machine cannot reach, and finds no Eigen3. "
+             "Figures measured on an earlier machine (issue 21, ur5-obstacles, 60 seeds): 60/60 solved, "
+             "CPU median 0.43 ms, 7 of 20 paths collision free on the exact meshes (13 penetrate 1-16 mm: "
+             "its 40-sphere UR5 does not cover them).")
 
 
 @dataclass(frozen=True)
 class Side:
+    """One side of the table: a planner in its own warm worker process."""
+
     key: str
     label: str
     worker: str
+    """Worker kind: ``foliation``, ``ompl`` or ``roboplan``."""
     load: dict
+    src: str | None = None
+    """foliation ``src`` folder the worker imports (default: this interpreter's)."""
 
 
 SIDES = (
@@ -135,15 +143,17 @@ class Worker:
                 self.proc.kill()
 
 
-def foliation_env() -> dict:
-    """The environment of every process that imports foliation: this interpreter's tree."""
-    src = str(Path(foliation.__file__).parent.parent)
+def foliation_env(src: str | None = None) -> dict:
+    """The environment of a process that imports foliation: this interpreter's tree, or
+    the ``src`` folder given."""
+    src = src or str(Path(foliation.__file__).parent.parent)
     paths = [src, *filter(None, [os.environ.get("PYTHONPATH")])]
     return dict(os.environ, PYTHONPATH=os.pathsep.join(paths))
 
 
-def foliation_source() -> dict:
-    path = Path(foliation.__file__).parent
+def foliation_source(src: str | None = None) -> dict:
+    """The foliation tree imported (this interpreter's, or ``src``) and its git commit."""
+    path = Path(src) / "foliation" if src else Path(foliation.__file__).parent
     info = {"path": str(path), "commit": None, "dirty": None}
     git = ["git", "-C", str(path)]
     rev = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
@@ -156,7 +166,6 @@ def foliation_source() -> dict:
 
 def start_workers(sides) -> dict[str, Worker]:
     """One warm worker process per side."""
-    env = foliation_env()
     peers = HERE / "peers"
     argv = {"foliation": [sys.executable, str(peers / "foliation_worker.py")],
             "ompl": [str(OMPL_VENV / "bin" / "python"), str(peers / "ompl_worker.py")],
@@ -165,7 +174,7 @@ def start_workers(sides) -> dict[str, Worker]:
     if missing:
         raise SystemExit(f"bench_peers.py: no virtual environment for {', '.join(missing)}; run "
                          "`bash benchmarks/peers/setup_peers.sh` (or leave them out with --sides)")
-    return {s.key: Worker(s.key, argv[s.worker], env) for s in sides}
+    return {s.key: Worker(s.key, argv[s.worker], foliation_env(s.src)) for s in sides}
 
 
 def scene_requests(problem_file: Path, problem) -> dict[str, dict]:
@@ -296,9 +305,10 @@ def _ms(x):
 
 def render(payload: dict) -> str:
     m, src = payload["machine"], payload["foliation_source"]
-    sides = [s for s in SIDES if s.key in payload["sides"]]
+    bs = payload.get("baseline_source")
     lines = [f"# foliation beside its peers ({m['date']}, foliation {src['commit']}"
              f"{' + changes' if src['dirty'] else ''} at {src['path']}, {m['cpus']} CPUs)", "",
+             *([f"Baseline tree: {bs['path']} at {bs['commit']}", ""] if bs else []),
              f"Command: `{payload['command']}` ({payload.get('elapsed_s', 0) / 60:.0f} min; load average "
              f"{payload['load_start'][0]:.1f} at the start, {payload.get('load_end', [0])[0]:.1f} at the "
              "end)",
@@ -317,10 +327,10 @@ def render(payload: dict) -> str:
         base = res[f"certified@{k}"]["summary"]["cpu_median_s"] if f"certified@{k}" in res else None
         pairs = payload["configuration_checks"]["per_scene"].get(str(k), {}).get("pairs", "?") \
             if payload.get("configuration_checks") else "?"
-        for s in sides:
-            r = res[f"{s.key}@{k}"]["summary"]
+        for key in payload["sides"]:
+            r = res[f"{key}@{k}"]["summary"]
             ratio = r["cpu_median_s"] / base if base else None
-            lines.append(f"| {k} ({pairs}) | {s.label} | {r['solved']}/{r['runs']} | "
+            lines.append(f"| {k} ({pairs}) | {payload['labels'][key]} | {r['solved']}/{r['runs']} | "
                          f"{_ms(r['cpu_median_s'])} | {_ms(r['wall_median_s'])} | {_ms(r['cpu_max_s'])} | "
                          f"{fmt(ratio)} | "
                          f"{r['valid']}/{r['solved']} | {r['refused_colliding']} | {r['refused_other']} |")
@@ -375,6 +385,11 @@ def must_show(payload: dict) -> list[str]:
         x, y = med(a, k), med(b, k)
         if x is not None and y is not None:
             out.append(f"- {what}, {k} boxes: {fmt(x / y)} (target <= {target:g})")
+    for side in ("certified", "discretized"):
+        for k in scenes:
+            x, y = med(side, k), med(f"{side}-baseline", k)
+            if x is not None and y is not None:
+                out.append(f"- {side}, {k} boxes: this tree / baseline {fmt(x / y)}")
     cc = payload.get("configuration_checks")
     if cc:
         per = cc["per_scene"]
@@ -407,6 +422,8 @@ def main(argv=None) -> int:
                     help=f"among {', '.join(s.key for s in SIDES)}")
     ap.add_argument("--configs", type=int, help="free configurations timed per check (default 300)")
     ap.add_argument("--repeats", type=int, help="passes of the check timing (default 7)")
+    ap.add_argument("--baseline-src", help="also run foliation's sides from this tree's src folder "
+                    "(say a worktree of an older commit), interleaved with the others")
     ap.add_argument("--paths", help="folder for the path files (default: a new temporary folder)")
     ap.add_argument("--out", help="results name (default peers, or peers-quick)")
     args = ap.parse_args(argv)
@@ -419,6 +436,11 @@ def main(argv=None) -> int:
     if unknown or "certified" not in args.sides:
         ap.error(f"--sides: unknown {sorted(unknown)}" if unknown else
                  "--sides needs certified (the reference)")
+    if args.baseline_src:
+        base = str(Path(args.baseline_src).resolve())
+        commit = foliation_source(base)["commit"]
+        sides += [Side(f"{s.key}-baseline", f"{s.label} (baseline {commit})", s.worker, s.load, base)
+                  for s in sides if s.worker == "foliation"]
     folder = Path(args.paths) if args.paths else Path(tempfile.mkdtemp(prefix="foliation-peers-"))
     folder.mkdir(parents=True, exist_ok=True)
     cmdline = " ".join(["python", "benchmarks/bench_peers.py", *(argv if argv is not None else sys.argv[1:])])
@@ -432,6 +454,7 @@ def main(argv=None) -> int:
                "seeds": seeds, "first_seed": args.first_seed, "budget_s": budget, "scenes": list(files),
                "scene_seed": args.scene_seed, "scene_files": {str(k): str(f) for k, f in files.items()},
                "sides": [s.key for s in sides], "labels": {s.key: s.label for s in sides},
+               "baseline_source": foliation_source(sides[-1].src) if args.baseline_src else None,
                "path_files": str(folder), "vamp": VAMP_NOTE, "load_start": os.getloadavg(), "results": {}}
     try:
         for k, f in files.items():
@@ -466,7 +489,7 @@ def main(argv=None) -> int:
                     del run["waypoints"]
                     runs[key].append(run)
                     c = run.get("check", {})
-                    print(f"seed {seed} boxes {k:>2} {s.key:<11} solved {run['solved']!s:<5} "
+                    print(f"seed {seed} boxes {k:>2} {s.key:<20} solved {run['solved']!s:<5} "
                           f"cpu {run['cpu_s'] * 1e3:9.1f} ms  wall {run['wall_s'] * 1e3:9.1f} ms  "
                           f"check {c.get('valid', '-')!s:<5} {c.get('message', '')[:70]}", flush=True)
         for key, rs in runs.items():

@@ -168,3 +168,48 @@ def test_common_metric_reorders_named_samples():
     assert abs(m["robot_joint_length"]["ur5"] - 0.5) < 1e-9
     assert abs(m["object_translation_m"]["pokeball"] - 0.2) < 1e-9
     assert m["trajectory_duration_s"] > 0 and m["trajectory_stops"] == 2
+
+
+def test_peer_scenes_are_nested_files_that_keep_the_queries_free(tmp_path):
+    import yaml
+
+    from foliation.problems import load_problem, resolve_problem
+
+    scenes = _load("bench_peer_scenes", ROOT / "benchmarks" / "peers" / "scenes.py")
+    files = scenes.write_scenes(tmp_path, (0, 2, 5), seed=0)  # loads each back, checks its queries
+    assert files[0] == resolve_problem("ur5-obstacles")
+    small, large = (yaml.safe_load(files[k].read_text()) for k in (2, 5))
+    assert [o["name"] for o in large["obstacles"]] == [f"box_{i:02d}" for i in range(5)]
+    assert small["obstacles"] == large["obstacles"][:2]  # nested: the first boxes of the larger scene
+    committed = ROOT / "benchmarks" / "peers" / "scenes" / "ur5-obstacles-5.yaml"
+    assert yaml.safe_load(committed.read_text()) == large  # the committed files are what it writes
+    problem = load_problem(files[5]).build()
+    prims = scenes.environment_primitives(problem)
+    assert len(prims) == 8 + 5 and {p["shape"] for p in prims} == {"box", "cylinder"}
+    assert len(scenes.checked_pairs(problem)) == 71 + 5 * 7
+
+
+def test_peer_benchmark_runs_and_checks_every_path(tmp_path):
+    """foliation's two sides always; the peers' too when their venvs exist (setup_peers.sh)."""
+    bench = _load("bench_peers_mod", ROOT / "benchmarks" / "bench_peers.py")
+    sides = ["certified", "discretized"]
+    sides += [k for k, venv in (("ompl", bench.OMPL_VENV), ("roboplan", bench.ROBOPLAN_VENV))
+              if (venv / "bin" / "python").exists()]
+    env = dict(os.environ, FOLIATION_BENCH_RESULTS=str(tmp_path))
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_peers.py"), "--quick",
+                          "--seeds", "1", "--scenes", "0", "--configs", "5", "--repeats", "1",
+                          "--sides", *sides, "--paths", str(tmp_path / "paths"), "--out", "p"],
+                         capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    data = json.loads((tmp_path / "p.json").read_text())
+    assert sorted(data["results"]) == sorted(f"{s}@0" for s in sides)
+    for key, r in data["results"].items():
+        (run,) = r["runs"]
+        assert run["solved"] and run["cpu_s"] > 0, key
+        assert Path(run["check"]["path_file"]).exists() and run["check"]["cli_agrees"], key
+        if key.startswith(("certified", "discretized")):
+            assert run["check"]["valid"], run["check"]["message"]
+    agree = data["pose_agreement"]["0"]
+    assert all(agree[w] == agree["configurations"] for w in ("ompl", "roboplan") if w in sides)
+    table = (tmp_path / "p.md").read_text()
+    assert "| 0 (71) | foliation bi-RRT, certified | 1/1 |" in table and "certified / discretized" in table

@@ -10,8 +10,9 @@
 #   python3, the Python that runs foliation), so that the OMPL worker plans on the very
 #   pinocchio/coal model foliation's loader builds (foliation itself comes from the
 #   PYTHONPATH bench_peers.py passes). Nothing is installed into that base Python.
-# VAMP:     `vamp-planner` has no wheel for this platform on PyPI and its source release
-#   downloads its C++ dependencies while it builds; it is not installed (README, Peers).
+# VAMP:     `vamp-planner` has no wheel for this platform on PyPI; its source release (0.6.4)
+#   downloads CPM.cmake and its C++ dependencies from GitHub while it builds (and needs
+#   Eigen3), which fails without that access: it is not installed (README, Peers).
 #
 # Peers are never dependencies of foliation: nothing in src/ or tests/ imports them.
 set -euo pipefail
