@@ -334,7 +334,7 @@ def render(payload: dict) -> str:
                          f"{_ms(r['cpu_median_s'])} | {_ms(r['wall_median_s'])} | {_ms(r['cpu_max_s'])} | "
                          f"{fmt(ratio)} | "
                          f"{r['valid']}/{r['solved']} | {r['refused_colliding']} | {r['refused_other']} |")
-    lines += ["", VAMP_NOTE, ""]
+    lines += ["", payload.get("vamp", VAMP_NOTE), ""]
     cc = payload.get("configuration_checks")
     if cc:
         per = cc["per_scene"]
@@ -426,7 +426,14 @@ def main(argv=None) -> int:
                     "(say a worktree of an older commit), interleaved with the others")
     ap.add_argument("--paths", help="folder for the path files (default: a new temporary folder)")
     ap.add_argument("--out", help="results name (default peers, or peers-quick)")
+    ap.add_argument("--render", metavar="JSON", help="only rewrite the .md of a results file from its JSON")
     args = ap.parse_args(argv)
+    if args.render:
+        src = Path(args.render)
+        payload = json.loads(src.read_text())
+        payload["vamp"] = VAMP_NOTE
+        print(write(src.stem, payload, render(payload)))
+        return 0
     seeds = args.seeds or (3 if args.quick else 20)
     budget = args.budget or (10.0 if args.quick else 30.0)
     n_cfg = args.configs or (100 if args.quick else 300)

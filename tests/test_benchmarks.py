@@ -191,10 +191,11 @@ def test_peer_scenes_are_nested_files_that_keep_the_queries_free(tmp_path):
 
 def test_peer_benchmark_runs_and_checks_every_path(tmp_path):
     """foliation's two sides always; the peers' too when their venvs exist (setup_peers.sh)."""
-    bench = _load("bench_peers_mod", ROOT / "benchmarks" / "bench_peers.py")
+    cache = Path.home() / ".cache" / "foliation"  # the venvs bench_peers.py looks for
+    venvs = {"ompl": os.environ.get("FOLIATION_OMPL_VENV", cache / "ompl-venv"),
+             "roboplan": os.environ.get("FOLIATION_PEERS_VENV", cache / "peers-venv")}
     sides = ["certified", "discretized"]
-    sides += [k for k, venv in (("ompl", bench.OMPL_VENV), ("roboplan", bench.ROBOPLAN_VENV))
-              if (venv / "bin" / "python").exists()]
+    sides += [k for k, venv in venvs.items() if (Path(venv) / "bin" / "python").exists()]
     env = dict(os.environ, FOLIATION_BENCH_RESULTS=str(tmp_path))
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_peers.py"), "--quick",
                           "--seeds", "1", "--scenes", "0", "--configs", "5", "--repeats", "1",
