@@ -308,7 +308,7 @@ def render(payload: dict) -> str:
     bs = payload.get("baseline_source")
     lines = [f"# foliation beside its peers ({m['date']}, foliation {src['commit']}"
              f"{' + changes' if src['dirty'] else ''} at {src['path']}, {m['cpus']} CPUs)", "",
-             *([f"Baseline tree: {bs['path']} at {bs['commit']}", ""] if bs else []),
+             *([f"Baseline tree: {bs['path']} at {bs['commit'] or '? (not a git tree)'}", ""] if bs else []),
              f"Command: `{payload['command']}` ({payload.get('elapsed_s', 0) / 60:.0f} min; load average "
              f"{payload['load_start'][0]:.1f} at the start, {payload.get('load_end', [0])[0]:.1f} at the "
              "end)",
@@ -347,8 +347,9 @@ def render(payload: dict) -> str:
             cells = " | ".join(fmt(row[n]["cpu_us"]) for n in names)
             lines.append(f"| {k} | {row['pairs']} | {cells} |")
         lo, hi = str(min(payload["scenes"])), str(max(payload["scenes"]))
-        lines.append(f"| ratio {hi} / {lo} boxes | {per[hi]['pairs']} / {per[lo]['pairs']} | " + " | ".join(
-            fmt(per[hi][n]["cpu_us"] / per[lo][n]["cpu_us"]) for n in names) + " |")
+        if hi != lo:
+            ratios = " | ".join(fmt(per[hi][n]["cpu_us"] / per[lo][n]["cpu_us"]) for n in names)
+            lines.append(f"| ratio {hi} / {lo} boxes | {per[hi]['pairs']} / {per[lo]['pairs']} | {ratios} |")
         lines.append("")
     agree = payload.get("pose_agreement")
     if agree:
@@ -379,9 +380,11 @@ def must_show(payload: dict) -> list[str]:
 
     out = ["Ratios of CPU medians (issue 21, this run):", ""]
     lo, hi = min(scenes), max(scenes)
-    for what, a, b, k, target in (("certified / OMPL", "certified", "ompl", lo, 1.0),
-                                  ("certified / discretized", "certified", "discretized", lo, 2.0),
-                                  ("certified / roboplan", "certified", "roboplan", hi, 1.0)):
+    rows = [("certified / OMPL", "certified", "ompl", lo, 1.0),
+            ("certified / discretized", "certified", "discretized", lo, 2.0)]
+    if hi != lo:
+        rows.append(("certified / roboplan", "certified", "roboplan", hi, 1.0))
+    for what, a, b, k, target in rows:
         x, y = med(a, k), med(b, k)
         if x is not None and y is not None:
             out.append(f"- {what}, {k} boxes: {fmt(x / y)} (target <= {target:g})")
@@ -391,7 +394,7 @@ def must_show(payload: dict) -> list[str]:
             if x is not None and y is not None:
                 out.append(f"- {side}, {k} boxes: this tree / baseline {fmt(x / y)}")
     cc = payload.get("configuration_checks")
-    if cc:
+    if cc and hi != lo:
         per = cc["per_scene"]
         ours = "foliation in_collision"
         r = per[str(hi)][ours]["cpu_us"] / per[str(lo)][ours]["cpu_us"]
@@ -445,7 +448,7 @@ def main(argv=None) -> int:
                  "--sides needs certified (the reference)")
     if args.baseline_src:
         base = str(Path(args.baseline_src).resolve())
-        commit = foliation_source(base)["commit"]
+        commit = foliation_source(base)["commit"] or Path(base).parent.name  # not a git tree: its folder
         sides += [Side(f"{s.key}-baseline", f"{s.label} (baseline {commit})", s.worker, s.load, base)
                   for s in sides if s.worker == "foliation"]
     folder = Path(args.paths) if args.paths else Path(tempfile.mkdtemp(prefix="foliation-peers-"))
