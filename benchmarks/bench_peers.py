@@ -112,35 +112,59 @@ SIDES = (
 )
 
 
+class WorkerDied(RuntimeError):
+    """A worker process exited while it was asked something (a crash of its planner)."""
+
+
 class Worker:
-    """A warm worker process: one JSON request per line, one JSON answer per line."""
+    """A warm worker process: one JSON request per line, one JSON answer per line. It
+    remembers the scenes it loaded, so that :meth:`restart` can load them again."""
 
     def __init__(self, name: str, argv: list[str], env: dict):
-        self.name = name
-        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
-                                     bufsize=1)
+        self.name, self.argv, self.env = name, argv, env
+        self.loads: list[dict] = []
+        self._start()
+
+    def _start(self) -> None:
+        self.proc = subprocess.Popen(self.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                     env=self.env, bufsize=1)
 
     def ask(self, req: dict) -> dict:
         assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(json.dumps(req) + "\n")
-        self.proc.stdin.flush()
+        try:
+            self.proc.stdin.write(json.dumps(req) + "\n")
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            pass  # reported below
         line = self.proc.stdout.readline()
         if not line:
-            raise RuntimeError(f"worker {self.name} exited (code {self.proc.wait()}); see its stderr above")
+            raise WorkerDied(f"worker {self.name} exited (code {self.proc.wait()}) during {req['cmd']}; "
+                             "see its stderr above")
         ans = json.loads(line)
         if "error" in ans:
             raise RuntimeError(f"worker {self.name}: {ans['error']}")
+        if req["cmd"] == "load":
+            self.loads.append(req)
         return ans
+
+    def restart(self) -> None:
+        """A new process, with the scenes of the old one loaded again."""
+        self.close()
+        self._start()
+        loads, self.loads = self.loads, []
+        for req in loads:
+            self.ask(req)
 
     def close(self) -> None:
         if self.proc.poll() is None:
             assert self.proc.stdin is not None
-            self.proc.stdin.write('{"cmd": "quit"}\n')
-            self.proc.stdin.close()
             try:
+                self.proc.stdin.write('{"cmd": "quit"}\n')
+                self.proc.stdin.close()
                 self.proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
+            except (BrokenPipeError, subprocess.TimeoutExpired):
                 self.proc.kill()
+                self.proc.wait()
 
 
 def foliation_env(src: str | None = None) -> dict:
@@ -286,8 +310,8 @@ def time_configuration_checks(workers, files, problems, n: int, repeats: int, rn
 
 
 def summarize(runs: list[dict], budget: float) -> dict:
-    cpu = [r["cpu_s"] if r["solved"] else max(budget, r["cpu_s"]) for r in runs]
-    wall = [r["wall_s"] if r["solved"] else max(budget, r["wall_s"]) for r in runs]
+    cpu = [r["cpu_s"] if r["solved"] else budget for r in runs]
+    wall = [r["wall_s"] if r["solved"] else budget for r in runs]
     solved = [r for r in runs if r["solved"]]
     valid = [r for r in solved if r["check"]["valid"]]
     colliding = [r for r in solved if not r["check"]["valid"] and r["check"].get("fine_colliding", 0) > 0]
@@ -296,6 +320,7 @@ def summarize(runs: list[dict], budget: float) -> dict:
             "refused_other": len(solved) - len(valid) - len(colliding),
             "cpu_median_s": float(np.median(cpu)), "wall_median_s": float(np.median(wall)),
             "cpu_max_s": float(np.max(cpu)),
+            "crashed": sum(bool(r.get("crashed")) for r in runs),
             "cli_agrees": all(r["check"].get("cli_agrees", True) for r in solved)}
 
 
@@ -330,7 +355,8 @@ def render(payload: dict) -> str:
         for key in payload["sides"]:
             r = res[f"{key}@{k}"]["summary"]
             ratio = r["cpu_median_s"] / base if base else None
-            lines.append(f"| {k} ({pairs}) | {payload['labels'][key]} | {r['solved']}/{r['runs']} | "
+            crashed = f" ({r['crashed']} crashed)" if r.get("crashed") else ""
+            lines.append(f"| {k} ({pairs}) | {payload['labels'][key]} | {r['solved']}/{r['runs']}{crashed} | "
                          f"{_ms(r['cpu_median_s'])} | {_ms(r['wall_median_s'])} | {_ms(r['cpu_max_s'])} | "
                          f"{fmt(ratio)} | "
                          f"{r['valid']}/{r['solved']} | {r['refused_colliding']} | {r['refused_other']} |")
@@ -486,7 +512,14 @@ def main(argv=None) -> int:
                 shift = (i + j) % len(sides)
                 for s in sides[shift:] + sides[:shift]:
                     key = side_key(s, k)
-                    run = workers[s.key].ask({"cmd": "plan", "scene": key, "seed": seed, "budget": budget})
+                    try:
+                        req = {"cmd": "plan", "scene": key, "seed": seed, "budget": budget}
+                        run = workers[s.key].ask(req)
+                    except WorkerDied as exc:  # a crash is a failure of that side; go on with a new process
+                        print(f"bench_peers.py: {exc}; restarting it", file=sys.stderr, flush=True)
+                        run = {"solved": False, "cpu_s": budget, "wall_s": budget, "crashed": True,
+                               "message": str(exc), "waypoints": []}
+                        workers[s.key].restart()
                     run["seed"] = seed
                     if run["solved"]:
                         run["check"] = write_and_check(s, k, seed, run, problems[k], files[k], checkers[k],
