@@ -324,6 +324,37 @@ def summarize(runs: list[dict], budget: float) -> dict:
             "cli_agrees": all(r["check"].get("cli_agrees", True) for r in solved)}
 
 
+def merge(payloads: list[dict]) -> dict:
+    """One payload from results files of the same scenes and sides: their runs pooled (the
+    summaries recomputed), configuration-check times the median of the files'."""
+    first = payloads[0]
+    for p in payloads[1:]:
+        if any(p[k] != first[k] for k in ("scenes", "sides", "budget_s")):
+            raise SystemExit("bench_peers.py --merge: the files differ in scenes, sides or budget")
+    out = dict(first)
+    out["merged_from"] = [{"date": p["machine"]["date"], "first_seed": p["first_seed"], "seeds": p["seeds"],
+                           "command": p["command"], "foliation_source": p["foliation_source"]}
+                          for p in payloads]
+    out["seeds"] = sum(p["seeds"] for p in payloads)
+    out["first_seed"] = min(p["first_seed"] for p in payloads)
+    out["elapsed_s"] = sum(p.get("elapsed_s", 0) for p in payloads)
+    out["results"] = {}
+    for key in first["results"]:
+        runs = [r for p in payloads for r in p["results"][key]["runs"]]
+        out["results"][key] = {"summary": summarize(runs, first["budget_s"]), "runs": runs}
+    cc = [p["configuration_checks"] for p in payloads if p.get("configuration_checks")]
+    if cc:
+        per = {}
+        for k, row in cc[0]["per_scene"].items():
+            per[k] = {"pairs": row["pairs"]}
+            for name in row:
+                if name != "pairs":
+                    per[k][name] = {t: float(np.median([c["per_scene"][k][name][t] for c in cc]))
+                                    for t in ("cpu_us", "wall_us")}
+        out["configuration_checks"] = dict(cc[0], per_scene=per, repeats=sum(c["repeats"] for c in cc))
+    return out  # pose agreement: the first file's (every run draws the same configurations)
+
+
 def _ms(x):
     return fmt(x * 1e3)
 
@@ -331,9 +362,11 @@ def _ms(x):
 def render(payload: dict) -> str:
     m, src = payload["machine"], payload["foliation_source"]
     bs = payload.get("baseline_source")
+    pooled = "; ".join(f"`{p['command']}` ({p['date']})" for p in payload.get("merged_from", []))
     lines = [f"# foliation beside its peers ({m['date']}, foliation {src['commit']}"
              f"{' + changes' if src['dirty'] else ''} at {src['path']}, {m['cpus']} CPUs)", "",
              *([f"Baseline tree: {bs['path']} at {bs['commit'] or '? (not a git tree)'}", ""] if bs else []),
+             *([f"Pooled from: {pooled}", ""] if pooled else []),
              f"Command: `{payload['command']}` ({payload.get('elapsed_s', 0) / 60:.0f} min; load average "
              f"{payload['load_start'][0]:.1f} at the start, {payload.get('load_end', [0])[0]:.1f} at the "
              "end)",
@@ -456,7 +489,18 @@ def main(argv=None) -> int:
     ap.add_argument("--paths", help="folder for the path files (default: a new temporary folder)")
     ap.add_argument("--out", help="results name (default peers, or peers-quick)")
     ap.add_argument("--render", metavar="JSON", help="only rewrite the .md of a results file from its JSON")
+    ap.add_argument("--merge", nargs="+", metavar="JSON",
+                    help="pool the runs of results files of the same scenes and sides (other seeds) into "
+                         "--out: medians over all their runs")
     args = ap.parse_args(argv)
+    if args.merge:
+        if not args.out:
+            ap.error("--merge needs --out")
+        payload = merge([json.loads(Path(f).read_text()) for f in args.merge])
+        payload["command"] = " ".join(["python", "benchmarks/bench_peers.py",
+                                       *(argv if argv is not None else sys.argv[1:])])
+        print(write(args.out, payload, render(payload)))
+        return 0
     if args.render:
         src = Path(args.render)
         payload = json.loads(src.read_text())
