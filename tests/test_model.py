@@ -48,6 +48,15 @@ def pair_names(robot: CompositeRobot) -> set[frozenset[str]]:
 
 
 # -- names ------------------------------------------------------------------------------
+def test_geometry_owners_follow_the_merged_order(ur5_obstacles):
+    """pinocchio's appendModel reorders geometries (the obstacles' come between the
+    UR5's): each geometry's owner is still its own model."""
+    r = ur5_obstacles
+    owners = [r.model_of_geometry(g) for g in range(r.collision_model.ngeoms)]
+    assert owners == [go.name.split("/")[0] for go in r.collision_model.geometryObjects]
+    assert owners != sorted(owners, key=["ur5", "obstacles", "table", "wall"].index)
+
+
 def test_joint_frame_and_geometry_names_are_prefixed(ur5_pokeball):
     r = ur5_pokeball
     assert r.joint_names == [

@@ -228,7 +228,6 @@ class CompositeRobot:
         col = pin.GeometryModel()
         vis = pin.GeometryModel()
         joint_owner = [""]
-        geometry_owner: list[str] = []
         disabled: set[tuple[str, str]] = set()
         for spec in specs:
             try:
@@ -239,7 +238,6 @@ class CompositeRobot:
             model, col = pin.appendModel(model, m, col, c, 0, spec.placement_se3)
             model_v, vis = pin.appendModel(model_v, m, vis, v, 0, spec.placement_se3)
             joint_owner += [spec.name] * (m.njoints - 1)
-            geometry_owner += [spec.name] * c.ngeoms
             for a, b in pairs:
                 disabled.add((spec.name + "/" + a, spec.name + "/" + b))
         if obstacles:
@@ -249,9 +247,13 @@ class CompositeRobot:
                 go = obstacle_object(o, obstacle_geometry(o, package_dirs))
                 if o.collision:
                     col.addGeometryObject(go)
-                    geometry_owner.append(o.name)
                 if o.visual:
                     vis.addGeometryObject(pin.GeometryObject(go))
+        # owners by name (``model/geometry``): appendModel does not keep the load order
+        # of the geometries
+        by_length = sorted(names, key=len, reverse=True)
+        geometry_owner = [next((n for n in by_length if g.name.startswith(n + "/")), "")
+                          for g in col.geometryObjects]
         model.name = "composite"
         return cls(specs, model, col, vis, joint_owner, geometry_owner, disabled, obstacles)
 
