@@ -384,6 +384,38 @@ def test_discretized_returns_the_prefix_before_the_first_colliding_sample(ur5_ob
             assert pin.computeCollision(ur5_obstacles.collision_model, gdata, pair.index)
 
 
+def test_certified_refuses_paths_into_obstacles_at_the_probed_collision(ur5_obstacles):
+    """A path whose probes hit an obstacle is refused with that collision (a real one),
+    after few checks, and keeps a certified prefix that stops short of the obstacle."""
+    space = make_space(ur5_obstacles)
+    checker = CollisionChecker(ur5_obstacles)
+    validator = CertifiedValidator(ur5_obstacles, space, checker)
+    dense = DenseChecker(ur5_obstacles, space)
+    rng = np.random.default_rng(5)
+    probed = 0
+    for _ in range(12):
+        path = colliding_path(ur5_obstacles, space, rng, checker)
+        k, ts = first_colliding_sample(ur5_obstacles, path, validator.probe_step)
+        res = validator.validate(path)
+        assert not res.valid
+        if k is None:  # the collision falls between probes: found by the advancement
+            continue
+        probed += 1
+        f = res.failure
+        assert f.reason is FailureReason.COLLISION
+        assert f.t == pytest.approx(ts[k])  # the first colliding probe
+        gdata = pin.GeometryData(ur5_obstacles.collision_model)
+        pin.updateGeometryPlacements(ur5_obstacles.model, ur5_obstacles.model.createData(),
+                                     ur5_obstacles.collision_model, gdata, f.q)
+        assert pin.computeCollision(ur5_obstacles.collision_model, gdata, f.collision.pair.index)
+        assert res.valid_until < f.t
+        if res.prefix.length > 0:
+            assert dense.first_collision(res.prefix.initial, res.prefix.end) is None
+        # the probes up to the hit, then an advancement that stops before the contact
+        assert res.collision_calls < k + 60
+    assert probed >= 6
+
+
 def test_discretized_accepts_free_paths(ur5_obstacles):
     space = make_space(ur5_obstacles)
     checker = CollisionChecker(ur5_obstacles)
@@ -472,3 +504,5 @@ def test_validator_options_are_checked(ur5_obstacles):
         DiscretizedValidator(space, checker, 0.0)
     with pytest.raises(ValueError, match="min_clearance"):
         CertifiedValidator(ur5_obstacles, space, checker, min_clearance=0.0)
+    with pytest.raises(ValueError, match="probe_step"):
+        CertifiedValidator(ur5_obstacles, space, checker, probe_step=-0.1)
