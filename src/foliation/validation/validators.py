@@ -382,7 +382,7 @@ class CertifiedValidator(PathValidator):
                 q = self.space.interpolate(q0, q1, u)
                 ck.place(q)
                 hulled = set()  # pairs whose hull distance at u is known
-                for i in need:
+                for i in need.tolist():
                     # the convex hulls' distance first: cheap and tight when positive
                     b = ck.hull_distance(pair_ids[i]) if refine else 0.0
                     if b > 0.0:
