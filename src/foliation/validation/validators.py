@@ -55,6 +55,7 @@ points, which certifies the piecewise-straight path through those points.
 from __future__ import annotations
 
 import abc
+import math
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
@@ -359,8 +360,9 @@ class CertifiedValidator(PathValidator):
         V = self.velocity_bounds(q0, q1)
         moving = V > 0
         Vm = V[moving]
-        pair_ids = self.checker.active_indices(copy=False)[moving]
+        pair_ids = self.checker.active_indices(copy=False)[moving].tolist()
         ck = self.checker
+        hull_distance, interpolate = ck.hull_distance, self.space.group.interpolate
         u = 0.0
         last_ok = 0.0
         # u = 0: check every pair (also the static ones: the start must be free)
@@ -377,14 +379,15 @@ class CertifiedValidator(PathValidator):
             if u > 0.0:
                 # carry the bounds from the previous check, re-check only the pairs that
                 # would limit a step of twice the previous one
-                floor -= Vm * du_prev
-                need = np.nonzero(floor < Vm * (2.0 * du_prev))[0]
-                q = self.space.interpolate(q0, q1, u)
+                step = Vm * du_prev
+                floor -= step
+                need = np.flatnonzero(floor < step + step)
+                q = interpolate(q0, q1, u)
                 ck.place(q)
                 hulled = set()  # pairs whose hull distance at u is known
                 for i in need.tolist():
                     # the convex hulls' distance first: cheap and tight when positive
-                    b = ck.hull_distance(pair_ids[i]) if refine else 0.0
+                    b = hull_distance(pair_ids[i]) if refine else 0.0
                     if b > 0.0:
                         hulled.add(i)
                         if b > floor[i]:
@@ -400,22 +403,22 @@ class CertifiedValidator(PathValidator):
                         floor[i] = b - LOWER_BOUND_TOLERANCE
                 last_ok = u
             ratio = floor / Vm
-            k = int(np.argmin(ratio))
+            k = int(ratio.argmin())
             for _r in range(self.max_refine):
                 if floor[k] >= self.refine_below or k in hulled:
                     break
                 hulled.add(k)
-                exact = ck.hull_distance(pair_ids[k])
+                exact = hull_distance(pair_ids[k])
                 if exact <= floor[k]:
                     break
                 floor[k] = exact
                 ratio[k] = exact / Vm[k]
-                k = int(np.argmin(ratio))
+                k = int(ratio.argmin())
             if floor[k] < self.backoff and floor[k] < 0.5 * floor0[k]:
                 if hit is None and local_probes > 0:
                     # a pair comes close between two probes: look just ahead of it
                     local_probes -= 1
-                    limit = min(end, (np.floor(u / probe_du) + 1.0) * probe_du)
+                    limit = min(end, (math.floor(u / probe_du) + 1.0) * probe_du)
                     hit = self._local_probe(path, u, max(float(floor[k]), 0.0) / Vm[k], limit)
                     if hit is not None:
                         end = hit.t / L
