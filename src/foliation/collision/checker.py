@@ -88,7 +88,7 @@ class CollisionChecker:
         self._manager = pin.TreeBroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, self._gmodel, self._gdata)
         self._callback = pin.CollisionCallBackDefault(self._gmodel, self._gdata, True)
-        self._hit: np.ndarray | None = None  # colliding configuration of the last broadphase check
+        self._hit: int | None = None  # the colliding pair found by the last broadphase check
 
     @property
     def active(self) -> np.ndarray:
@@ -116,30 +116,32 @@ class CollisionChecker:
 
         Goes through the broadphase: only pairs whose axis-aligned boxes overlap reach
         coal's narrow phase (the per-pair results of the others are left from earlier
-        checks; :meth:`first_report` checks the pairs in order to name one).
+        checks; :meth:`first_report` names the pair the broadphase stopped at).
         """
         self.calls += 1
         self._hull_stale = True
         if pin.computeCollisions(self._model, self._data, self._manager, self._callback, q):
-            self._hit = q
+            self._hit = self._callback.collisionPairIndex
             return True
         return False
 
     def check(self, q: np.ndarray) -> CollisionReport | None:
-        """``None`` if ``q`` is collision free, else a report naming the first colliding pair."""
+        """``None`` if ``q`` is collision free, else a report naming a colliding pair.
+
+        The pair named is the first the broadphase meets, which can depend on the checks
+        made before (the order of its trees); :meth:`all_collisions` lists every one."""
         if not self.in_collision(q):
             return None
         return self.first_report()
 
     def first_report(self) -> CollisionReport:
-        """The report of the first active colliding pair of the last check made by
-        :meth:`in_collision`, :meth:`check` or :meth:`distance_lower_bounds` (call it only
-        after one that found a collision)."""
+        """The report of a colliding pair of the last check made by :meth:`in_collision`,
+        :meth:`check` (the pair the broadphase stopped at) or
+        :meth:`distance_lower_bounds` (the lowest-index colliding pair); call it only
+        after one that found a collision."""
         if self._hit is not None:
-            # the broadphase's first pair depends on the state of its trees: name the
-            # lowest-index colliding pair instead, as the plain loop finds it
-            q, self._hit = self._hit, None
-            pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True)
+            k = self._hit
+            return CollisionReport(self.pairs[k], float(self._results[k].distance_lower_bound))
         for k in np.nonzero(self._active)[0]:
             r = self._results[k]
             if r.isCollision():
