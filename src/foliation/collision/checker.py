@@ -140,9 +140,9 @@ class CollisionChecker:
         :meth:`distance_lower_bounds` (the lowest-index colliding pair); call it only
         after one that found a collision."""
         if self._hit is not None:
-            k = self._hit
-            return CollisionReport(self.pairs[k], float(self._results[k].distance_lower_bound))
-        for k in np.nonzero(self._active)[0]:
+            return CollisionReport(self.pairs[self._hit],
+                                   float(self._results[self._hit].distance_lower_bound))
+        for k in self._active_idx.tolist():
             r = self._results[k]
             if r.isCollision():
                 return CollisionReport(self.pairs[k], float(r.distance_lower_bound))
