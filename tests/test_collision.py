@@ -58,8 +58,8 @@ def test_check_agrees_with_pinocchio(scene, request):
         names = {robot.collision_model.geometryObjects[cp.first].name,
                  robot.collision_model.geometryObjects[cp.second].name}
         assert names == {report.pair.first, report.pair.second}
-        # one of the colliding pairs (the broadphase's first, not always the lowest index)
-        assert k in colliding_pairs(robot, q)
+        # it is the first colliding pair, as pinocchio's stop-at-first loop finds it
+        assert k == min(colliding_pairs(robot, q))
         assert report.penetration <= 0
         assert report.pair.first in str(report) and report.pair.second in str(report)
     assert checker.calls == 2 * N_CONFIGS
@@ -80,7 +80,7 @@ def test_all_collisions_lists_every_colliding_pair(scene, request):
         rep = checker.check(q)
         assert (rep is None) == (not found)
         if rep is not None:
-            assert rep.pair.index in found
+            assert rep.pair.index == min(found)
     assert several > 0
 
 

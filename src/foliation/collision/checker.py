@@ -88,7 +88,8 @@ class CollisionChecker:
         self._manager = pin.TreeBroadPhaseManager_DynamicAABBTreeCollisionManager(
             self._model, self._gmodel, self._gdata)
         self._callback = pin.CollisionCallBackDefault(self._gmodel, self._gdata, True)
-        self._hit: int | None = None  # the colliding pair found by the last broadphase check
+        self._callback_all = pin.CollisionCallBackDefault(self._gmodel, self._gdata, False)
+        self._hit = False  # the last check went through the broadphase and found a collision
 
     @property
     def active(self) -> np.ndarray:
@@ -116,32 +117,34 @@ class CollisionChecker:
 
         Goes through the broadphase: only pairs whose axis-aligned boxes overlap reach
         coal's narrow phase (the per-pair results of the others are left from earlier
-        checks; :meth:`first_report` names the pair the broadphase stopped at).
+        checks; :meth:`first_report` runs it again over every overlapping pair to name the
+        first colliding one).
         """
         self.calls += 1
         self._hull_stale = True
         if pin.computeCollisions(self._model, self._data, self._manager, self._callback, q):
-            self._hit = self._callback.collisionPairIndex
+            self._hit = True
             return True
         return False
 
     def check(self, q: np.ndarray) -> CollisionReport | None:
-        """``None`` if ``q`` is collision free, else a report naming a colliding pair.
-
-        The pair named is the first the broadphase meets, which can depend on the checks
-        made before (the order of its trees); :meth:`all_collisions` lists every one."""
+        """``None`` if ``q`` is collision free, else a report naming the first colliding pair."""
         if not self.in_collision(q):
             return None
         return self.first_report()
 
     def first_report(self) -> CollisionReport:
-        """The report of a colliding pair of the last check made by :meth:`in_collision`,
-        :meth:`check` (the pair the broadphase stopped at) or
-        :meth:`distance_lower_bounds` (the lowest-index colliding pair); call it only
-        after one that found a collision."""
-        if self._hit is not None:
-            return CollisionReport(self.pairs[self._hit],
-                                   float(self._results[self._hit].distance_lower_bound))
+        """The report of the first (lowest-index) active colliding pair of the last check
+        made by :meth:`in_collision`, :meth:`check` or :meth:`distance_lower_bounds` (call
+        it right after one that found a collision)."""
+        if self._hit:
+            # the broadphase stops at a pair that depends on the state of its trees: run
+            # it again over every overlapping pair, the others' results cleared, and name
+            # the lowest-index colliding pair (what the plain loop finds)
+            self._hit = False
+            for r in self._active_results:
+                r.clear()
+            pin.computeCollisions(self._manager, self._callback_all)
         for k in self._active_idx.tolist():
             r = self._results[k]
             if r.isCollision():
@@ -152,7 +155,7 @@ class CollisionChecker:
         """Every active colliding pair in ``q`` (checks all pairs)."""
         self.calls += 1
         self._hull_stale = True
-        self._hit = None
+        self._hit = False
         pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, False)
         out = []
         for k in np.nonzero(self._active)[0]:
@@ -179,7 +182,7 @@ class CollisionChecker:
             return None, bounds
         self.calls += 1
         self._hull_stale = True
-        self._hit = None
+        self._hit = False
         if pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True):
             return self.first_report(), np.empty(0)
         # map over the kept wrappers: about twice as fast as indexing with numpy integers
@@ -194,6 +197,7 @@ class CollisionChecker:
         """Place the geometries at ``q`` (forward kinematics) for per-pair queries."""
         self.calls += 1
         self._hull_stale = True
+        self._hit = False
         pin.updateGeometryPlacements(self._model, self._data, self._gmodel, self._gdata, q)
 
     def pair_lower_bound(self, pair: int) -> float:
