@@ -19,7 +19,7 @@ from conftest import (
 
 from foliation.errors import FoliationError, ModelError, UnknownNameError
 from foliation.model import CompositeRobot, ModelSpec, geometry_reach
-from foliation.model.resources import resolve
+from foliation.model.resources import package_dirs, resolve
 
 
 def srdf_disabled(location: str, prefix: str) -> set[frozenset[str]]:
@@ -270,3 +270,63 @@ def test_model_spec_checks_its_fields(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ModelError, match=match):
         ModelSpec(**args)
+
+
+def _visual_geometry_loaded_at_once(specs):
+    """The merged visual geometry as loading every model's visual meshes with its
+    collision meshes would give it (the oracle of the lazy loading)."""
+    model_v, vis = pin.Model(), pin.GeometryModel()
+    for spec in specs:
+        urdf = resolve(spec.urdf, spec.base)
+        dirs = [str(d) for d in package_dirs()] + [str(urdf.parent)]
+        if spec.root_joint == "freeflyer":
+            m = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer(), "root_joint")
+        else:
+            m = pin.buildModelFromUrdf(str(urdf))
+        v = pin.buildGeomFromUrdf(m, str(urdf), pin.VISUAL, package_dirs=dirs)
+        for i in range(1, m.njoints):
+            m.names[i] = spec.name + "/" + m.names[i]
+        for i in range(1, m.nframes):
+            m.frames[i].name = spec.name + "/" + m.frames[i].name
+        for go in v.geometryObjects:
+            go.name = spec.name + "/" + go.name
+        model_v, vis = pin.appendModel(model_v, m, vis, v, 0, spec.placement_se3)
+    return vis
+
+
+def test_visual_geometry_is_loaded_on_first_use_and_equals_loading_it_at_once():
+    specs = ur5_pokeball_specs()
+    robot = CompositeRobot.build(specs)
+    assert robot._visual is None  # building loads no visual mesh
+    vis = robot.visual_model
+    assert robot.visual_model is vis  # loaded once
+    expected = _visual_geometry_loaded_at_once(specs)
+    assert vis.ngeoms == expected.ngeoms > 0
+    for a, b in zip(vis.geometryObjects, expected.geometryObjects, strict=True):
+        assert (a.name, a.parentJoint, a.parentFrame, a.meshPath) == (b.name, b.parentJoint, b.parentFrame,
+                                                                       b.meshPath)
+        assert np.array_equal(a.placement.homogeneous, b.placement.homogeneous)
+        assert np.array_equal(a.meshScale, b.meshScale) and np.array_equal(a.meshColor, b.meshColor)
+
+
+def test_missing_visual_meshes_warn_on_first_use_and_show_the_collision_geometry(tmp_path, caplog):
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text("""<?xml version="1.0"?>
+<robot name="r">
+  <link name="base"/>
+  <link name="arm">
+    <visual><geometry><mesh filename="no_such_mesh.stl"/></geometry></visual>
+    <collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>
+  </link>
+  <joint name="j" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+</robot>
+""")
+    with caplog.at_level("WARNING", logger="foliation.model.composite"):
+        robot = CompositeRobot.build([ModelSpec("r", urdf)])
+        assert "visual geometry not loaded" not in caplog.text
+        names = [g.name for g in robot.visual_model.geometryObjects]
+    assert "visual geometry not loaded" in caplog.text
+    assert names == [g.name for g in robot.collision_model.geometryObjects] == ["r/arm_0"]

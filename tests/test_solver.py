@@ -473,3 +473,27 @@ def test_a_function_written_outside_gets_the_fast_paths(space):
         np.testing.assert_allclose(e, np.concatenate([c.residual(q) for c in cs]), atol=1e-12)
     res = mixed.solve(q)
     assert res.success and abs(res.q[0] ** 2 - 0.25) < 1e-4
+
+
+def test_lapack_routines_are_scipys_without_importing_scipy_linalg():
+    """The solver's LAPACK routines come from scipy's compiled module, loaded without
+    ``scipy.linalg`` (a slow import); a later ``import scipy.linalg`` gets the same
+    functions and a complete package."""
+    import subprocess
+    import sys
+
+    code = ("import sys; import foliation.solver.newton as n; "
+            "assert 'scipy.linalg' not in sys.modules; "
+            "import scipy.linalg; from scipy.linalg import lapack; "
+            "assert n._dposv is lapack.dposv and n._dgesdd is lapack.dgesdd; "
+            "assert scipy.linalg._flapack.dposv is lapack.dposv; print('ok')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_lapack_routines_after_scipy_linalg_are_its_own():
+    from scipy.linalg import lapack
+
+    from foliation.solver.lapack import routines
+
+    assert routines() == (lapack.dposv, lapack.dgesdd)

@@ -18,7 +18,8 @@ two different models is ever dropped by a kinematic rule.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Sequence
+import threading
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -134,36 +135,85 @@ class CollisionPair:
         return f"{self.first} / {self.second}"
 
 
-def _load_one(spec: ModelSpec, extra_dirs: Sequence[str | Path]):
+def _files(spec: ModelSpec, extra_dirs: Sequence[str | Path]) -> tuple[Path, Path | None, list[str]]:
+    """The URDF and SRDF files of ``spec`` and the folders its meshes are looked up in."""
     urdf = resolve(spec.urdf, spec.base, extra_dirs, what=f"URDF of model {spec.name!r}")
     srdf = None
     if spec.srdf is not None:
         srdf = resolve(spec.srdf, spec.base, extra_dirs, what=f"SRDF of model {spec.name!r}")
     dirs = [str(d) for d in package_dirs(extra_dirs)] + [str(urdf.parent)]
+    return urdf, srdf, dirs
+
+
+def _kinematic_model(spec: ModelSpec, urdf: Path) -> pin.Model:
+    if spec.root_joint == "anchor":
+        return pin.buildModelFromUrdf(str(urdf))
+    jm = pin.JointModelFreeFlyer() if spec.root_joint == "freeflyer" else pin.JointModelPlanar()
+    return pin.buildModelFromUrdf(str(urdf), jm, "root_joint")
+
+
+def _prefix_geometry(spec: ModelSpec, gm: pin.GeometryModel) -> None:
+    prefix = spec.name + "/"
+    for go in gm.geometryObjects:
+        go.name = prefix + go.name
+
+
+def _load_one(spec: ModelSpec, extra_dirs: Sequence[str | Path]):
+    """The model's files, its kinematic model and its collision geometry, names prefixed."""
+    urdf, srdf, dirs = _files(spec, extra_dirs)
     try:
-        if spec.root_joint == "anchor":
-            m = pin.buildModelFromUrdf(str(urdf))
-        else:
-            jm = pin.JointModelFreeFlyer() if spec.root_joint == "freeflyer" else pin.JointModelPlanar()
-            m = pin.buildModelFromUrdf(str(urdf), jm, "root_joint")
+        m = _kinematic_model(spec, urdf)
         col = pin.buildGeomFromUrdf(m, str(urdf), pin.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError) as exc:
         raise ModelError(f"{urdf}: cannot load URDF of model {spec.name!r}: {exc}") from None
-    try:
-        vis = pin.buildGeomFromUrdf(m, str(urdf), pin.VISUAL, package_dirs=dirs)
-    except (RuntimeError, ValueError) as exc:
-        log.warning("%s: visual geometry not loaded (%s); showing collision geometry instead",
-                    urdf, str(exc).splitlines()[0] if str(exc) else exc)
-        vis = col.copy()
     prefix = spec.name + "/"
     for i in range(1, m.njoints):
         m.names[i] = prefix + m.names[i]
     for i in range(1, m.nframes):
         m.frames[i].name = prefix + m.frames[i].name
-    for gm in (col, vis):
-        for go in gm.geometryObjects:
-            go.name = prefix + go.name
-    return urdf, srdf, m, col, vis
+    _prefix_geometry(spec, col)
+    return urdf, srdf, dirs, m, col
+
+
+def _load_visual(spec: ModelSpec, urdf: Path, dirs: list[str], col: pin.GeometryModel) -> pin.GeometryModel:
+    """The model's visual geometry, names prefixed; a copy of its collision geometry
+    ``col`` (prefixed) if the visual meshes cannot be loaded."""
+    try:
+        # the kinematic model again, with the URDF's own names, for the links to be found
+        vis = pin.buildGeomFromUrdf(_kinematic_model(spec, urdf), str(urdf), pin.VISUAL,
+                                    package_dirs=dirs)
+    except (RuntimeError, ValueError) as exc:
+        log.warning("%s: visual geometry not loaded (%s); showing collision geometry instead",
+                    urdf, str(exc).splitlines()[0] if str(exc) else exc)
+        return col.copy()
+    _prefix_geometry(spec, vis)
+    return vis
+
+
+class _VisualLoader:
+    """Builds the merged visual geometry of a composite robot, once, on demand.
+
+    Loading visual meshes costs far more than the collision meshes (the UR5's visual
+    meshes: about 0.37 s of CPU, its collision meshes 0.02 s) and only the viewer and
+    the exports use them, so :meth:`CompositeRobot.build` keeps what it takes to load
+    them (the files found at build time, each model's kinematic model and collision
+    geometry, the obstacles' objects) and loads them at the first access of
+    :attr:`CompositeRobot.visual_model`.
+    """
+
+    def __init__(self):
+        self.models: list[tuple[ModelSpec, Path, list[str], pin.Model, pin.GeometryModel]] = []
+        self.obstacles: list[pin.GeometryObject] = []
+
+    def __call__(self) -> pin.GeometryModel:
+        model_v = pin.Model()  # same kinematic tree, carries the visual geometry
+        vis = pin.GeometryModel()
+        for spec, urdf, dirs, m, col in self.models:
+            v = _load_visual(spec, urdf, dirs, col)
+            model_v, vis = pin.appendModel(model_v, m, vis, v, 0, spec.placement_se3)
+        for go in self.obstacles:
+            vis.addGeometryObject(pin.GeometryObject(go))
+        return vis
 
 
 class CompositeRobot:
@@ -180,19 +230,28 @@ class CompositeRobot:
         collision_model: merged collision :class:`pinocchio.GeometryModel` with its
             collision pairs set.
         visual_model: merged visual geometry (collision geometry where visual meshes are
-            missing).
+            missing), loaded on first access.
         collision_pairs: the checked pairs, in the order of ``collision_model.collisionPairs``.
     """
 
     def __init__(self, specs: Sequence[ModelSpec], model: pin.Model,
-                 collision_model: pin.GeometryModel, visual_model: pin.GeometryModel,
+                 collision_model: pin.GeometryModel,
+                 visual_model: pin.GeometryModel | Callable[[], pin.GeometryModel],
                  joint_owner: list[str], geometry_owner: list[str],
                  disabled: set[tuple[str, str]], obstacles: Sequence[ObstacleSpec] = ()):
+        """``visual_model`` is the visual geometry or a function that makes it, called
+        once, at the first access of :attr:`visual_model`."""
         self.specs = tuple(specs)
         self.obstacles = tuple(obstacles)
         self.model = model
         self.collision_model = collision_model
-        self.visual_model = visual_model
+        self._visual: pin.GeometryModel | None = None
+        self._visual_loader: Callable[[], pin.GeometryModel] | None = None
+        if isinstance(visual_model, pin.GeometryModel):
+            self._visual = visual_model
+        else:
+            self._visual_loader = visual_model
+        self._visual_lock = threading.Lock()
         self._joint_owner = joint_owner
         self._geometry_owner = geometry_owner
         self._build_pairs(disabled)
@@ -224,20 +283,19 @@ class CompositeRobot:
             raise ModelError(f"model and obstacle names must be unique; repeated: {', '.join(dup)}",
                              model=dup[0])
         model = pin.Model()
-        model_v = pin.Model()  # same kinematic tree, carries the visual geometry
         col = pin.GeometryModel()
-        vis = pin.GeometryModel()
+        visual = _VisualLoader()
         joint_owner = [""]
         geometry_owner: list[str] = []
         disabled: set[tuple[str, str]] = set()
         for spec in specs:
             try:
-                _, srdf, m, c, v = _load_one(spec, package_dirs)
+                urdf, srdf, dirs, m, c = _load_one(spec, package_dirs)
                 pairs = read_disabled_collisions(srdf) if srdf is not None else []
             except ModelError as exc:
                 raise ModelError(str(exc), model=spec.name) from None
             model, col = pin.appendModel(model, m, col, c, 0, spec.placement_se3)
-            model_v, vis = pin.appendModel(model_v, m, vis, v, 0, spec.placement_se3)
+            visual.models.append((spec, urdf, dirs, m, c))
             joint_owner += [spec.name] * (m.njoints - 1)
             geometry_owner += [spec.name] * c.ngeoms
             for a, b in pairs:
@@ -251,9 +309,20 @@ class CompositeRobot:
                     col.addGeometryObject(go)
                     geometry_owner.append(o.name)
                 if o.visual:
-                    vis.addGeometryObject(pin.GeometryObject(go))
+                    visual.obstacles.append(go)
         model.name = "composite"
-        return cls(specs, model, col, vis, joint_owner, geometry_owner, disabled, obstacles)
+        return cls(specs, model, col, visual, joint_owner, geometry_owner, disabled, obstacles)
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """The merged visual geometry, loaded on first access (thread-safe)."""
+        if self._visual is None:
+            with self._visual_lock:
+                if self._visual is None:
+                    assert self._visual_loader is not None
+                    self._visual = self._visual_loader()
+                    self._visual_loader = None
+        return self._visual
 
     def _build_pairs(self, disabled: set[tuple[str, str]]) -> None:
         gm = self.collision_model

@@ -31,7 +31,6 @@ from itertools import pairwise
 
 import numpy as np
 
-from foliation.optimization.trajectory import CORNER_WINDOW, knot_turns, sharp_knots
 from foliation.paths.path import Path, PathVector, StraightPath
 from foliation.planners.motion import Motion, straight_pieces
 
@@ -57,6 +56,8 @@ def corner_directions(space, pieces: list[StraightPath]) -> list[tuple[int, floa
     measure of :class:`~foliation.optimization.trajectory.RetimingOptions`'
     ``corner_tolerance``."""
     idx = [k for k, p in enumerate(pieces) if p.length > 0]
+    from foliation.optimization.trajectory import knot_turns
+
     turns = knot_turns(space, [pieces[k] for k in idx])
     return list(zip(idx[1:], turns, strict=True))
 
@@ -88,6 +89,8 @@ def round_corners(motion: Motion, path: Path, tolerance: float = 0.1, radius: fl
     space = motion.space
     pieces = _flat(path)
     idx = [k for k, p in enumerate(pieces) if p.length > 0]
+    from foliation.optimization.trajectory import sharp_knots
+
     corners = [idx[k] for k in sharp_knots(space, [pieces[k] for k in idx], tolerance)]
     if not corners:
         return PathVector(space, list(pieces)), 0
@@ -157,6 +160,8 @@ def _smooth(space, pv: PathVector, a: float, b: float, curve: PathVector, tolera
     (:func:`~foliation.optimization.trajectory.sharp_knots`), its joins included
     (projection can bend a curve drawn smooth: an object's pose recomputed from the
     robot's)."""
+    from foliation.optimization.trajectory import CORNER_WINDOW, sharp_knots
+
     w = 2 * CORNER_WINDOW
     before = pv.extract(max(a - w, 0.0), a).paths if a > 0 else []
     after = pv.extract(b, min(b + w, pv.length)).paths if b < pv.length else []

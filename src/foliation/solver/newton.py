@@ -45,18 +45,17 @@ from math import pi, sqrt
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
 from foliation.configuration.space import ConfigurationSpace, TangentBlock, to_space_tangent
 from foliation.constraints.explicit import ExplicitPose
 from foliation.constraints.functions import ConstraintError
 from foliation.constraints.implicit import ImplicitConstraint
+from foliation.solver.lapack import routines
 
 __all__ = ["LineSearch", "PseudoInverse", "SolverOptions", "ProjectionStatus", "ProjectionResult",
            "RightHandSide", "Solver"]
 
-_dposv = lapack.dposv
-_dgesdd = lapack.dgesdd
+_dposv, _dgesdd = routines()
 
 
 def _cat(xs: list, dtype) -> np.ndarray:
