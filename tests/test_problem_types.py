@@ -227,3 +227,33 @@ def test_json_schema_is_strict_json_and_reads_null_as_the_loader_does():
     assert [e.message for e in validator.iter_errors(doc)] == []
     doc["initial"] = None                       # a required key has no default
     assert [e.message for e in validator.iter_errors(doc)] != []
+
+
+def _sections(cls):
+    for sub in cls.__subclasses__():
+        yield sub
+        yield from _sections(sub)
+
+
+def test_field_descriptions_are_the_attribute_docstrings_pydantic_reads():
+    """Every section's field descriptions are the docstrings under the fields, exactly as
+    pydantic's own ``use_attribute_docstrings`` extraction finds them."""
+    import foliation.campaign.spec  # noqa: F401  (every kind of section)
+    import foliation.optimization.trajectory  # noqa: F401
+    import foliation.problems.pathfile  # noqa: F401
+    import foliation.problems.sections  # noqa: F401
+    from foliation.inputs import Section, attribute_docstrings
+
+    docs_extraction = pytest.importorskip("pydantic._internal._docs_extraction")
+    sections = list(_sections(Section))
+    assert len(sections) > 30
+    described = 0
+    for cls in sections:
+        expected = docs_extraction.extract_docstrings_from_cls(cls, use_inspect=True)
+        assert attribute_docstrings(cls) == expected, cls
+        own = cls.__annotations__
+        for name, info in cls.model_fields.items():
+            if name in own and name in expected:
+                assert info.description == expected[name], (cls, name)
+                described += 1
+    assert described > 100

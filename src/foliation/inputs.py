@@ -12,8 +12,13 @@ of each as data. Nothing here imports pinocchio.
 
 from __future__ import annotations
 
+import ast
+import functools
+import inspect
+import linecache
 import math
 import reprlib
+import sys
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -38,7 +43,7 @@ from foliation.errors import InputError, close_matches
 __all__ = [
     "MAX_ERRORS", "Bit", "Finite", "LayoutEntry", "Name", "NonNegativeFinite", "NonNegativeInt", "Number",
     "PositiveFinite", "PositiveInt", "PositiveNumber", "Probability", "Section", "check_document",
-    "either", "fail", "fixed_length", "input_errors", "show",
+    "either", "fail", "fixed_length", "input_errors", "show", "attribute_docstrings",
 ]
 
 MAX_ERRORS = 20
@@ -136,10 +141,23 @@ def fail(error_type: str, message: str, at: tuple[str | int, ...] = (), /,
 class Section(BaseModel):
     """A mapping of a problem file: strict types, no unknown key, frozen.
 
-    A key given as ``null`` takes its default unless the field accepts ``None``."""
+    A key given as ``null`` takes its default unless the field accepts ``None``.
+
+    The docstring under a field is its description (in the JSON Schema), as pydantic's
+    ``use_attribute_docstrings`` would make it, read by :func:`attribute_docstrings`. A
+    section's validator is built on first use (``defer_build``): a program that reads one
+    kind of file does not build the validators of the others."""
 
     model_config = ConfigDict(strict=True, extra="forbid", frozen=True, populate_by_name=True,
-                              use_attribute_docstrings=True, validate_default=False)
+                              defer_build=True, validate_default=False)
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        super().__pydantic_init_subclass__(**kwargs)
+        docs = attribute_docstrings(cls)
+        for name, info in cls.__pydantic_fields__.items():
+            if info.description is None and name in docs:
+                info.description = docs[name]
 
     @model_validator(mode="before")
     @classmethod
@@ -170,6 +188,77 @@ class Section(BaseModel):
     def given(self) -> dict[str, Any]:
         """The keys the file gives, by field name."""
         return {k: getattr(self, k) for k in self.model_fields_set}
+
+
+def attribute_docstrings(cls: type) -> dict[str, str]:
+    """The docstrings of the attributes of class ``cls``: a string literal right after an
+    annotated assignment (``name: T = ...``) in the class body, cleaned by
+    :func:`inspect.cleandoc`, by attribute name.
+
+    What pydantic's ``use_attribute_docstrings`` reads, found faster: the source of the
+    class's module is parsed once for all its classes (a class is found by its qualified
+    name; of two of the same name, the last), where pydantic (Python < 3.13) looks for the
+    module of every frame of the stack and parses each class apart, about 2 ms per class in
+    a process that has imported numpy and pinocchio.
+    """
+    module = sys.modules.get(cls.__module__)
+    file = getattr(module, "__file__", None)
+    if not file:
+        return {}
+    return dict(_module_attribute_docstrings(file).get(cls.__qualname__, {}))
+
+
+@functools.lru_cache(maxsize=64)
+def _module_attribute_docstrings(file: str) -> dict[str, dict[str, str]]:
+    """Qualified class name -> its attribute docstrings, for every class of a source file."""
+    try:
+        tree = ast.parse("".join(linecache.getlines(file)))
+    except (SyntaxError, ValueError):
+        return {}
+    out: dict[str, dict[str, str]] = {}
+
+    def walk(body: list[ast.stmt], prefix: str) -> None:
+        for node in body:
+            if isinstance(node, ast.ClassDef):
+                visitor = _AttributeDocstrings()
+                visitor.visit(node)
+                out[prefix + node.name] = visitor.attrs
+                walk(node.body, f"{prefix}{node.name}.")
+            elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                walk(node.body, f"{prefix}{node.name}.<locals>.")
+            else:  # classes under if, try, with
+                inner = [c for c in ast.iter_child_nodes(node) if isinstance(c, ast.stmt)]
+                inner += [x for h in ast.iter_child_nodes(node) if isinstance(h, ast.ExceptHandler)
+                          for x in h.body]
+                walk(inner, prefix)
+
+    walk(tree.body, "")
+    return out
+
+
+class _AttributeDocstrings(ast.NodeVisitor):
+    """Pairs ``name: T ...`` and the string literal that follows it."""
+
+    def __init__(self) -> None:
+        self.attrs: dict[str, str] = {}
+        self._target: str | None = None
+        self._previous: type[ast.AST] | None = None
+
+    def visit(self, node: ast.AST) -> Any:
+        out = super().visit(node)
+        self._previous = type(node)
+        return out
+
+    def visit_AnnAssign(self, node: ast.AnnAssign) -> None:
+        if isinstance(node.target, ast.Name):
+            self._target = node.target.id
+
+    def visit_Expr(self, node: ast.Expr) -> None:
+        if (isinstance(node.value, ast.Constant) and isinstance(node.value.value, str)
+                and self._previous is ast.AnnAssign):
+            if self._target:
+                self.attrs[self._target] = inspect.cleandoc(node.value.value)
+            self._target = None
 
 
 def _accepts_none(annotation: Any) -> bool:
