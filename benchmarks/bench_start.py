@@ -232,8 +232,9 @@ def main(argv: list[str] | None = None) -> int:
                   + (" (a private PYTHONPYCACHEPREFIX, warmed: every module from byte-code)"
                      if mode == "compiled" else
                      f" (PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE') or 'unset'})"),
-                  "", "| side | solved | CPU median (s) | CPU min-max (s) | wall median (s) | planning CPU (s) "
-                  "| ratio to this tree | ratio to HPP |", "|---|---|---|---|---|---|---|---|"]
+                  "", "| side | solved | CPU median (s) | CPU min-max (s) | wall median (s) "
+                  "| planning CPU (s) | ratio to this tree | ratio to HPP |",
+                  "|---|---|---|---|---|---|---|---|"]
         for r in payload["modes"][mode]["rows"]:
             lines.append(f"| {r['side']} | {r['solved']}/{r['runs']} | {fmt(r['cpu_median_s'])} | "
                          f"{fmt(r['cpu_min_s'])}-{fmt(r['cpu_max_s'])} | {fmt(r['wall_median_s'])} | "

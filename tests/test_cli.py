@@ -154,3 +154,22 @@ def test_written_files_are_complete_and_get_the_usual_mode(tmp_path, monkeypatch
         assert [p.name for p in target.parent.iterdir()] == ["f.json"]
     finally:
         os.umask(old)
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_solve_in_process_leaves_the_garbage_collector_as_it_was(tmp_path, enabled):
+    """``solve`` turns the cyclic collector off while it loads and builds the problem; a
+    call of ``main`` gives it back as it found it (on or off, nothing frozen), solved or
+    refused."""
+    import gc
+
+    was = gc.isenabled()
+    try:
+        (gc.enable if enabled else gc.disable)()
+        assert main(["solve", "ur5-obstacles", "--seed", "1", "-q", "--no-shortcut",
+                     "-o", str(tmp_path / "p.path")]) == 0
+        assert gc.isenabled() is enabled and gc.get_freeze_count() == 0
+        assert main(["solve", str(tmp_path / "missing.yaml"), "-q"]) == 2
+        assert gc.isenabled() is enabled and gc.get_freeze_count() == 0
+    finally:
+        (gc.enable if was else gc.disable)()

@@ -238,10 +238,10 @@ def _sections(cls):
 def test_field_descriptions_are_the_attribute_docstrings_pydantic_reads():
     """Every section's field descriptions are the docstrings under the fields, exactly as
     pydantic's own ``use_attribute_docstrings`` extraction finds them."""
-    import foliation.campaign.spec  # noqa: F401  (every kind of section)
-    import foliation.optimization.trajectory  # noqa: F401
-    import foliation.problems.pathfile  # noqa: F401
-    import foliation.problems.sections  # noqa: F401
+    import importlib
+
+    for module in ("campaign.spec", "optimization.trajectory", "problems.pathfile"):
+        importlib.import_module(f"foliation.{module}")  # every kind of section
     from foliation.inputs import Section, attribute_docstrings
 
     docs_extraction = pytest.importorskip("pydantic._internal._docs_extraction")

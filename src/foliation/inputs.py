@@ -15,6 +15,7 @@ from __future__ import annotations
 import ast
 import functools
 import inspect
+import itertools
 import linecache
 import math
 import reprlib
@@ -220,45 +221,27 @@ def _module_attribute_docstrings(file: str) -> dict[str, dict[str, str]]:
     def walk(body: list[ast.stmt], prefix: str) -> None:
         for node in body:
             if isinstance(node, ast.ClassDef):
-                visitor = _AttributeDocstrings()
-                visitor.visit(node)
-                out[prefix + node.name] = visitor.attrs
+                out[prefix + node.name] = _docstrings_of(node.body)
                 walk(node.body, f"{prefix}{node.name}.")
             elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 walk(node.body, f"{prefix}{node.name}.<locals>.")
-            else:  # classes under if, try, with
-                inner = [c for c in ast.iter_child_nodes(node) if isinstance(c, ast.stmt)]
-                inner += [x for h in ast.iter_child_nodes(node) if isinstance(h, ast.ExceptHandler)
-                          for x in h.body]
-                walk(inner, prefix)
+            elif isinstance(node, (ast.If, ast.For, ast.While, ast.With, ast.Try)):  # classes defined there
+                walk([*node.body, *getattr(node, "orelse", []), *getattr(node, "finalbody", []),
+                      *(x for h in getattr(node, "handlers", []) for x in h.body)], prefix)
 
     walk(tree.body, "")
     return out
 
 
-class _AttributeDocstrings(ast.NodeVisitor):
-    """Pairs ``name: T ...`` and the string literal that follows it."""
-
-    def __init__(self) -> None:
-        self.attrs: dict[str, str] = {}
-        self._target: str | None = None
-        self._previous: type[ast.AST] | None = None
-
-    def visit(self, node: ast.AST) -> Any:
-        out = super().visit(node)
-        self._previous = type(node)
-        return out
-
-    def visit_AnnAssign(self, node: ast.AnnAssign) -> None:
-        if isinstance(node.target, ast.Name):
-            self._target = node.target.id
-
-    def visit_Expr(self, node: ast.Expr) -> None:
-        if (isinstance(node.value, ast.Constant) and isinstance(node.value.value, str)
-                and self._previous is ast.AnnAssign):
-            if self._target:
-                self.attrs[self._target] = inspect.cleandoc(node.value.value)
-            self._target = None
+def _docstrings_of(body: list[ast.stmt]) -> dict[str, str]:
+    """``name: T ...`` followed by a string literal, in a class body."""
+    docs = {}
+    for node, after in itertools.pairwise(body):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)):
+            docs[node.target.id] = inspect.cleandoc(after.value.value)
+    return docs
 
 
 def _accepts_none(annotation: Any) -> bool:

@@ -13,6 +13,7 @@ interrupted by Ctrl-C (SIGINT; 143 for SIGTERM). Results go to stdout or to the
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import re
 import signal
@@ -87,4 +88,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def entry_point() -> None:
-    sys.exit(main())
+    code = main()
+    # The process ends: the interpreter's teardown frees what is left (every module, the
+    # models) and collects garbage several times over all of it (tens of ms for a solve).
+    # Frozen, those objects are freed without the collector walking them again.
+    gc.freeze()
+    sys.exit(code)

@@ -16,11 +16,14 @@ SIGTERM stop the command cleanly (exit 130, 143), nothing half-written.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import json
 import logging
 import math
 import sys
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 
 import numpy as np
@@ -128,11 +131,32 @@ def _build(args, spec, validation):
 
 def run(args) -> int:
     start = {name: clock() for name, clock in _CLOCKS.items()}
-    with interrupts():  # Ctrl-C stops planning, even in a background job that ignores it
-        return _run(args, start)
+    with interrupts(), _collector_off_during_setup() as setup_done:  # Ctrl-C stops planning
+        return _run(args, start, setup_done)
 
 
-def _run(args, start: dict[str, float]) -> int:
+@contextlib.contextmanager
+def _collector_off_during_setup() -> Iterator[Callable[[], None]]:
+    """No cyclic garbage collection while the problem is loaded and built; calling the
+    function yielded (when planning starts), or leaving, restores the collector as it was.
+
+    Setup makes tens of thousands of long-lived objects (modules, the problem file's
+    validators, the models) and little garbage: each collection there only walks them
+    again (one full collection costs about 20 ms, and setup triggered a hundred small
+    ones). Planning runs with the collector as usual."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+
+    def setup_done() -> None:
+        if was_enabled:
+            gc.enable()
+    try:
+        yield setup_done
+    finally:
+        setup_done()
+
+
+def _run(args, start: dict[str, float], setup_done: Callable[[], None] = lambda: None) -> int:
     from foliation.optimization.solution import solution
     from foliation.planners.problem import QueryError
     from foliation.problems.pathfile import path_document
@@ -158,6 +182,7 @@ def _run(args, start: dict[str, float]) -> int:
     rng = np.random.default_rng(args.seed)
     progress = progress_printer(args.quiet)
     planner = problem.make_planner(args.planner or spec.planner.name, opts, progress, **spec.planner.settings)
+    setup_done()
     log.debug("planning: %.3f s %s left after %.3f s of setup", opts.time_limit, opts.clock, setup)
     try:
         result = planner.solve(rng)

@@ -130,9 +130,9 @@ class Roadmap:
 
     def tags_in_component(self, node: int) -> set:
         """The tags of the nodes in the component of ``node``."""
-        codes = np.unique(self._tag_code[np.asarray(self._cc_nodes[self._cc_of[node]])])
+        codes = set(self._tag_code[np.asarray(self._cc_nodes[self._cc_of[node]])].tolist())
         names = {c: t for t, c in self._codes.items()}
-        return {names[int(c)] for c in codes}
+        return {names[c] for c in codes}
 
     def nodes_with_tag(self, tag: Hashable, exclude: int | None = None) -> list[int]:
         """The nodes with this tag, in insertion order, leaving out the component of node

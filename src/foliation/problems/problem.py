@@ -44,7 +44,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
@@ -54,13 +54,10 @@ from foliation.configuration.space import ConfigurationSpace, reach_weights
 from foliation.errors import FoliationError, ProblemFileError
 from foliation.fileio import load_yaml, read_text, write_text_atomic
 from foliation.model.composite import CompositeRobot, ModelSpec
-from foliation.model.obstacles import ObstacleSpec
 from foliation.model.reach import geometry_reach
 from foliation.optimization.solution import OptimizationOptions
 from foliation.planners.problem import PlanningProblem, Problem
 from foliation.planners.result import PlannerOptions
-from foliation.problems.goals_spec import GoalContext
-from foliation.problems.obstacles_spec import obstacle_document, obstacle_specs
 from foliation.problems.schema import Errors, Where
 from foliation.problems.sections import (
     SCHEMA_VERSION,
@@ -75,6 +72,9 @@ from foliation.problems.sections import (
 from foliation.solver.newton import LineSearch, SolverOptions
 from foliation.validation.settings import ValidationSettings
 from foliation.validation.validators import validate_configuration
+
+if TYPE_CHECKING:
+    from foliation.model.obstacles import ObstacleSpec
 
 __all__ = [
     "SCHEMA_VERSION", "PlannerSettings", "ProblemSpec", "ValidationSettings", "bundled_examples",
@@ -250,9 +250,9 @@ class ProblemSpec:
         checker = CollisionChecker(robot)
         validator = v.validator(robot, space, checker)
         cs = constraint_refs(constraints, self.path_constraints, where / "path_constraints")
-        goal_sets = self._goal_sets(GoalContext(
+        goal_sets = self._goal_sets(
             robot, space, q_init, constraints, lambda q: validate_configuration(space, checker, q),
-            path_constraints=cs))
+            path_constraints=cs)
         try:
             if self.path_constraints:
                 from foliation.planners.constrained import constrained_problem
@@ -269,12 +269,15 @@ class ProblemSpec:
         """The goals that are configurations, with their index in ``goals``."""
         return [(i, g) for i, g in enumerate(self.goals) if not isinstance(g, Section)]
 
-    def _goal_sets(self, context) -> list:
-        """The goal sets of the goals that are sections."""
-        from foliation.problems.goals_spec import build_goal_sets
-
+    def _goal_sets(self, *context, **kw) -> list:
+        """The goal sets of the goals that are sections (``context``: the arguments of
+        their :class:`~foliation.problems.goals_spec.GoalContext`)."""
         sections = [(i, g) for i, g in enumerate(self.goals) if isinstance(g, Section)]
-        return build_goal_sets(context, sections, Where(self.source) / "goals") if sections else []
+        if not sections:
+            return []
+        from foliation.problems.goals_spec import GoalContext, build_goal_sets
+
+        return build_goal_sets(GoalContext(*context, **kw), sections, Where(self.source) / "goals")
 
     def _manipulation_problem(self, robot, space, constraints, validation, q_init, q_goals) -> Problem:
         from foliation.manipulation.motions import GraphMotions
@@ -309,8 +312,7 @@ class ProblemSpec:
                 projected.append(_project(motions, g, self.project_goals, where / "goals" / i,
                                           self.projection_limits))
         errors.raise_any()
-        goal_sets = self._goal_sets(GoalContext(robot, space, q_init, constraints, graph=graph,
-                                                motions=motions))
+        goal_sets = self._goal_sets(robot, space, q_init, constraints, graph=graph, motions=motions)
         try:
             return ManipulationProblem(graph, q_init, projected, self.goal_state, name=self.name,
                                        motions=motions, goal_sets=goal_sets)
@@ -392,8 +394,11 @@ def spec_from_file(doc: ProblemFile, source: Path | None = None) -> ProblemSpec:
             models.append(ModelSpec(name=m.name, urdf=m.urdf, srdf=m.srdf, root_joint=m.root_joint,
                                     placement=tuple(m.placement), kind=m.kind, base=base))
     obstacles: tuple[ObstacleSpec, ...] = ()
-    with errors.at(where / "obstacles"):
-        obstacles = obstacle_specs(doc.obstacles, [m.name for m in doc.models], where / "obstacles", base)
+    if doc.obstacles:
+        from foliation.problems.obstacles_spec import obstacle_specs
+
+        with errors.at(where / "obstacles"):
+            obstacles = obstacle_specs(doc.obstacles, [m.name for m in doc.models], where / "obstacles", base)
     errors.raise_any()
     p = doc.planner
     options = p.given()
@@ -472,6 +477,8 @@ def problem_document(spec: ProblemSpec, base: Path | None = None) -> dict:
         doc["package_dirs"] = [_rel(d, spec.base, base) for d in spec.package_dirs]
     doc["models"] = models
     if spec.obstacles:
+        from foliation.problems.obstacles_spec import obstacle_document
+
         doc["obstacles"] = [obstacle_document(o, lambda f: _rel(f, spec.base, base)) for o in spec.obstacles]
     if spec.bounds:
         doc["bounds"] = {k: list(v) for k, v in spec.bounds.items()}
