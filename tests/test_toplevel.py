@@ -34,9 +34,9 @@ def test_a_problem_solves_from_the_top_level():
     assert result.solved and isinstance(problem, fo.Problem)
 
 
-def test_the_command_line_starts_without_pinocchio_or_pydantic():
+def test_the_command_line_starts_without_numpy_pinocchio_or_pydantic():
     code = ("import sys, foliation.cli.main; heavy = [m for m in ('pinocchio', 'coal', 'pydantic', "
-            "'viser', 'matplotlib', 'toppra') if m in sys.modules]; print(heavy)")
+            "'viser', 'matplotlib', 'toppra', 'numpy') if m in sys.modules]; print(heavy)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 

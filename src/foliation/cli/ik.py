@@ -17,11 +17,13 @@ import logging
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from foliation.cli.common import EXIT_FAILED, EXIT_OK, check_output, interrupts, number, write_output
 from foliation.errors import FoliationError, UnknownNameError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = ["add_parser", "run", "QUATERNION_TOLERANCE"]
 
@@ -83,6 +85,8 @@ def _target(args, space):
         if name is not None and name != "world" and not space.model.existFrame(name):
             exc = UnknownNameError("frame", name, [f.name for f in space.model.frames])
             raise FoliationError(f"{flag}: {exc}")
+    import numpy as np
+
     pose = np.array(args.pose, dtype=float)
     n = float(np.linalg.norm(pose[3:]))
     if not abs(n - 1.0) <= QUATERNION_TOLERANCE:
@@ -96,6 +100,8 @@ def _target(args, space):
 
 
 def _run(args) -> int:
+    import numpy as np
+
     from foliation.ik import DEFAULT_RESTARTS, solve_ik
     from foliation.problems.problem import load_problem, resolve_problem
 
@@ -137,6 +143,7 @@ def frame_error(space, target, q: np.ndarray) -> dict:
     """How far the frame of ``target`` is from its pose at ``q``: the position error (m)
     and rotation angle (rad) of the whole pose, and the worst masked row (the constraint's
     residual, inf norm)."""
+    import numpy as np
     import pinocchio as pin
 
     model = space.model

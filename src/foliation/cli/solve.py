@@ -25,8 +25,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import replace
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from foliation.cli.common import (
     EXIT_FAILED,
@@ -39,6 +38,9 @@ from foliation.cli.common import (
     write_output,
 )
 from foliation.errors import FoliationError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = ["add_parser", "run", "MIN_VALIDATION_STEP", "MAX_SEED"]
 
@@ -137,23 +139,35 @@ def run(args) -> int:
 
 @contextlib.contextmanager
 def _collector_off_during_setup() -> Iterator[Callable[[], None]]:
-    """No cyclic garbage collection while the problem is loaded and built; calling the
-    function yielded (when planning starts), or leaving, restores the collector as it was.
+    """No cyclic garbage collection while the problem is loaded and built.
 
     Setup makes tens of thousands of long-lived objects (modules, the problem file's
     validators, the models) and little garbage: each collection there only walks them
     again (one full collection costs about 20 ms, and setup triggered a hundred small
-    ones). Planning runs with the collector as usual."""
+    ones). Calling the function yielded (when planning starts) freezes what setup made
+    (:func:`gc.freeze`: planning's collections do not walk it) and turns the collector
+    back on as it was; leaving unfreezes it, so that a caller of :func:`main` in the same
+    process finds the collector as before (if objects were frozen already, nothing is
+    frozen here)."""
     was_enabled = gc.isenabled()
+    may_freeze = gc.get_freeze_count() == 0
+    frozen = False
     gc.disable()
 
     def setup_done() -> None:
+        nonlocal frozen
+        if may_freeze and not frozen:
+            gc.freeze()
+            frozen = True
         if was_enabled:
             gc.enable()
     try:
         yield setup_done
     finally:
-        setup_done()
+        if frozen:
+            gc.unfreeze()
+        if was_enabled:
+            gc.enable()
 
 
 def _run(args, start: dict[str, float], setup_done: Callable[[], None] = lambda: None) -> int:
@@ -179,6 +193,8 @@ def _run(args, start: dict[str, float], setup_done: Callable[[], None] = lambda:
         _write(doc, args)
         return EXIT_FAILED
     opts = replace(opts, time_limit=opts.time_limit - setup)
+    import numpy as np
+
     rng = np.random.default_rng(args.seed)
     progress = progress_printer(args.quiet)
     planner = problem.make_planner(args.planner or spec.planner.name, opts, progress, **spec.planner.settings)
@@ -323,6 +339,8 @@ def _duration_lower_bound(sol, space, retiming) -> float:
     corners sharper than ``corner_tolerance``), so within each run each coordinate also
     starts and stops within its acceleration limit.
     """
+    import numpy as np
+
     from foliation.optimization.trajectory import acceleration_limits, stop_runs, velocity_limits
 
     vmax = velocity_limits(space, retiming)
@@ -344,6 +362,8 @@ def _rest_to_rest(travel: np.ndarray, cruise: float, vmax: np.ndarray, amax: np.
     """Shortest time (s) of a motion from rest to rest moving each coordinate over
     ``travel`` at most ``vmax`` fast and ``amax`` sharp (``X/V + V/A``, or ``2 sqrt(X/A)``
     when it never reaches ``V``), and at least ``cruise``."""
+    import numpy as np
+
     full = travel >= vmax ** 2 / amax
     t = np.where(full, travel / vmax + vmax / amax, 2 * np.sqrt(travel / amax))
     return max(cruise, float(np.max(t))) if travel.size else cruise
