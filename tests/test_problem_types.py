@@ -240,7 +240,7 @@ def test_field_descriptions_are_the_attribute_docstrings_pydantic_reads():
     pydantic's own ``use_attribute_docstrings`` extraction finds them."""
     import importlib
 
-    for module in ("campaign.spec", "optimization.trajectory", "problems.pathfile"):
+    for module in ("campaign.spec", "optimization.trajectory", "problems.pathfile_schema"):
         importlib.import_module(f"foliation.{module}")  # every kind of section
     from foliation.inputs import Section, attribute_docstrings
 

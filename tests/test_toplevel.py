@@ -45,13 +45,15 @@ def test_solving_loads_only_what_it_uses(tmp_path):
     """A whole ``foliation solve`` of a manipulation problem imports neither scipy.linalg
     (the solver loads its LAPACK routines alone), networkx (the roadmap's own shortest
     path), the trajectory module, the goal sets and inverse kinematics (no goal section),
-    the obstacles (none), numpy.ma, nor a viewer or plotting library."""
+    the obstacles (none), the path file schema (it is written, not read), numpy.ma, nor a
+    viewer or plotting library."""
     out = tmp_path / "x.path"
     code = ("import sys; from foliation.cli.main import main; "
             f"rc = main(['solve', 'grasp-ball-factory', '--no-shortcut', '-q', '-o', {str(out)!r}]); "
             "heavy = [m for m in ('scipy.linalg', 'networkx', 'toppra', 'viser', 'matplotlib', "
             "'foliation.optimization.trajectory', 'foliation.problems.check', 'foliation.ik', "
-            "'foliation.model.obstacles', 'numpy.ma') if m in sys.modules]; "
+            "'foliation.model.obstacles', 'foliation.problems.pathfile_schema', 'numpy.ma') "
+            "if m in sys.modules]; "
             "print(rc, heavy)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "0 []"

@@ -39,28 +39,20 @@ import itertools
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import AfterValidator, ConfigDict, Field, model_validator
-from pydantic_core import PydanticCustomError
 
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import FoliationError, PathFileError
 from foliation.fileio import load_json, read_text, write_text_atomic
-from foliation.inputs import (
-    Finite,
-    LayoutEntry,
-    NonNegativeInt,
-    PositiveFinite,
-    Section,
-    check_document,
-    fail,
-    fixed_length,
-)
+from foliation.inputs import check_document
 from foliation.paths.path import Path as GeoPath
 from foliation.paths.path import PathVector, StraightPath
 from foliation.planners.result import PlanningResult
+
+if TYPE_CHECKING:
+    from foliation.problems.pathfile_schema import PathFile
 
 __all__ = [
     "PATH_SCHEMA",
@@ -81,105 +73,17 @@ MAX_SAMPLES = 1_000_000
 """Most samples (and waypoints, and roadmap nodes) a path file may hold."""
 
 
-if TYPE_CHECKING:
-    Pair = list[int]
-else:
-    Pair = fixed_length(list[NonNegativeInt], 2, "[first, last] indices")
+_SCHEMA_NAMES = ("PathFile", "SegmentEntry", "Samples", "RoadmapEntry", "TransitionStatsEntry", "StatsEntry")
+"""The sections of the path file's schema, in :mod:`foliation.problems.pathfile_schema`
+(imported when a path file is read: writing one needs none of them)."""
 
 
-class SegmentEntry(Section):
-    """A segment of the path: its parameter range; for a manipulation path its
-    transition, containing state and waypoint range."""
+def __getattr__(name: str) -> Any:
+    if name in _SCHEMA_NAMES:
+        from foliation.problems import pathfile_schema
 
-    t0: Finite
-    t1: Finite
-    transition: str | None = None
-    state: str | None = None
-    reversed: bool | None = None
-    partial: bool | None = None
-    """A prefix of an extension that stopped before the transition's target state
-    (written only when true, and only when the graph names no transition it traversed)."""
-    waypoints: Pair | None = None
-    """``[first, last]`` waypoint indices."""
-
-
-Configurations = Annotated[list[list[Finite]], Field(max_length=MAX_SAMPLES)]
-
-
-class Samples(Section):
-    """Points of the path, every ``step`` in path parameter (claims, checked)."""
-
-    step: PositiveFinite | None = None
-    t: Annotated[list[Finite], Field(max_length=MAX_SAMPLES)] = []
-    q: Configurations = []
-    states: Annotated[list[str | None], Field(max_length=MAX_SAMPLES)] | None = None
-
-
-class RoadmapEntry(Section):
-    """The planner's roadmap (written with ``--roadmap``)."""
-
-    nodes: Configurations
-    edges: Annotated[list[Pair], Field(max_length=MAX_SAMPLES)]
-
-
-class TransitionStatsEntry(Section):
-    """What the planner did with one transition (``stats.transitions``)."""
-
-    model_config = ConfigDict(extra="ignore")
-
-    chosen: NonNegativeInt = 0
-    success: NonNegativeInt = 0
-    leaf_sampled: NonNegativeInt = 0
-    failures: dict[str, NonNegativeInt] = {}
-    colliding_pairs: dict[str, NonNegativeInt] = {}
-    """Pair (``first / second``) -> collision failures it caused."""
-
-
-class StatsEntry(Section):
-    """The run's statistics; keys it does not name are kept unchecked."""
-
-    model_config = ConfigDict(extra="allow")
-
-    transitions: dict[str, TransitionStatsEntry] | None = None
-
-
-def _path_schema(v: int) -> int:
-    if v != PATH_SCHEMA:
-        raise PydanticCustomError("schema", "unsupported path file schema {value}; this version of "
-                                  "foliation reads schema {version}", {"value": v, "version": PATH_SCHEMA})
-    return v
-
-
-class PathFile(Section):
-    """A path file (``schema: 1``; module docstring). Keys it does not name are ignored
-    (other tools may add theirs)."""
-
-    model_config = ConfigDict(extra="ignore")
-
-    schema_: Annotated[int, AfterValidator(_path_schema)] = Field(alias="schema")
-    problem: str | None = None
-    problem_file: str | None = None
-    solved: bool
-    seed: int | None = None
-    layout: list[LayoutEntry]
-    q_init: list[Finite]
-    q_goals: Annotated[list[list[Finite]], Field(max_length=MAX_SAMPLES)]
-    waypoints: Configurations
-    segments: Annotated[list[SegmentEntry], Field(max_length=MAX_SAMPLES)]
-    length: Finite | None = None
-    samples: Samples
-    stats: StatsEntry = StatsEntry()
-    roadmap: RoadmapEntry | None = None
-
-    @model_validator(mode="after")
-    def _solved_has_samples(self) -> PathFile:
-        if self.solved and self.samples.step is None:
-            raise fail("samples", "a solved path's samples need their step", ("samples", "step"))
-        if self.solved and (not self.samples.t or len(self.samples.q) != len(self.samples.t)):
-            raise fail("samples", "a solved path's samples need t and one configuration q per t "
-                       "(got {nt} t and {nq} q)", ("samples",), nt=len(self.samples.t),
-                       nq=len(self.samples.q))
-        return self
+        return getattr(pathfile_schema, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def layout_of(space: ConfigurationSpace) -> list[dict[str, Any]]:
@@ -288,6 +192,8 @@ def checked_path_document(doc: Any, source: str | Path | None = None) -> dict[st
     Raises:
         PathFileError: every error of the document, each naming the file and the key.
     """
+    from foliation.problems.pathfile_schema import PathFile
+
     check_document(PathFile, doc, source, PathFileError)
     return doc
 
