@@ -20,13 +20,6 @@ from itertools import pairwise
 
 import numpy as np
 
-from foliation.optimization.corners import round_corners
-from foliation.optimization.shortcut import (
-    PartialShortcutOptions,
-    ShortcutOptions,
-    partial_shortcut,
-    random_shortcut,
-)
 from foliation.paths.metrics import PathMetrics, path_configurations, path_metrics
 from foliation.paths.path import PathVector
 from foliation.planners.problem import PlanningProblem, Problem
@@ -204,6 +197,14 @@ def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np
     before = path.length
     cpu, stats = None, {}
     if options is not None and options.enabled:
+        from foliation.optimization.corners import round_corners
+        from foliation.optimization.shortcut import (
+            PartialShortcutOptions,
+            ShortcutOptions,
+            partial_shortcut,
+            random_shortcut,
+        )
+
         budget = _Budget(options)
         for k in budget.rounds("shortcut", options.shortcut_iterations):
             path = random_shortcut(problem, path, rng, ShortcutOptions(k))
@@ -229,18 +230,20 @@ def _planning_solution(problem: PlanningProblem, result: PlanningResult, rng: np
 def _manipulation_solution(problem, result, rng: np.random.Generator,
                            options: OptimizationOptions | None) -> Solution:
     from foliation.manipulation.planner import solution_segments
-    from foliation.optimization.transition_shortcut import (
-        partial_shortcut_along_transitions,
-        remove_detours,
-        shortcut_along_transitions,
-        straighten_along_transitions,
-    )
 
     edges = result.edges
     before = sum(e.path.length for e in edges)
     cpu, stats = None, {}
     budget = _Budget(options) if options is not None and options.enabled else None
     if budget is not None:
+        from foliation.optimization.shortcut import PartialShortcutOptions, ShortcutOptions
+        from foliation.optimization.transition_shortcut import (
+            partial_shortcut_along_transitions,
+            remove_detours,
+            shortcut_along_transitions,
+            straighten_along_transitions,
+        )
+
         assert options is not None
         n_edges = len(edges)
         edges = remove_detours(problem.motions, list(edges),
@@ -275,6 +278,8 @@ def _round_segment_corners(motions, seg_paths: list[PathVector], labels: list[di
     same paths (the same path constraints and collision pairs, on the same leaf: a transit
     then a grasp approach in one state), split back at the knots nearest the blocks'
     former segment boundaries; segments keep their labels."""
+    from foliation.optimization.corners import round_corners
+
     space = motions.space
     out: list[PathVector] = []
     total = 0
