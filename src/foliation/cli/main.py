@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import argparse
 import gc
+import importlib
 import logging
 import re
 import signal
 import sys
 
-from foliation.cli import campaign, check, examples, graph, ik, plot, schema, solve, view
 from foliation.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from foliation.errors import FoliationError
 
@@ -27,9 +27,10 @@ __all__ = ["main", "entry_point", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "E
 
 log = logging.getLogger("foliation")
 
-SUBCOMMANDS = {"solve": solve, "campaign": campaign, "check": check, "examples": examples, "graph": graph,
-               "view": view, "plot": plot, "schema": schema, "ik": ik}
-"""Subcommand name -> module with ``add_parser(subparsers)`` and ``run(args) -> int``."""
+SUBCOMMANDS = {name: f"foliation.cli.{name}" for name in
+               ("solve", "campaign", "check", "examples", "graph", "view", "plot", "schema", "ik")}
+"""Subcommand name -> its module, with ``add_parser(subparsers)`` and ``run(args) -> int``;
+only the module of the command given is imported (all of them for ``foliation --help``)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -52,18 +53,33 @@ class _BadInput(Exception):
     pass
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(argv: list[str]) -> argparse.ArgumentParser:
     p = _Parser(prog="foliation", description="Manipulation and motion planning.")
     p.add_argument("-v", "--verbose", action="store_true", help="debug logs on stderr")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for module in SUBCOMMANDS.values():
-        module.add_parser(sub)
+    command = _command(argv)
+    for name, module in SUBCOMMANDS.items():
+        if command in (None, name):
+            importlib.import_module(module).add_parser(sub)
+        else:  # only listed among the choices: its options are never parsed
+            sub.add_parser(name)
     return p
+
+
+def _command(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names, or ``None`` (help asked first, or no known command)."""
+    for a in argv:
+        if a in ("-h", "--help"):
+            return None
+        if not a.startswith("-"):
+            return a if a in SUBCOMMANDS else None
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit code (never raises on bad input)."""
-    parser = _parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = _parser(argv)
     try:
         args = parser.parse_args(argv)
     except _BadInput as exc:
@@ -74,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="foliation: %(message)s", stream=sys.stderr)
     try:
-        return SUBCOMMANDS[args.command].run(args)
+        return importlib.import_module(SUBCOMMANDS[args.command]).run(args)
     except FoliationError as exc:
         print(f"foliation: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
