@@ -71,9 +71,13 @@ def _src(tree: Path) -> Path:
 
 
 def _commit(tree: Path) -> str:
-    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                         cwd=tree)
-    return out.stdout.strip() or "unknown"
+    """The tree's commit (a copy without git: its folder's name)."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             cwd=tree)
+    except OSError:
+        return tree.name
+    return out.stdout.strip() or tree.name
 
 
 class Side:
