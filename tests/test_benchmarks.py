@@ -42,6 +42,21 @@ def test_compare_runner_one_seed(tmp_path):
     assert "robot joint length HPP / ours (rad, m)" in table
 
 
+def test_start_runner_one_run(tmp_path):
+    """bench_start.py measures this tree's whole solve process and writes its results."""
+    env = dict(os.environ, FOLIATION_BENCH_RESULTS=str(tmp_path))
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_start.py"), "--runs", "1",
+                          "--no-hpp", "--bytecode", "as-is", "--baseline", str(ROOT), "--out", "s"],
+                         capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    data = json.loads((tmp_path / "s.json").read_text())
+    rows = data["modes"]["as-is"]["rows"]
+    assert len(rows) == 1 and rows[0]["runs"] == 1 and rows[0]["solved"] == 1
+    assert rows[0]["cpu_median_s"] > rows[0]["planning_cpu_median_s"] > 0
+    assert "grasp-ball-factory" in data["solve_command"]
+    assert "| this tree" in (tmp_path / "s.md").read_text()
+
+
 def _load(name, path):
     import importlib.util
 
