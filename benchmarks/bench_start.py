@@ -3,6 +3,7 @@
     python benchmarks/bench_start.py                                # 5 runs, this tree vs /tmp/bench-src
     python benchmarks/bench_start.py --runs 11 --baseline /tmp/bench-src --baseline /work/main
     python benchmarks/bench_start.py --bytecode compiled --no-hpp   # only with every module byte-compiled
+    python benchmarks/bench_start.py --phases 5                     # and where the CPU goes, by phase
 
 Each run is a fresh process, ``python -m foliation solve PROBLEM --no-shortcut --seed S -q
 -o FILE`` (default grasp-ball-factory, seed 0), with ``PYTHONPATH`` at the tree's ``src``
@@ -27,6 +28,11 @@ modules at every start; installed libraries have theirs from pip); ``compiled`` 
 children a private ``PYTHONPYCACHEPREFIX`` filled by one warm-up run of each side, so every
 module of every side starts from byte-code, as after ``pip install``; ``both`` (default)
 measures the two. No tree is written to.
+
+``--phases N``: N more runs per foliation tree of ``start_phases.py`` (byte-code as-is),
+which times each phase of the process (imports by group, loading and building the problem,
+planning, the solution, writing, garbage collection, the interpreter's start and
+teardown): medians per phase.
 
 For the seed given, the path files of the foliation trees are compared (waypoints,
 segments, samples): equal files say the trees plan the same path.
@@ -151,6 +157,47 @@ def _summary(side: Side, reference: dict | None, hpp: dict | None) -> dict:
     return s
 
 
+_DISCOVER = ("import json, runpy, sys\n"
+             "sys.argv = ['foliation', 'solve', sys.argv[1], '--no-shortcut', '-q', '-o', sys.argv[2]]\n"
+             "try:\n    runpy.run_module('foliation', run_name='__main__')\nexcept SystemExit:\n    pass\n"
+             "libs = ('scipy', 'networkx', 'pydantic', 'pydantic_core', 'yaml', 'toppra')\n"
+             "print(json.dumps([m for m, v in list(sys.modules.items()) if v is not None and "
+             "(m.startswith('foliation') or m.split('.')[0] in libs)]))\n")
+
+
+def phases(sides: list[Side], runs: int, problem: str, cwd: str) -> dict:
+    """Medians of each phase (``start_phases.py``) of each foliation tree, interleaved runs."""
+    trees = [s for s in sides if s.path_file is not None]
+    out_file = str(Path(cwd) / "phases.path")
+    mods = {}
+    for s in trees:
+        r = subprocess.run([sys.executable, "-c", _DISCOVER, problem, out_file], capture_output=True,
+                           text=True, cwd=cwd, env=s.env)
+        mods[s.label] = r.stdout.strip().splitlines()[-1]
+    found: dict[str, list[dict]] = {s.label: [] for s in trees}
+    for i in range(runs):
+        k = i % len(trees)
+        for s in trees[k:] + trees[:k]:
+            cmd = [sys.executable, str(HERE / "start_phases.py"), "--modules", mods[s.label],
+                   "--problem", problem, "--output", out_file]
+            c0 = _cpu_children()
+            r = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=s.env)
+            whole = _cpu_children() - c0
+            d = json.loads(r.stdout.strip().splitlines()[-1])
+            d["phases"]["interpreter teardown (after main)"] = whole - d["process_cpu_s"]
+            d["whole_process_cpu_s"] = whole
+            found[s.label].append(d)
+    labels: list[str] = []
+    for runs_of in found.values():
+        for p in runs_of[0]["phases"]:
+            if p not in labels:
+                labels.append(p)
+    med = {t: {p: float(np.median([d["phases"].get(p, 0.0) for d in rs])) for p in labels}
+           for t, rs in found.items()}
+    whole = {t: float(np.median([d["whole_process_cpu_s"] for d in rs])) for t, rs in found.items()}
+    return {"labels": labels, "medians": med, "whole_process_cpu_s": whole, "runs": found}
+
+
 def measure(sides: list[Side], runs: int, cwd: str, env_extra: dict[str, str] | None) -> None:
     """``runs`` interleaved runs of every side (the first side rotates)."""
     for i in range(runs):
@@ -170,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"a source tree to compare with (repeatable; default {DEFAULT_BASELINE})")
     ap.add_argument("--bytecode", choices=("as-is", "compiled", "both"), default="both")
     ap.add_argument("--no-hpp", action="store_true", help="leave HPP out")
+    ap.add_argument("--phases", type=int, default=0, metavar="N",
+                    help="also N runs per tree of start_phases.py: where the CPU goes, by phase")
     ap.add_argument("--out", default="start", help="results/<out>.json and .md (default start)")
     args = ap.parse_args(argv)
 
@@ -245,6 +294,17 @@ def main(argv: list[str] | None = None) -> int:
                          f"{fmt(r['planning_cpu_median_s'])} | {fmt(r.get('cpu_ratio_to_this_tree'))} | "
                          f"{fmt(r.get('cpu_ratio_to_hpp'))} |")
         lines.append("")
+    if args.phases:
+        ph = phases(sides, args.phases, args.problem, work)
+        payload["phases"] = ph
+        trees = list(ph["medians"])
+        lines += [f"Where the CPU goes (s), medians of {args.phases} runs per tree "
+                  "(`start_phases.py`, byte-code as-is):", "",
+                  "| phase | " + " | ".join(trees) + " |", "|---|" + "---|" * len(trees)]
+        for p in ph["labels"]:
+            lines.append(f"| {p} | " + " | ".join(f"{ph['medians'][t][p]:.3f}" for t in trees) + " |")
+        lines += ["| **whole process** | " + " | ".join(f"**{ph['whole_process_cpu_s'][t]:.3f}**"
+                                                      for t in trees) + " |", ""]
     if same_path:
         lines.append("Same path file (waypoints, segments, samples) as this tree: "
                      + ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in same_path.items()) + ".")
