@@ -183,10 +183,15 @@ def phases(sides: list[Side], runs: int, problem: str, cwd: str) -> dict:
             c0 = _cpu_children()
             r = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=s.env)
             whole = _cpu_children() - c0
-            d = json.loads(r.stdout.strip().splitlines()[-1])
+            lines = r.stdout.strip().splitlines()
+            if r.returncode != 0 or not lines:
+                print(f"{s.label}: phases run failed: {r.stderr[-800:]}", file=sys.stderr)
+                continue
+            d = json.loads(lines[-1])
             d["phases"]["interpreter teardown (after main)"] = whole - d["process_cpu_s"]
             d["whole_process_cpu_s"] = whole
             found[s.label].append(d)
+    found = {t: rs for t, rs in found.items() if rs}
     labels: list[str] = []
     for runs_of in found.values():
         for p in runs_of[0]["phases"]:

@@ -87,10 +87,7 @@ def main() -> None:
     gc_imports = GC["time"]
     GC["time"] = 0.0
 
-    import foliation.manipulation.planner as mp
     import foliation.model.composite as mc
-    import foliation.optimization.solution as osol
-    import foliation.problems.pathfile as pf
     import foliation.problems.problem as pp
     from foliation.cli.main import main as cli_main
 
@@ -106,9 +103,19 @@ def main() -> None:
         finally:
             _add("build: graph, motions, queries", time.process_time() - t0 - (PHASES.get(robot, 0.0) - r0))
     pp.ProblemSpec.build = build
-    _timed(mp.ManipulationRRT, "solve", "planning")
-    _timed(osol, "solution", "solution (re-projected, re-validated segments)")
-    _timed(pf, "write_path_file", "write the path file")
+    # what an older tree does not have is left in "other"
+    for module, owner, name, label in (
+            ("foliation.manipulation.planner", "ManipulationRRT", "solve", "planning"),
+            ("foliation.optimization.solution", None, "solution",
+             "solution (re-projected, re-validated segments)"),
+            ("foliation.problems.pathfile", None, "write_path_file", "write the path file")):
+        try:
+            obj = importlib.import_module(module)
+            obj = getattr(obj, owner) if owner else obj
+            getattr(obj, name)
+        except (ImportError, AttributeError):
+            continue
+        _timed(obj, name, label)
     t_main = time.process_time()
     code = cli_main(["solve", args.problem, "--no-shortcut", "-q", "-o", args.output])
     in_main = time.process_time() - t_main
