@@ -6,8 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from foliation.errors import PlanningError
-from foliation.errors import UnknownNameError
+from foliation.errors import PlanningError, UnknownNameError
 from foliation.optimization.shortcut import PartialShortcutOptions, partial_shortcut, random_shortcut
 from foliation.paths.path import PathVector, StraightPath
 from foliation.planners import PlannerOptions, Roadmap, Status, make_planner
@@ -172,33 +171,3 @@ def test_batched_distance_matches_space(spec):
     np.testing.assert_allclose(bd(q, Q), [space.distance(q, x) for x in Q], rtol=1e-7, atol=1e-9)
 
 
-@pytest.mark.parametrize("integer_lengths", [True, False])
-def test_roadmap_shortest_path_is_the_one_networkx_finds(integer_lengths):
-    """The roadmap's own Dijkstra returns the path networkx's ``shortest_path`` returns on
-    the same graph, ties included (lengths from {0, 1, 2, 3}: many equal paths), with
-    parallel edges (the shortest kept) and loops."""
-    nx = pytest.importorskip("networkx")
-    from foliation.planners.roadmap import _shortest_path
-
-    rng = np.random.default_rng(7)
-    compared = 0
-    for _ in range(300):
-        n = int(rng.integers(2, 14))
-        g: dict[int, dict[int, tuple[float, int]]] = {}
-        ref = nx.Graph()
-        for k in range(int(rng.integers(1, 3 * n))):
-            a, b = (int(x) for x in rng.integers(0, n, 2))
-            w = float(rng.integers(0, 4)) if integer_lengths else float(rng.random())
-            old = g.get(a, {}).get(b)
-            if old is None or old[0] > w:
-                g.setdefault(a, {})[b] = (w, k)
-                g.setdefault(b, {})[a] = (w, k)
-            if not ref.has_edge(a, b) or ref[a][b]["weight"] > w:
-                ref.add_edge(a, b, weight=w, edge=k)
-        for source in g:
-            for target in g:
-                if source != target and nx.has_path(ref, source, target):
-                    assert _shortest_path(g, source, target) == nx.shortest_path(
-                        ref, source, target, weight="weight")
-                    compared += 1
-    assert compared > 1000

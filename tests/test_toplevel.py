@@ -43,14 +43,13 @@ def test_the_command_line_starts_without_numpy_pinocchio_or_pydantic():
 
 def test_solving_loads_only_what_it_uses(tmp_path):
     """A whole ``foliation solve`` of a manipulation problem imports neither scipy.linalg
-    (the solver loads its LAPACK routines alone), networkx (the roadmap's own shortest
-    path), the trajectory module, the goal sets and inverse kinematics (no goal section),
+    (the solver loads its LAPACK routines alone), the trajectory module, the goal sets and inverse kinematics (no goal section),
     the obstacles (none), the path file schema (it is written, not read), numpy.ma, nor a
     viewer or plotting library."""
     out = tmp_path / "x.path"
     code = ("import sys; from foliation.cli.main import main; "
             f"rc = main(['solve', 'grasp-ball-factory', '--no-shortcut', '-q', '-o', {str(out)!r}]); "
-            "heavy = [m for m in ('scipy.linalg', 'networkx', 'toppra', 'viser', 'matplotlib', "
+            "heavy = [m for m in ('scipy.linalg', 'toppra', 'viser', 'matplotlib', "
             "'foliation.optimization.trajectory', 'foliation.problems.check', 'foliation.ik', "
             "'foliation.model.obstacles', 'foliation.problems.pathfile_schema', 'numpy.ma') "
             "if m in sys.modules]; "

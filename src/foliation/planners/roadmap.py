@@ -11,8 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Hashable
 from dataclasses import dataclass
-from heapq import heappop, heappush
-from itertools import count, pairwise
+from itertools import pairwise
 
 import numpy as np
 
@@ -182,23 +181,21 @@ class Roadmap:
         """Shortest path (sum of edge lengths) from node ``start`` to node ``goal``."""
         if not self.connected(start, goal):
             return None
-        # node -> neighbour -> (length, edge index) of the shortest edge between them,
-        # neighbours in the order their first edge was added
-        g: dict[int, dict[int, tuple[float, int]]] = {}
+        import networkx as nx  # once per solution: not on the import path of a solve
+
+        g = nx.Graph()
         for k, e in enumerate(self.edges):
             if self._cc_of[e.start] == self._cc_of[start]:
                 w = e.path.length
-                old = g.get(e.start, {}).get(e.end)
-                if old is None or old[0] > w:
-                    g.setdefault(e.start, {})[e.end] = (w, k)
-                    g.setdefault(e.end, {})[e.start] = (w, k)
+                if not g.has_edge(e.start, e.end) or g[e.start][e.end]["weight"] > w:
+                    g.add_edge(e.start, e.end, weight=w, edge=k)
         if start == goal:
             return PathVector(self.space)
-        nodes = _shortest_path(g, start, goal)
+        nodes = nx.shortest_path(g, start, goal, weight="weight")
         pv = PathVector(self.space)
         self.last_edges: list[Edge] = []
         for a, b in pairwise(nodes):
-            e = self.edges[g[a][b][1]]
+            e = self.edges[g[a][b]["edge"]]
             p = e.path if e.start == a else e.path.reversed()
             pv.append(p)
             self.last_edges.append(Edge(a, b, p, e.label))
@@ -211,55 +208,3 @@ class Roadmap:
             return None
         return list(getattr(self, "last_edges", []))
 
-
-def _shortest_path(g: dict[int, dict[int, tuple[float, int]]], source: int, target: int) -> list[int]:
-    """The nodes of a shortest path from ``source`` to ``target`` (``source != target``,
-    connected) in the undirected graph ``g`` (node -> neighbour -> (length >= 0, edge)).
-
-    Bidirectional Dijkstra: the two searches expand alternately, forward first; ties
-    between equal distances go to the node reached first, neighbours are visited in the
-    order of ``g``. This is the algorithm and the order of networkx's
-    ``bidirectional_dijkstra`` (what ``networkx.shortest_path`` runs with a weight), so
-    the path is the one networkx returns on the same graph.
-    """
-    dists: list[dict[int, float]] = [{}, {}]
-    preds: list[dict[int, int | None]] = [{source: None}, {target: None}]
-    seen: list[dict[int, float]] = [{source: 0.0}, {target: 0.0}]
-    fringe: list[list[tuple[float, int, int]]] = [[], []]
-    c = count()
-    heappush(fringe[0], (0, next(c), source))
-    heappush(fringe[1], (0, next(c), target))
-    meet: int | None = None
-    best: float | None = None
-    direction = 1
-    while fringe[0] and fringe[1]:
-        direction = 1 - direction
-        dist, _, v = heappop(fringe[direction])
-        if v in dists[direction]:
-            continue
-        dists[direction][v] = dist
-        if v in dists[1 - direction]:
-            assert meet is not None
-            forward: list[int] = []
-            node: int | None = meet
-            while node is not None:
-                forward.append(node)
-                node = preds[0][node]
-            forward.reverse()
-            node = preds[1][meet]
-            while node is not None:
-                forward.append(node)
-                node = preds[1][node]
-            return forward
-        for w, (length, _) in g[v].items():
-            d = dist + length
-            if w in dists[direction]:
-                continue
-            if w not in seen[direction] or d < seen[direction][w]:
-                seen[direction][w] = d
-                heappush(fringe[direction], (d, next(c), w))
-                preds[direction][w] = v
-                other = seen[1 - direction].get(w)
-                if other is not None and (best is None or best > d + other):
-                    best, meet = d + other, w
-    raise ValueError(f"no path between nodes {source} and {target}")
