@@ -41,25 +41,16 @@ def common_metrics(problem, qs, names=None, retiming=None) -> dict:
     import time
     from itertools import pairwise
 
-    from foliation.errors import FoliationError
     from foliation.optimization.trajectory import RetimingOptions, retime
-    from foliation.paths.metrics import path_metrics
+    from foliation.paths.metrics import coordinate_order, path_metrics, sample_states
     from foliation.paths.path import PathVector, StraightPath
 
     c0 = time.process_time()
     space = problem.space
     qs = np.asarray(qs, dtype=float)
     if names is not None:
-        qs = qs[:, _layout_order(space, list(names))]
-    graph = getattr(problem, "graph", None)
-    states = None
-    if graph is not None:
-        states = []
-        for q in qs:
-            try:
-                states.append(graph.state_of(q).name)
-            except FoliationError:
-                states.append(None)
+        qs = qs[:, coordinate_order(space, list(names))]
+    states = sample_states(getattr(problem, "graph", None), qs)
     m = path_metrics(problem.robot, space, qs, states).as_dict()
     path = PathVector(space, [StraightPath(space, a, b) for a, b in pairwise(qs)])
     piece_states = None if states is None else states[1:]
@@ -68,16 +59,3 @@ def common_metrics(problem, qs, names=None, retiming=None) -> dict:
              metrics_cpu_s=time.process_time() - c0)
     return m
 
-
-def _layout_order(space, names: list) -> list:
-    """Indices into ``names`` (``joint`` or ``joint[i]`` per coordinate) of the space's
-    configuration coordinates, in its order."""
-    where = {n: i for i, n in enumerate(names)}
-    order = []
-    for j in space.joints:
-        for i in range(j.nq):
-            key = j.name if j.nq == 1 else f"{j.name}[{i}]"
-            if key not in where:
-                raise KeyError(f"coordinate {key!r} not among the samples' ({names[:3]}...)")
-            order.append(where[key])
-    return order

@@ -242,23 +242,15 @@ def _columns(record: dict, task) -> dict:
 def _measure(task, samples: str, out: dict) -> None:
     """Add foliation's common metric of the solver's samples to ``out``."""
     from foliation.errors import FoliationError
-    from foliation.paths.metrics import path_metrics
+    from foliation.paths.metrics import coordinate_order, path_metrics, sample_states
     from foliation.problems.problem import load_problem, resolve_problem
 
     try:
         data = np.load(samples)
         problem = load_problem(resolve_problem(task.problem)).build()
-        order = _layout_order(problem.space, [str(x) for x in data["names"]])
+        order = coordinate_order(problem.space, [str(x) for x in data["names"]])
         qs = np.asarray(data["q"], dtype=float)[:, order]
-        graph = getattr(problem, "graph", None)
-        states = None
-        if graph is not None:
-            states = []
-            for q in qs:
-                try:
-                    states.append(graph.state_of(q).name)
-                except FoliationError:
-                    states.append(None)
+        states = sample_states(getattr(problem, "graph", None), qs)
         m = path_metrics(problem.robot, problem.space, qs, states)
     except (OSError, KeyError, ValueError, FoliationError) as exc:
         out["path_check"] = f"{out.get('path_check') or ''}; common metric not measured: " \
@@ -266,16 +258,3 @@ def _measure(task, samples: str, out: dict) -> None:
         return
     out.update(metrics=m.as_dict(), robot_joint_length=m.robot_length_total, state_changes=m.state_changes)
 
-
-def _layout_order(space, names: list[str]) -> list[int]:
-    """Indices into ``names`` (``joint`` or ``joint[i]`` per coordinate) of the space's
-    configuration coordinates, in its order."""
-    where = {n: i for i, n in enumerate(names)}
-    order = []
-    for j in space.joints:
-        for i in range(j.nq):
-            key = j.name if j.nq == 1 else f"{j.name}[{i}]"
-            if key not in where:
-                raise KeyError(f"coordinate {key!r} not among the samples' coordinates")
-            order.append(where[key])
-    return order

@@ -39,7 +39,8 @@ import pinocchio as pin
 from foliation.configuration.space import ConfigurationSpace
 from foliation.model.composite import CompositeRobot
 
-__all__ = ["PathMetrics", "path_metrics", "state_changes", "path_configurations"]
+__all__ = ["PathMetrics", "path_metrics", "state_changes", "path_configurations", "coordinate_order",
+           "sample_states"]
 
 
 @dataclass(frozen=True)
@@ -153,3 +154,38 @@ def path_configurations(path) -> np.ndarray:
     if not flat:
         return np.empty((0, 0))
     return np.array([flat[0].initial] + [p.end for p in flat])
+
+
+def coordinate_order(space: ConfigurationSpace, names: Sequence[str]) -> list[int]:
+    """Indices into ``names`` (``joint`` or ``joint[i]`` per coordinate, as sample files
+    name them) of the space's configuration coordinates, in the space's order.
+
+    Raises:
+        KeyError: a coordinate of the space is not among ``names``.
+    """
+    where = {n: i for i, n in enumerate(names)}
+    order = []
+    for j in space.joints:
+        for i in range(j.nq):
+            key = j.name if j.nq == 1 else f"{j.name}[{i}]"
+            if key not in where:
+                raise KeyError(f"coordinate {key!r} not among the samples' coordinates "
+                               f"({', '.join(list(names)[:3])}, ...)")
+            order.append(where[key])
+    return order
+
+
+def sample_states(graph, qs) -> list[str | None] | None:
+    """The name of the state of each configuration of ``qs`` in a constraint graph
+    (``None`` where no state holds), or ``None`` without a graph."""
+    if graph is None:
+        return None
+    from foliation.errors import FoliationError
+
+    states: list[str | None] = []
+    for q in qs:
+        try:
+            states.append(graph.state_of(q).name)
+        except FoliationError:
+            states.append(None)
+    return states
