@@ -49,12 +49,15 @@ class CollisionChecker:
         robot: the composite robot.
         active: optional boolean mask over ``robot.collision_pairs``; only active pairs
             are checked (default: all).
+        margins: optional security margin (m, >= 0) of each pair of
+            ``robot.collision_pairs`` (default: none); see :meth:`set_margins`.
 
     Attributes:
         calls: number of collision calls made so far (one per configuration).
     """
 
-    def __init__(self, robot: CompositeRobot, active: Sequence[bool] | np.ndarray | None = None):
+    def __init__(self, robot: CompositeRobot, active: Sequence[bool] | np.ndarray | None = None,
+                 margins: Sequence[float] | np.ndarray | None = None):
         self.robot = robot
         self._model = robot.model
         self._gmodel = robot.collision_model
@@ -80,6 +83,9 @@ class CollisionChecker:
         self._pair_hulls: dict[int, tuple] = {}  # pair -> (geometry a, b, hull a, hull b)
         self._dreq = coal.DistanceRequest()
         self._dres = coal.DistanceResult()
+        self._margins = np.zeros(len(self.pairs))
+        if margins is not None:
+            self.set_margins(margins)
 
     @property
     def active(self) -> np.ndarray:
@@ -100,6 +106,32 @@ class CollisionChecker:
         self._active_idx = np.nonzero(a)[0]
         self._active_idx.flags.writeable = False
         self._active_results = [self._results[k] for k in self._active_idx]
+
+    # -- security margins -------------------------------------------------------------
+    @property
+    def margins(self) -> np.ndarray:
+        """Security margin (m) of each pair of ``collision_pairs`` (a copy)."""
+        return self._margins.copy()
+
+    def set_margins(self, margins: Sequence[float] | np.ndarray) -> None:
+        """Keep the bodies of each pair ``margins[k]`` metres apart (HPP's security
+        margins): a pair closer than its margin is in collision, and every distance the
+        checker returns (:meth:`distance_lower_bounds`, :meth:`pair_lower_bound`,
+        :meth:`hull_distance`, :meth:`exact_distance`) is the distance minus the margin,
+        so that path validation keeps the margin without knowing of it.
+
+        The collision calls pass the margin to coal (``CollisionRequest.security_margin``),
+        whose distance lower bound is then one of the distance minus the margin (checked
+        against exact distances in the tests); the distance calls subtract it.
+        """
+        m = np.asarray(margins, dtype=float).reshape(-1)
+        if m.shape != (len(self.pairs),):
+            raise ValueError(f"margins must have {len(self.pairs)} entries, got {m.shape}")
+        if not (np.isfinite(m).all() and (m >= 0).all()):
+            raise ValueError("security margins must be finite and >= 0")
+        self._margins = m.copy()
+        for k, req in enumerate(self._gdata.collisionRequests):
+            req.security_margin = float(m[k])
 
     def in_collision(self, q: np.ndarray) -> bool:
         """Whether ``q`` is in collision (stops at the first colliding pair)."""
@@ -163,7 +195,7 @@ class CollisionChecker:
 
     def hull_distance(self, pair: int) -> float:
         """Distance (m) between the convex hulls of pair ``pair``'s geometries, in the
-        configuration of the last check.
+        configuration of the last check, minus the pair's security margin.
 
         A lower bound of the exact distance (each hull contains its mesh; primitive shapes
         are their own hull), minus coal's GJK tolerance, and cheap (~5-10 us): GJK on
@@ -178,7 +210,7 @@ class CollisionChecker:
         oMg = self._gdata.oMg
         self._dres.clear()
         d = coal.distance(ha, coal.Transform3s(oMg[a]), hb, coal.Transform3s(oMg[b]), self._dreq, self._dres)
-        return float(d) - 1e-6
+        return float(d) - 1e-6 - self._margins[k]
 
     def _hull(self, g: int):
         h = self._hulls.get(g)
@@ -202,12 +234,14 @@ class CollisionChecker:
             self._hull(cp.second)
 
     def exact_distance(self, pair: int) -> float:
-        """Exact distance (m) of pair ``pair`` in the configuration of the last check.
+        """Exact distance (m) of pair ``pair`` in the configuration of the last check,
+        minus the pair's security margin.
 
         Costs from ~1 us (primitive shapes) to a few ms (two meshes); call it after
         :meth:`distance_lower_bounds` or :meth:`in_collision`, which place the geometries.
         """
-        return float(pin.computeDistance(self._gmodel, self._gdata, int(pair)).min_distance)
+        k = int(pair)
+        return float(pin.computeDistance(self._gmodel, self._gdata, k).min_distance) - self._margins[k]
 
     def active_indices(self, copy: bool = True) -> np.ndarray:
         """Indices (into ``collision_pairs``) of the active pairs, in order.

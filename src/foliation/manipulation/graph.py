@@ -78,6 +78,9 @@ class State:
     name: str
     constraints: tuple[Constraint, ...] = ()
     waypoint: bool = False
+    margins: np.ndarray | None = None
+    """Security margin (m) of each collision pair of the robot in a configuration of the
+    state (``None``: none); the factory sets them from its ``security_margins``."""
 
     def __repr__(self) -> str:
         return f"State({self.name!r})"
@@ -104,6 +107,9 @@ class Transition:
     weight: float = 1.0
     constraints: tuple[Constraint, ...] = ()
     selectable: bool = True
+    margins: np.ndarray | None = None
+    """Security margin (m) of each collision pair along the transition's paths (``None``:
+    none): a path on which two bodies come closer than their pair's margin is refused."""
 
     def __repr__(self) -> str:
         return f"Transition({self.name!r}: {self.source.name} -> {self.target.name})"

@@ -62,7 +62,8 @@ class GraphMotions:
         graph: the constraint graph, complete (states, transitions and chains added);
             its :attr:`~ConstraintGraph.motion_settings` say how the motions are built.
 
-    Everything is built here, once. Not thread-safe (solvers and checkers are shared).
+    Each solver, motion and checker is built once, on first use. Not thread-safe
+    (solvers and checkers are shared).
     """
 
     def __init__(self, graph: ConstraintGraph):
@@ -147,29 +148,44 @@ class GraphMotions:
         return out
 
     def _build(self) -> None:
-        """Build the solvers, the motion of every transition and the chains' solvers."""
+        """Check the graph. Solvers, motions and checkers are built on first use
+        (:meth:`motion`, :meth:`state_solver`): a generated graph can have thousands of
+        transitions, of which a run uses a part. Transitions whose paths are checked
+        alike (the same active pairs and security margins) share one collision checker
+        and path validator."""
         if not self.graph.states:
             raise GraphError("the constraint graph has no state")
+        self._transitions = {t.name: t for t in self.graph.transitions}
+        self._states = {s.name: s for s in self.graph.states}
+        self._checkers: dict[tuple, tuple[CollisionChecker, object]] = {}
+
+    def _checker_and_validator(self, active: np.ndarray, margins: np.ndarray | None):
+        """The collision checker and path validator of paths checked with these active
+        pairs and security margins (one per distinct pair)."""
+        key = (active.tobytes(), None if margins is None else np.asarray(margins, dtype=float).tobytes())
+        entry = self._checkers.get(key)
+        if entry is None:
+            checker = CollisionChecker(self.robot, active, margins=margins)
+            entry = self._checkers[key] = (checker, self.settings.validation.validator(
+                self.robot, self.space, checker))
+        return entry
+
+    def collision_calls(self) -> int:
+        """Collision calls made so far by the checkers of the transitions' paths (those
+        built; each shared checker counted once)."""
+        return sum(c.calls for c, _ in self._checkers.values())
+
+    def _build_motion(self, t: Transition) -> Motion:
         g = list(self.graph.global_constraints)
-        self._state_solvers = {s.name: self._solver(g + list(s.constraints)) for s in self.graph.states}
+        path_c = g + list(t.containing.constraints) + list(t.constraints)
+        target_c = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
+        path = self._solver(path_c, merge=True)
+        target = self._solver(target_c, merge=True,
+                              mergeable=g + list(t.containing.constraints) + list(t.constraints))
+        checker, validator = self._checker_and_validator(self._active_pairs(path_c), t.margins)
         proj_cls = PROJECTORS[self.settings.projector]
-        for t in self.graph.transitions:
-            path_c = g + list(t.containing.constraints) + list(t.constraints)
-            target_c = g + list(t.target.constraints) + list(t.containing.constraints) + list(t.constraints)
-            path = self._solver(path_c, merge=True)
-            target = self._solver(target_c, merge=True,
-                                  mergeable=g + list(t.containing.constraints) + list(t.constraints))
-            checker = CollisionChecker(self.robot, self._active_pairs(path_c))
-            validator = self.settings.validation.validator(self.robot, self.space, checker)
-            self._motions[t.name] = Motion(self.space, checker, validator, solver=path,
-                                           target_solver=target,
-                                           projector=proj_cls(path, self.settings.projector_step),
-                                           name=t.name)
-        for c in self.graph.chains:  # their solvers too, so that planning does not build them
-            for i in range(len(c.transitions) - 1):
-                self.chain_solver(c, i)
-            self.chain_new_leaf(c)
-            self._chain_invariants(c)
+        return Motion(self.space, checker, validator, solver=path, target_solver=target,
+                      projector=proj_cls(path, self.settings.projector_step), name=t.name)
 
     def _active_pairs(self, constraints: Sequence[Constraint]) -> np.ndarray:
         """Pairs to check along paths with these constraints: all but rigidly linked ones."""
@@ -201,18 +217,25 @@ class GraphMotions:
     def motion(self, transition: Transition | str) -> Motion:
         """The motion along a transition: its solvers, projector, checker and validator."""
         name = transition.name if isinstance(transition, Transition) else transition
-        try:
-            return self._motions[name]
-        except KeyError:
-            raise UnknownNameError("transition", name, self._motions) from None
+        m = self._motions.get(name)
+        if m is None:
+            t = self._transitions.get(name)
+            if t is None:
+                raise UnknownNameError("transition", name, self._transitions)
+            m = self._motions[name] = self._build_motion(t)
+        return m
 
     def state_solver(self, state: State | str) -> Solver:
         """The solver of a state's constraints."""
         name = state.name if isinstance(state, State) else state
-        try:
-            return self._state_solvers[name]
-        except KeyError:
-            raise UnknownNameError("state", name, self._state_solvers) from None
+        solver = self._state_solvers.get(name)
+        if solver is None:
+            st = self._states.get(name)
+            if st is None:
+                raise UnknownNameError("state", name, self._states)
+            solver = self._state_solvers[name] = self._solver(list(self.graph.global_constraints)
+                                                              + list(st.constraints))
+        return solver
 
     def path_solver(self, transition: Transition | str) -> Solver:
         """The solver of a transition's path constraints."""
@@ -243,7 +266,8 @@ class GraphMotions:
         checker = self._query_checkers.get(st.name)
         if checker is None:
             checker = CollisionChecker(self.robot, self._active_pairs(list(self.graph.global_constraints)
-                                                                      + list(st.constraints)))
+                                                                      + list(st.constraints)),
+                                       margins=st.margins)
             self._query_checkers[st.name] = checker
         return checker
 
@@ -466,12 +490,12 @@ class GraphMotions:
         if t.source is start and t.target is end:
             return t
         key = self.motion_key(t)
-        same = [u for u in self.graph.transitions if self.motion_key(u) == key]
-        for u in same:
-            if u.source is start and u.target is end:
+        # only the candidates' keys (a key builds the transition's motion)
+        for u in self.graph.transitions:
+            if u.source is start and u.target is end and self.motion_key(u) == key:
                 return u
-        for u in same:
-            if u.source is end and u.target is end:
+        for u in self.graph.transitions:
+            if u.source is end and u.target is end and self.motion_key(u) == key:
                 return u
         return None
 

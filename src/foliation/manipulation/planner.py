@@ -255,10 +255,9 @@ class ManipulationRRT(Planner):
     def _prepare(self) -> None:
         g = self.graph
         self.stats = {t.name: TransitionStats() for t in list(g.transitions) + list(g.chains)}
-        self._checkers = [self.motions.collision_checker(t) for t in g.transitions]
 
     def _collision_calls(self) -> int:
-        return sum(c.calls for c in self._checkers)
+        return self.motions.collision_calls()
 
     def _add_query(self, q: np.ndarray) -> int:
         return self._add(q)
