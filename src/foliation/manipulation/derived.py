@@ -135,6 +135,9 @@ class PlacementConstraints:
     placement: tuple[Constraint, ...] = ()
     complement: tuple[Constraint, ...] = ()
     preplacement: tuple[Constraint, ...] = ()
+    support: tuple[str, ...] = ()
+    """Models the object rests on (their security margins with it are dropped while it
+    rests, see :mod:`foliation.collision.margins`)."""
 
 
 def root_freeflyer(space: ConfigurationSpace, frame: str):
@@ -325,7 +328,8 @@ def contact_placement(space: ConfigurationSpace, contact: ContactSurface, suppor
                                          f"got {preplacement_distance}")
         pre = (rows(PLACEMENT_MASK, gap + float(preplacement_distance), f"{name}/preplacement",
                     ComparisonType.EQUAL_TO_ZERO, True), inside)
-    return PlacementConstraints(contact.model or obj.name.split("/")[0], (plane, inside), (comp,), pre)
+    return PlacementConstraints(contact.model or obj.name.split("/")[0], (plane, inside), (comp,), pre,
+                                support=(support.model,) if support.model else ())
 
 
 def locked_placement(space: ConfigurationSpace, obj: str, joint: str | None = None) -> PlacementConstraints:
@@ -339,9 +343,10 @@ def locked_placement(space: ConfigurationSpace, obj: str, joint: str | None = No
 
 
 def user_placement(obj: str, placement: Sequence[Constraint] = (), complement: Sequence[Constraint] = (),
-                   preplacement: Sequence[Constraint] = ()) -> PlacementConstraints:
+                   preplacement: Sequence[Constraint] = (), support: Sequence[str] = ()
+                   ) -> PlacementConstraints:
     """A placement given as constraints (placement and preplacement constant, complement
-    parameterizable); checked."""
+    parameterizable); checked. ``support``: the models the object rests on."""
     for c in list(placement) + list(preplacement):
         if isinstance(c, ImplicitConstraint) and not c.constant_rhs:
             raise DerivedConstraintError(f"placement of {obj!r}: {c.name!r} must have a constant "
@@ -350,4 +355,5 @@ def user_placement(obj: str, placement: Sequence[Constraint] = (), complement: S
         if getattr(c, "constant_rhs", True):
             raise DerivedConstraintError(f"placement complement of {obj!r}: {c.name!r} must be "
                                          "parameterizable (constant_rhs: false)")
-    return PlacementConstraints(obj, tuple(placement), tuple(complement), tuple(preplacement))
+    return PlacementConstraints(obj, tuple(placement), tuple(complement), tuple(preplacement),
+                                tuple(support))

@@ -57,6 +57,9 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
+from foliation.collision.margins import SecurityMargins
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import FoliationError, UnknownNameError
 from foliation.manipulation.derived import (
@@ -208,6 +211,12 @@ class GraphFactory:
         graph_constraints: constraints added to every state and transition.
         graph_options: keyword arguments of
             :class:`~foliation.manipulation.ConstraintGraph` (projector, validation...).
+        security_margins: minimum distances between the bodies of pairs of models
+            (:class:`~foliation.collision.margins.SecurityMargins`), kept along every
+            transition and in every state except, where they are meant to touch, between
+            a gripper and the object it grasps in the transition's source or target state
+            and between an object resting there and its placement's support (see
+            :meth:`margin_exemptions`).
 
     Raises:
         FactoryError: unknown names, an object with no root free-flyer, contact surfaces
@@ -221,7 +230,8 @@ class GraphFactory:
                  placements: Mapping[str, PlacementConstraints] | None = None,
                  preplacement_distance: float | None = 0.05, pregrasp: bool = True,
                  loop_weight: float = 0.0, contact_gap: float | None = None,
-                 graph_constraints: Sequence[Constraint] = (), graph_options: Mapping | None = None):
+                 graph_constraints: Sequence[Constraint] = (), graph_options: Mapping | None = None,
+                 security_margins: SecurityMargins | None = None):
         self.robot = robot
         self.space = space
         self.semantics = semantics
@@ -272,6 +282,14 @@ class GraphFactory:
         for o in self._user_placements:
             if o not in self.objects:
                 raise FactoryError("placements: " + str(UnknownNameError("object", o, self.objects)))
+        self.security_margins = security_margins
+        if security_margins is not None:
+            known = [s.name for s in robot.specs] + [o.name for o in getattr(robot, "obstacles", ())]
+            for m in sorted(security_margins.models):
+                if m not in known:
+                    raise FactoryError("security_margins: " + str(UnknownNameError("model", m, known)))
+        # state name -> (grasps (gripper, handle), resting (object, way)): what touches
+        self._touching: dict[str, tuple[frozenset, frozenset]] = {}
         self._grasp_cache: dict[tuple[int, int, bool], GraspConstraints] = {}
         self._placements: dict[str, list[PlacementConstraints]] = {}
         self.states: list[GeneratedState] = []
@@ -451,10 +469,12 @@ class GraphFactory:
         valid = set(keys)
         self.states, self.transitions = [], []
         names = {}
+        self._touching = {}
         for key in keys:
             names[key] = self._name(key)
             graph.add_state(names[key], self._state_constraints(key))
             self.states.append(GeneratedState(names[key], key[0], ways=key[1]))
+            self._touching[names[key]] = self._touches(key[0], key[1])
         for key in keys:
             name = f"Loop | {self._key_part(key)}"
             graph.add_transition(name, names[key], names[key], names[key], weight=self.loop_weight,
@@ -472,6 +492,8 @@ class GraphFactory:
                 if key2 not in valid:
                     continue
                 self._add_chains(graph, key, key2, gi, hi, names)
+        if self.security_margins is not None:
+            self._apply_margins(graph)
         return graph
 
     def _add_chains(self, graph, key, key2, gi, hi, names) -> None:
@@ -504,6 +526,11 @@ class GraphFactory:
         chain.append((names[key2], "state", None))
         for name, kind, cs in chain[1:-1]:
             graph.add_state(name, cs, waypoint=True)
+            if kind == "pregrasp":
+                self._touching[name] = self._touches(t, key[1])
+            else:  # the grasp made; at the intersection the object still rests
+                rest = key[1] if kind == "intersec" else key2[1]
+                self._touching[name] = self._touches(t2, rest)
             self.states.append(GeneratedState(name, t2 if kind != "pregrasp" else t, True, kind,
                                               key2[1] if kind != "pregrasp" else key[1]))
         kinds = [k for _, k, _ in chain]
@@ -531,6 +558,62 @@ class GraphFactory:
         self.transitions.append(GeneratedTransition(fname, names[key], names[key2], "grasp", tuple(fw), wps))
         self.transitions.append(GeneratedTransition(bname, names[key2], names[key], "release", tuple(bw),
                                                     wps[::-1]))
+
+    # -- security margins -----------------------------------------------------------------
+    def _touches(self, grasps, ways) -> tuple[frozenset, frozenset]:
+        return (frozenset((gi, h) for gi, h in enumerate(grasps) if h is not None),
+                frozenset((o, k) for o, k in zip(self.objects, ways, strict=True) if k is not None))
+
+    def _geometries(self, model: str) -> frozenset[int]:
+        owner = self.robot.model_of_geometry
+        return frozenset(g for g in range(self.robot.collision_model.ngeoms) if owner(g) == model)
+
+    def _gripper_geometries(self, gi: int) -> frozenset[int]:
+        """The bodies of the gripper's link and of the links below it (HPP: the gripper's
+        joint and its children)."""
+        g = self.grippers[gi]
+        model = self.robot.model
+        joint = int(model.frames[self.robot.frame_id(g.link)].parentJoint)
+        below = set(model.subtrees[joint]) if joint else {0}
+        owner = self.robot.model_of_geometry
+        gm = self.robot.collision_model
+        return frozenset(k for k in range(gm.ngeoms) if int(gm.geometryObjects[k].parentJoint) in below
+                         and owner(k) == g.model)
+
+    def margin_exemptions(self, state: str) -> list[tuple[frozenset[int], frozenset[int]]]:
+        """The pairs of geometry sets without security margin in a state (a generated
+        state or waypoint): each gripper and the object it grasps, each resting object
+        and its placement's support."""
+        grasps, resting = self._touching[state]
+        out = [(self._gripper_geometries(gi), self._geometries(self.handles[h].model)) for gi, h in grasps]
+        for o, k in resting:
+            for sup in self.placement(o, k).support:
+                out.append((self._geometries(o), self._geometries(sup)))
+        return out
+
+    def _apply_margins(self, graph) -> None:
+        """Set the security margins of every state and transition of ``graph``; a
+        transition has the exemptions of its source and of its target."""
+        sm = self.security_margins
+        assert sm is not None
+        cache: dict[tuple, np.ndarray] = {}
+
+        def margins(*states: str) -> np.ndarray:
+            grasps = frozenset().union(*(self._touching[s][0] for s in states))
+            resting = frozenset().union(*(self._touching[s][1] for s in states))
+            key = (grasps, resting)
+            if key not in cache:
+                ex = []
+                for s in states:
+                    ex += self.margin_exemptions(s)
+                cache[key] = sm.pair_margins(self.robot, ex)
+                cache[key].flags.writeable = False
+            return cache[key]
+
+        for st in graph.states:
+            st.margins = margins(st.name)
+        for t in graph.transitions:
+            t.margins = margins(t.source.name, t.target.name)
 
     # -- inspection -----------------------------------------------------------------------
     def summary(self) -> str:

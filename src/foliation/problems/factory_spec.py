@@ -21,7 +21,11 @@ handles and contact surfaces (instead of a hand-written ``graph``).
         - {grippers: [ur3/gripper], handles: [sphere0/handle], link: true}
       possible_grasps: {ur3/gripper: [sphere.*/handle]}
       placements:                         # placement of an object given as constraints
-        sphere0: {placement: [p0], complement: [p0/complement], preplacement: [p0/pre]}
+        sphere0: {placement: [p0], complement: [p0/complement], preplacement: [p0/pre],
+                  support: [ground]}        # models it rests on (margins dropped)
+      security_margins:                   # distances kept between bodies of models
+        default: 0.02                     # any two different models
+        between: [{models: [r0, r1], margin: 0.05}]
       preplacement_distance: 0.05
       pregrasp: true
       constraints: []                     # graph-wide constraints
@@ -43,14 +47,20 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from foliation.errors import FoliationError
+from foliation.collision.margins import SecurityMargins
+from foliation.errors import FoliationError, UnknownNameError
 from foliation.manipulation.derived import user_placement
 from foliation.manipulation.factory import GraphFactory, Rule
 from foliation.manipulation.graph import ConstraintGraph
 from foliation.model.semantics import ContactSurface, Gripper, Handle, Semantics, robot_semantics
 from foliation.problems.constraints_spec import Constraint, constraint_refs, motion_settings
 from foliation.problems.schema import Errors, Where
-from foliation.problems.sections import FactorySection, GripperEntry, SemanticsSection
+from foliation.problems.sections import (
+    FactorySection,
+    GripperEntry,
+    SecurityMarginsSection,
+    SemanticsSection,
+)
 from foliation.solver.newton import SolverOptions
 from foliation.validation.settings import ValidationSettings
 
@@ -114,6 +124,26 @@ def _semantics(base: Semantics, section: SemanticsSection, where: Where) -> Sema
     return Semantics(tuple(grippers.values()), tuple(handles.values()), tuple(contacts.values()))
 
 
+def _check_model(robot, name: str, w: Where) -> None:
+    known = [s.name for s in robot.specs] + [o.name for o in robot.obstacles]
+    if name not in known:
+        raise w.error(str(UnknownNameError("model", name, known)))
+
+
+def _security_margins(robot, section: SecurityMarginsSection, where: Where, errors: Errors
+                      ) -> SecurityMargins | None:
+    """The section's margins (model names checked), ``None`` if there are none."""
+    between = []
+    for i, e in enumerate(section.between):
+        for j, name in enumerate(e.models):
+            with errors.at(where / "between" / i / "models" / j):
+                _check_model(robot, name, where / "between" / i / "models" / j)
+        between.append((e.models[0], e.models[1], e.margin))
+    if section.default == 0 and all(m == 0 for _, _, m in between):
+        return None
+    return SecurityMargins(section.default, tuple(between))
+
+
 def build_factory_graph(robot, space, constraints: Mapping[str, Constraint], section: FactorySection,
                         where: Where, validation: ValidationSettings, solver_options: SolverOptions,
                         package_dirs=()) -> tuple[ConstraintGraph, GraphFactory]:
@@ -129,10 +159,13 @@ def build_factory_graph(robot, space, constraints: Mapping[str, Constraint], sec
     for o, p in section.placements.items():
         w = where / "placements" / o
         with errors.at(w):
+            for i, sup in enumerate(p.support):
+                _check_model(robot, sup, w / "support" / i)
             placements[o] = user_placement(
                 o, constraint_refs(constraints, p.placement, w / "placement"),
                 constraint_refs(constraints, p.complement, w / "complement"),
-                constraint_refs(constraints, p.preplacement, w / "preplacement"))
+                constraint_refs(constraints, p.preplacement, w / "preplacement"), support=p.support)
+    margins = _security_margins(robot, section.security_margins, where / "security_margins", errors)
     graph_constraints: list[Constraint] = []
     with errors.at(where / "constraints"):
         graph_constraints = constraint_refs(constraints, section.constraints, where / "constraints")
@@ -147,7 +180,7 @@ def build_factory_graph(robot, space, constraints: Mapping[str, Constraint], sec
             possible_grasps=section.possible_grasps, placements=placements,
             preplacement_distance=section.preplacement_distance, pregrasp=section.pregrasp,
             contact_gap=section.contact_gap,
-            graph_constraints=graph_constraints, graph_options=options)
+            graph_constraints=graph_constraints, graph_options=options, security_margins=margins)
         if not factory.handles or not factory.grippers:
             missing = "handle (no object to grasp)" if not factory.handles else "gripper"
             raise where.error(f"the models declare no {missing}: the factory has no grasp to make; "

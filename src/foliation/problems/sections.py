@@ -51,9 +51,10 @@ from foliation.inputs import (
 __all__ = [
     "MAX_ERRORS", "MAX_GOALS", "SCHEMA_VERSION", "ConstraintSection", "ConstraintsGoal", "ContactEntry",
     "FactorySection", "GoalEntry", "ObjectGoal", "PoseGoal",
-    "GraphSection", "GripperEntry", "HandleEntry", "ModelSection", "ObstacleSection", "OptimizationSection",
+    "GraphSection", "GripperEntry", "HandleEntry", "MarginEntry", "ModelSection", "ObstacleSection",
+    "OptimizationSection",
     "PlacementSection", "PlannerSection", "ProblemFile", "ProjectionLimitsSection", "ProjectorSection",
-    "RuleSection",
+    "RuleSection", "SecurityMarginsSection",
     "Section", "SemanticsSection", "SolverSection", "StateSection", "TransitionSection",
     "SurfaceEntry", "ValidationSection", "problem_json_schema", "validate_document",
 ]
@@ -491,6 +492,29 @@ class PlacementSection(Section):
     placement: list[Name] | None = None
     complement: list[Name] | None = None
     preplacement: list[Name] | None = None
+    support: list[Name] = []
+    """Models the object rests on: their security margins with it are dropped while it
+    rests (as a contact placement's support)."""
+
+
+class MarginEntry(Section):
+    """The security margin between the bodies of two models."""
+
+    models: Annotated[list[Name], Field(min_length=2, max_length=2)]
+    """Two model names (the same name twice: between the bodies of one model)."""
+    margin: NonNegativeFinite
+    """Distance (m) kept between their bodies."""
+
+
+class SecurityMarginsSection(Section):
+    """Minimum distances kept between the bodies of models (HPP's security margins),
+    dropped between a gripper and the object it grasps and between a resting object and
+    its support."""
+
+    default: NonNegativeFinite = 0.0
+    """Margin (m) between the bodies of any two different models."""
+    between: list[MarginEntry] = []
+    """Margins of given pairs of models, overriding ``default``."""
 
 
 class FactorySection(Section):
@@ -514,6 +538,8 @@ class FactorySection(Section):
     """Height (m) at which a resting object lies above its support polygon: a polygon on
     the support's collision surface never touches it; collision geometry rising more than
     this above the polygon collides."""
+    security_margins: SecurityMarginsSection = SecurityMarginsSection()
+    """Minimum distances between the bodies of models (absent: none)."""
     pregrasp: bool = True
     """Whether grasps go through a pregrasp."""
     constraints: list[Name] = []

@@ -97,13 +97,16 @@ factory:
     cylinder0/magnet1: [sphere1/magnet]
   placements:
     sphere0: {placement: [place_sphere0], complement: [place_sphere0/complement],
-              preplacement: [preplace_sphere0]}
+              preplacement: [preplace_sphere0], support: [ground]}
     sphere1: {placement: [place_sphere1], complement: [place_sphere1/complement],
-              preplacement: [preplace_sphere1]}
+              preplacement: [preplace_sphere1], support: [ground]}
     cylinder0: {placement: [place_cylinder0], complement: [place_cylinder0/complement],
-              preplacement: [preplace_cylinder0]}
+              preplacement: [preplace_cylinder0], support: [ground]}
     cylinder1: {placement: [place_cylinder1], complement: [place_cylinder1/complement],
-              preplacement: [preplace_cylinder1]}
+              preplacement: [preplace_cylinder1], support: [ground]}
+  # 2 cm between the bodies of different models, dropped between a gripper and what it
+  # grasps and between a resting object and the ground (HPP's SecurityMargins)
+  security_margins: {default: 0.02}
   projector: {name: progressive, step: 0.05}
 initial: [0.5235987755982988, -1.5707963267948966, 1.5707963267948966, 0, 0, 0,
           0.5235987755982988, -1.5707963267948966, 1.5707963267948966, 0, 0, 0,
