@@ -583,12 +583,23 @@ class GraphFactory:
     def margin_exemptions(self, state: str) -> list[tuple[frozenset[int], frozenset[int]]]:
         """The pairs of geometry sets without security margin in a state (a generated
         state or waypoint): each gripper and the object it grasps, each resting object
-        and its placement's support."""
+        (with the objects its own grippers hold) and its placement's support."""
         grasps, resting = self._touching[state]
         out = [(self._gripper_geometries(gi), self._geometries(self.handles[h].model)) for gi, h in grasps]
         for o, k in resting:
+            # the resting object and what it holds itself (the spheres on a resting
+            # cylinder's magnets): an assembly rests on the support as a whole
+            assembly, todo = {o}, [o]
+            while todo:
+                m = todo.pop()
+                for gi, h in grasps:
+                    held = self.handles[h].model
+                    if self.grippers[gi].model == m and held not in assembly:
+                        assembly.add(held)
+                        todo.append(held)
             for sup in self.placement(o, k).support:
-                out.append((self._geometries(o), self._geometries(sup)))
+                for part in sorted(assembly):
+                    out.append((self._geometries(part), self._geometries(sup)))
         return out
 
     def _apply_margins(self, graph) -> None:
