@@ -45,6 +45,10 @@ Settings (HPP side -> ours), ``SETTINGS``:
   60 s.
 - ur3-spheres (HPP's benchmark): Dichotomy -> certified, with the path projector step
   0.01 (HPP's benchmark) on both sides, then 0.1 (ours.yaml) on both sides; 60 s.
+- construction-set (HPP's benchmark, the ManipulationPlanner on the whole graph as its
+  construction-set-mrrt): Progressive with tolerance 0.02 (HPP's settings: a continuous
+  validation that tolerates 2 cm of penetration) -> certified; 2 cm security margins and
+  the progressive projector 0.05 on both sides; 60 s.
 Footnotes (``summary.py``) say where the two sides still differ, with figures from the
 results.
 """
@@ -99,6 +103,8 @@ SETTINGS = [
     Setting("grasp-ball-in-box", "manipulation", "discretized", 0.01, "discretized", 60, 20),
     Setting("ur3-spheres", "manipulation", "dichotomy", None, "certified", 60, 20, projector_step=0.01),
     Setting("ur3-spheres", "manipulation", "dichotomy", None, "certified", 60, 20, projector_step=0.1),
+    # HPP's construction-set benchmark: Progressive 0.02, projector 0.05, 2 cm margins
+    Setting("construction-set", "manipulation", "progressive", None, "certified", 60, 20),
     Setting("ur5-obstacles", "birrt", "discretized", 0.05, "discretized", 10, 5),
     Setting("ur5-obstacles", "birrt", "dichotomy", None, "certified", 10, 5),
     Setting("ur5-obstacles", "diffusing", "discretized", 0.05, "discretized", 10, 5),
@@ -119,6 +125,8 @@ def footnotes(problem: str, planner: str, hpp_validation: str, hpp_variant: str 
         keys.append("factory")
     if problem == "ur3-spheres":
         keys.append("ur3")
+    if problem == "construction-set":
+        keys.append("construction")
     return keys
 
 

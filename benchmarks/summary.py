@@ -53,6 +53,11 @@ FOOTNOTES = {
            "ur3-spheres.yaml 0.1: one row per step, both sides at each ({ur3}). HPP's own "
            "script assigns its validation and projector as attributes, which pyhpp ignores; "
            "here they are set.",
+    "construction": "As HPP's benchmark (construction-set-mrrt): the whole graph of pyhpp's "
+                    "factory with HPP's possible grasps, SecurityMargins with a 2 cm default "
+                    "(HPP applies it inside each arm too, ours between different models only), "
+                    "Progressive validation with tolerance 0.02 (HPP tolerates that much "
+                    "penetration along paths; ours is certified, margins kept), projector 0.05.",
 }
 
 

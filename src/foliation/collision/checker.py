@@ -187,8 +187,16 @@ class CollisionChecker:
 
     def pair_lower_bound(self, pair: int) -> float:
         """Collision check of one pair in the configuration of the last :meth:`place`:
-        coal's distance lower bound (m), ``<= 0`` when the pair collides."""
+        coal's distance lower bound (m), ``<= 0`` when the pair collides (closer than
+        its security margin; a pair with a margin returns its hulls' distance instead
+        when that is positive)."""
         k = int(pair)
+        if self._margins[k] > 0.0:
+            # with a margin coal's call costs several times more (its traversal stops at
+            # the margin, not at contact): the hulls' distance, a lower bound, first
+            h = self.hull_distance(k)
+            if h > 0.0:
+                return h
         if pin.computeCollision(self._gmodel, self._gdata, k):
             return min(float(self._results[k].distance_lower_bound), 0.0)
         return float(self._results[k].distance_lower_bound)
