@@ -129,9 +129,9 @@ def test_a_path_closer_than_the_margin_is_refused(scene, method):
 
 def test_certified_paths_keep_the_margin_by_a_dense_oracle(scene):
     robot, space = scene.robot, scene.space
-    margins = SecurityMargins(default=M).pair_margins(robot,
-                                                      [(_geoms(robot, o), _geoms(robot, "ground"))
-                                                       for o in ("sphere0", "sphere1", "cylinder0", "cylinder1")])
+    resting = [(_geoms(robot, o), _geoms(robot, "ground"))
+               for o in ("sphere0", "sphere1", "cylinder0", "cylinder1")]
+    margins = SecurityMargins(default=M).pair_margins(robot, resting)
     ck = CollisionChecker(robot, margins=margins)
     validator = CertifiedValidator(robot, space, ck)
     free = CollisionChecker(robot)
