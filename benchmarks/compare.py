@@ -296,6 +296,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seeds", type=int)
+    ap.add_argument("--first-seed", type=int, default=1, help="seeds first-seed, first-seed + 1, ...")
     ap.add_argument("--problems", nargs="*")
     ap.add_argument("--no-hpp", action="store_true", help="our side only")
     ap.add_argument("--out", help="results name (default compare or compare-quick)")
@@ -325,7 +326,7 @@ def main(argv=None):
             continue
         b = st.quick_budget if args.quick else st.budget
         hpp_runs, our_runs, base_runs = [], [], []
-        for seed in range(1, seeds + 1):
+        for seed in range(args.first_seed, args.first_seed + seeds):
             if use_hpp:
                 cmd = [str(hpp_py), str(HERE / "hpp" / "hpp_solve.py"), "--problem", st.problem,
                        "--seed", str(seed), "--planner", st.planner, "--validation", st.hpp_validation,
