@@ -57,9 +57,11 @@ def test_compare_settings_pair_the_closest_validations():
 
     for st in compare.SETTINGS:
         resolve_problem(st.problem)  # each row names a bundled problem
+        # construction-set: HPP's benchmark validates with Progressive (tolerance 0.02)
         assert (st.hpp_validation, st.our_validation) in {("dichotomy", "certified"),
+                                                          ("progressive", "certified"),
                                                           ("discretized", "discretized")}, st
-        assert (st.step is None) == (st.hpp_validation == "dichotomy"), st
+        assert (st.step is None) == (st.hpp_validation != "discretized"), st
         assert 0 < st.quick_budget <= st.budget
     rows = {(s.problem, s.hpp_validation, s.hpp_variant, s.projector_step): (s.step, s.budget)
             for s in compare.SETTINGS}
@@ -122,6 +124,11 @@ def test_hpp_driver_knows_the_problems_of_the_hpp_solver():
     args = solver.parse_args(["--problem", "ur3-spheres", "--seed", "7"])
     assert (args.planner, args.projector_step, args.hash_seed) == ("manipulation", 0.01, 7)
     assert solver.parse_args(["--problem", "grasp-ball-factory"]).projector_step == 0.1
+    cs = solver.parse_args(["--problem", "construction-set"])
+    assert (cs.validation, cs.tolerance, cs.projector_step) == ("progressive", 0.02, 0.05)
+    given = solver.parse_args(["--problem", "construction-set", "--validation", "progressive"])
+    assert given.tolerance == 0.02
+    assert solver.parse_args(["--problem", "grasp-ball"]).validation == "discretized"
 
 
 def test_manipulation_benchmark_runs_the_planner_option_against_its_baseline(tmp_path):

@@ -67,6 +67,12 @@ PROBLEM_SETTINGS = {
         "validations": ["dichotomy"],
         "budget": 60.0,
     },
+    # as HPP's benchmark: Progressive validation 0.02, projector 0.05, margins 2 cm
+    "construction-set": {
+        "planners": ["manipulation"],
+        "validations": ["progressive"],
+        "budget": 60.0,
+    },
 }
 DEFAULT_STEP = 0.05  # discretized validation step of a problem that names none
 SUPPORTED_PLANNERS = {
@@ -76,6 +82,7 @@ SUPPORTED_PLANNERS = {
     "grasp-ball-factory": ("manipulation",),
     "grasp-ball-in-box-factory": ("manipulation",),
     "ur3-spheres": ("manipulation",),
+    "construction-set": ("manipulation",),
 }
 VALIDATIONS = ("discretized", "dichotomy", "progressive")
 QUICK = {  # --quick: the headline setting of each problem, 3 seeds
@@ -85,6 +92,7 @@ QUICK = {  # --quick: the headline setting of each problem, 3 seeds
     "grasp-ball-factory": {"planners": ["manipulation"], "validations": ["discretized"]},
     "grasp-ball-in-box-factory": {"planners": ["manipulation"], "validations": ["discretized"]},
     "ur3-spheres": {"planners": ["manipulation"], "validations": ["dichotomy"]},
+    "construction-set": {"planners": ["manipulation"], "validations": ["progressive"]},
 }
 
 
