@@ -52,12 +52,15 @@ class CollisionChecker:
         robot: the composite robot.
         active: optional boolean mask over ``robot.collision_pairs``; only active pairs
             are checked (default: all).
+        margins: optional security margin (m, >= 0) of each pair of
+            ``robot.collision_pairs`` (default: none); see :meth:`set_margins`.
 
     Attributes:
         calls: number of collision calls made so far (one per configuration).
     """
 
-    def __init__(self, robot: CompositeRobot, active: Sequence[bool] | np.ndarray | None = None):
+    def __init__(self, robot: CompositeRobot, active: Sequence[bool] | np.ndarray | None = None,
+                 margins: Sequence[float] | np.ndarray | None = None):
         self.robot = robot
         self._model = robot.model
         self._gmodel = robot.collision_model
@@ -90,6 +93,10 @@ class CollisionChecker:
         self._callback = pin.CollisionCallBackDefault(self._gmodel, self._gdata, True)
         self._callback_all = pin.CollisionCallBackDefault(self._gmodel, self._gdata, False)
         self._hit = False  # the last check went through the broadphase and found a collision
+        self._margins = np.zeros(len(self.pairs))
+        self._any_margin = False
+        if margins is not None:
+            self.set_margins(margins)
 
     @property
     def active(self) -> np.ndarray:
@@ -112,16 +119,48 @@ class CollisionChecker:
         self._active_results = [self._results[k] for k in self._active_idx]
         self._bounds_cache.clear()
 
+    # -- security margins -------------------------------------------------------------
+    @property
+    def margins(self) -> np.ndarray:
+        """Security margin (m) of each pair of ``collision_pairs`` (a copy)."""
+        return self._margins.copy()
+
+    def set_margins(self, margins: Sequence[float] | np.ndarray) -> None:
+        """Keep the bodies of each pair ``margins[k]`` metres apart (HPP's security
+        margins): a pair closer than its margin is in collision, and every distance the
+        checker returns (:meth:`distance_lower_bounds`, :meth:`pair_lower_bound`,
+        :meth:`hull_distance`, :meth:`exact_distance`) is the distance minus the margin,
+        so that path validation keeps the margin without knowing of it.
+
+        The collision calls pass the margin to coal (``CollisionRequest.security_margin``),
+        whose distance lower bound is then one of the distance minus the margin (checked
+        against exact distances in the tests); the distance calls subtract it.
+        """
+        m = np.asarray(margins, dtype=float).reshape(-1)
+        if m.shape != (len(self.pairs),):
+            raise ValueError(f"margins must have {len(self.pairs)} entries, got {m.shape}")
+        if not (np.isfinite(m).all() and (m >= 0).all()):
+            raise ValueError("security margins must be finite and >= 0")
+        self._margins = m.copy()
+        self._any_margin = bool((m > 0).any())
+        for k, req in enumerate(self._gdata.collisionRequests):
+            req.security_margin = float(m[k])
+        self._bounds_cache.clear()
+
     def in_collision(self, q: np.ndarray) -> bool:
         """Whether ``q`` is in collision (stops at the first colliding pair).
 
         Goes through the broadphase: only pairs whose axis-aligned boxes overlap reach
         coal's narrow phase (the per-pair results of the others are left from earlier
         checks; :meth:`first_report` runs it again over every overlapping pair to name the
-        first colliding one).
+        first colliding one). With security margins, every active pair is checked (the
+        boxes do not hold the margins).
         """
         self.calls += 1
         self._hull_stale = True
+        if self._any_margin:  # the broadphase's boxes are not grown by the margins
+            self._hit = False
+            return bool(pin.computeCollisions(self._model, self._data, self._gmodel, self._gdata, q, True))
         if pin.computeCollisions(self._model, self._data, self._manager, self._callback, q):
             self._hit = True
             return True
@@ -202,7 +241,8 @@ class CollisionChecker:
 
     def pair_lower_bound(self, pair: int) -> float:
         """Collision check of one pair in the configuration of the last :meth:`place`:
-        coal's distance lower bound (m), ``<= 0`` when the pair collides."""
+        coal's distance lower bound (m), ``<= 0`` when the pair collides (closer than
+        its security margin)."""
         k = int(pair)
         if pin.computeCollision(self._gmodel, self._gdata, k):
             return min(float(self._results[k].distance_lower_bound), 0.0)
@@ -210,7 +250,7 @@ class CollisionChecker:
 
     def hull_distance(self, pair: int) -> float:
         """Distance (m) between the convex hulls of pair ``pair``'s geometries, in the
-        configuration of the last check.
+        configuration of the last check, minus the pair's security margin.
 
         A lower bound of the exact distance (each hull contains its mesh; primitive shapes
         are their own hull), minus coal's GJK tolerance, and cheap (~3 us): GJK on
@@ -222,7 +262,9 @@ class CollisionChecker:
                 self.prepare_hulls()
             pin.updateGeometryPlacements(self._model, self._data, self._hull_gmodel, self._hull_gdata)
             self._hull_stale = False
-        return float(pin.computeDistance(self._hull_gmodel, self._hull_gdata, int(pair)).min_distance) - 1e-6
+        k = int(pair)
+        return float(pin.computeDistance(self._hull_gmodel, self._hull_gdata, k).min_distance) - 1e-6 \
+            - self._margins[k]
 
     def _hull(self, g: int):
         geom = self._gmodel.geometryObjects[g].geometry
@@ -250,12 +292,14 @@ class CollisionChecker:
         self._hull_stale = True
 
     def exact_distance(self, pair: int) -> float:
-        """Exact distance (m) of pair ``pair`` in the configuration of the last check.
+        """Exact distance (m) of pair ``pair`` in the configuration of the last check,
+        minus the pair's security margin.
 
         Costs from ~1 us (primitive shapes) to a few ms (two meshes); call it after
         :meth:`distance_lower_bounds` or :meth:`in_collision`, which place the geometries.
         """
-        return float(pin.computeDistance(self._gmodel, self._gdata, int(pair)).min_distance)
+        k = int(pair)
+        return float(pin.computeDistance(self._gmodel, self._gdata, k).min_distance) - self._margins[k]
 
     def active_indices(self, copy: bool = True) -> np.ndarray:
         """Indices (into ``collision_pairs``) of the active pairs, in order.
