@@ -154,17 +154,20 @@ validations: [{method: discretized, step: 0.05}]
     assert len(keys) == 8 and len(set(keys)) == 8 and before <= set(keys)
 
 
+BLOCKED = Path(__file__).parent / "data" / "blocked" / "ur5-blocked.yaml"  # no solution
+
+
 def test_a_run_past_its_budget_is_a_timeout_and_the_campaign_goes_on(tmp_path):
-    # planning may take 100 s of wall time, a run's wall budget is 0.3 s (loading a
-    # problem alone takes longer): each run is killed, recorded, and the next one runs
-    f = _write(tmp_path, """
+    # planning may take 100 s of wall time on problems without a solution, a run's wall
+    # budget is 0.3 s: each run is killed, recorded, and the next one runs
+    f = _write(tmp_path, f"""
 schema: 1
 name: hang
-problems: [grasp-ball-in-box, ur5-obstacles]
-planners: [{name: long, time_limit: 100, clock: wall, optimize: false}]
+problems: [{BLOCKED}, {{problem: {BLOCKED}, name: blocked-again}}]
+planners: [{{name: long, time_limit: 100, clock: wall, optimize: false}}]
 seeds: [0, 1]
-validations: [{method: discretized, step: 0.05}]
-budget: {wall_s: 0.2, grace_s: 0.1}
+validations: [{{method: discretized, step: 0.05}}]
+budget: {{wall_s: 0.2, grace_s: 0.1}}
 """)
     db = tmp_path / "r.db"
     t = time.monotonic()
