@@ -56,6 +56,8 @@ from __future__ import annotations
 
 import abc
 import math
+import weakref
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
@@ -99,6 +101,72 @@ def _path_bounds_failure(space: ConfigurationSpace, path: StraightPath) -> Valid
     u, msg = found
     q = path.q0 if u == 0.0 else path.q1 if u == 1.0 else space.interpolate(path.q0, path.q1, u)
     return ValidationFailure(FailureReason.BOUNDS, u * path.length, q, None, msg)
+
+
+@dataclass(frozen=True)
+class _SpeedTables:
+    """What the speed bounds of :class:`CertifiedValidator` need of a robot and a space
+    (read-only, shared by every validator of the pair)."""
+
+    rot_sel: np.ndarray
+    trans_sel: np.ndarray
+    A_rot: np.ndarray
+    A_trans: np.ndarray
+    nested: list
+    pairs: tuple
+
+
+_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _speed_tables(robot: CompositeRobot, space: ConfigurationSpace) -> _SpeedTables:
+    """The speed tables of ``robot`` on ``space``, computed once per pair (every
+    transition of a manipulation problem validates with the same ones)."""
+    per_space = _TABLES.setdefault(robot, weakref.WeakKeyDictionary())
+    tables = per_space.get(space)
+    if tables is None or tables.pairs is not robot.collision_pairs:
+        tables = per_space[space] = _compute_speed_tables(robot, space)
+    return tables
+
+
+def _compute_speed_tables(robot: CompositeRobot, space: ConfigurationSpace) -> _SpeedTables:
+    model = robot.model
+    # reach without the travel of translating joints: that part is bounded per path
+    reach = geometry_reach(model, robot.collision_model, travel=False)
+    nj = model.njoints
+    rot = np.zeros((nj, space.nv))
+    trans = np.zeros((nj, space.nv))
+    by_id = {ji.id: ji for ji in space.joints}
+    for ji in space.joints:
+        rot[ji.id, ji.v_rotation] = 1
+        trans[ji.id, ji.v_translation] = 1
+    pairs = robot.collision_pairs
+    A_rot = np.zeros((len(pairs), nj))
+    A_trans = np.zeros((len(pairs), nj))
+    # nested[i][k, j] = 1: joint i translates the body of pair k whose reach from the
+    # rotating joint j (an ancestor of i) therefore grows by |translation of i|
+    nested: dict[int, np.ndarray] = {}
+    for k, p in enumerate(pairs):
+        ga = robot.collision_model.getGeometryId(p.first)
+        gb = robot.collision_model.getGeometryId(p.second)
+        anc_a, anc_b = ancestors(model, p.first_joint), ancestors(model, p.second_joint)
+        common = set(anc_a) & set(anc_b)
+        for anc, g in ((anc_a, ga), (anc_b, gb)):
+            chain = [j for j in anc if j not in common]   # child first
+            for pos, j in enumerate(chain):
+                A_rot[k, j] = reach[j, g]
+                A_trans[k, j] = 1.0
+                joint = by_id.get(j)
+                if joint is None or not joint.translates:
+                    continue
+                above = [a for a in chain[pos + 1:] if a in by_id and by_id[a].rotates]
+                if above:
+                    B = nested.setdefault(j, np.zeros((len(pairs), nj)))
+                    B[k, above] = 1.0
+    for a in (rot, trans, A_rot, A_trans, *nested.values()):
+        a.flags.writeable = False
+    return _SpeedTables(rot, trans, A_rot, A_trans,
+                        [(by_id[i].q_translation, B) for i, B in sorted(nested.items())], pairs)
 
 
 class PathValidator(abc.ABC):
@@ -213,44 +281,10 @@ class CertifiedValidator(PathValidator):
             raise ValueError(f"min_clearance must be positive, got {min_clearance}")
         self.min_clearance = float(min_clearance)
         self.max_checks = int(max_checks)
-        model = robot.model
-        # reach without the travel of translating joints: that part is bounded per path
-        reach = geometry_reach(model, robot.collision_model, travel=False)
-        nj = model.njoints
-        rot = np.zeros((nj, space.nv))
-        trans = np.zeros((nj, space.nv))
-        by_id = {ji.id: ji for ji in space.joints}
-        for ji in space.joints:
-            rot[ji.id, ji.v_rotation] = 1
-            trans[ji.id, ji.v_translation] = 1
-        self._rot_sel = rot
-        self._trans_sel = trans
-        pairs = robot.collision_pairs
-        A_rot = np.zeros((len(pairs), nj))
-        A_trans = np.zeros((len(pairs), nj))
-        # nested[i][k, j] = 1: joint i translates the body of pair k whose reach from the
-        # rotating joint j (an ancestor of i) therefore grows by |translation of i|
-        nested: dict[int, np.ndarray] = {}
-        for k, p in enumerate(pairs):
-            ga = robot.collision_model.getGeometryId(p.first)
-            gb = robot.collision_model.getGeometryId(p.second)
-            anc_a, anc_b = ancestors(model, p.first_joint), ancestors(model, p.second_joint)
-            common = set(anc_a) & set(anc_b)
-            for anc, g in ((anc_a, ga), (anc_b, gb)):
-                chain = [j for j in anc if j not in common]   # child first
-                for pos, j in enumerate(chain):
-                    A_rot[k, j] = reach[j, g]
-                    A_trans[k, j] = 1.0
-                    joint = by_id.get(j)
-                    if joint is None or not joint.translates:
-                        continue
-                    above = [a for a in chain[pos + 1:] if a in by_id and by_id[a].rotates]
-                    if above:
-                        B = nested.setdefault(j, np.zeros((len(pairs), nj)))
-                        B[k, above] = 1.0
-        self._nested_all = [(by_id[i].q_translation, B) for i, B in sorted(nested.items())]
-        self._A_rot_all = A_rot
-        self._A_trans_all = A_trans
+        tables = _speed_tables(robot, space)
+        self._rot_sel, self._trans_sel = tables.rot_sel, tables.trans_sel
+        self._A_rot_all, self._A_trans_all = tables.A_rot, tables.A_trans
+        self._nested_all = tables.nested
         self._rows_key: np.ndarray | None = None
         if self.refine_below > 0 and self.max_refine > 0:
             checker.prepare_hulls()
