@@ -506,3 +506,18 @@ def test_validator_options_are_checked(ur5_obstacles):
         CertifiedValidator(ur5_obstacles, space, checker, min_clearance=0.0)
     with pytest.raises(ValueError, match="probe_step"):
         CertifiedValidator(ur5_obstacles, space, checker, probe_step=-0.1)
+
+
+def test_validators_of_one_robot_share_their_speed_tables(ur5_obstacles):
+    """Every transition's validator uses the same read-only speed-bound tables, and a
+    validator on another space of the robot gets its own."""
+    space = make_space(ur5_obstacles)
+    a = CertifiedValidator(ur5_obstacles, space, CollisionChecker(ur5_obstacles))
+    b = CertifiedValidator(ur5_obstacles, space, CollisionChecker(ur5_obstacles))
+    assert a._A_rot_all is b._A_rot_all and not a._A_rot_all.flags.writeable
+    other = CertifiedValidator(ur5_obstacles, make_space(ur5_obstacles), CollisionChecker(ur5_obstacles))
+    assert other._A_rot_all is not a._A_rot_all
+    np.testing.assert_array_equal(other._A_rot_all, a._A_rot_all)
+    rng = np.random.default_rng(4)
+    q0, q1 = space.random(rng), space.random(rng)
+    np.testing.assert_array_equal(a.velocity_bounds(q0, q1), other.velocity_bounds(q0, q1))
