@@ -45,9 +45,11 @@ cheaper than coal's mesh traversal); coal's own bound is used when the hulls ove
 **Guarantee.** For a straight path on which it returns ``valid``, no pair of checked
 bodies touches at any parameter, however thin the obstacles: exact for the collision
 geometry that coal sees (meshes as given, primitives exact, point clouds as the occupied
-cells of their octree), relying only on coal's lower bounds being below the true distances
-(to :data:`LOWER_BOUND_TOLERANCE`, taken off each). A pair closer than ``min_clearance`` is
-reported as ``CLEARANCE`` (the path is refused, conservatively). Paths that are not
+cells of their octree), relying only on coal's lower bounds and convex-hull distances
+being below the true distances (to :data:`LOWER_BOUND_TOLERANCE` and coal's GJK tolerance,
+taken off each). The valid prefix of a refused path is certified the same way; probes only
+ever refuse. A pair closer than ``min_clearance`` is reported as ``CLEARANCE`` (the path is
+refused, conservatively). Paths that are not
 straight (constrained paths) are certified piecewise between their interpolation
 points, which certifies the piecewise-straight path through those points.
 """
