@@ -50,7 +50,8 @@ def common_metrics(problem, qs, names=None, retiming=None) -> dict:
     qs = np.asarray(qs, dtype=float)
     if names is not None:
         qs = qs[:, coordinate_order(space, list(names))]
-    states = sample_states(getattr(problem, "graph", None), qs)
+    graph = getattr(problem, "graph", None)
+    states = sample_states(graph, qs) if graph is not None else None
     m = path_metrics(problem.robot, space, qs, states).as_dict()
     path = PathVector(space, [StraightPath(space, a, b) for a, b in pairwise(qs)])
     piece_states = None if states is None else states[1:]

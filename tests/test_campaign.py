@@ -121,7 +121,7 @@ def test_sigterm_then_resume_records_every_run_exactly_once(tmp_path):
     f = _write(tmp_path, """
 schema: 1
 name: interrupted
-problems: [ur5-obstacles]
+problems: [grasp-ball-factory]  # runs of ~0.5 s: long enough to be interrupted
 planners: [{name: default, time_limit: 10, optimize: false}]
 seeds: {count: 8}
 validations: [{method: discretized, step: 0.05}]
@@ -201,7 +201,7 @@ def test_a_killed_run_is_a_crash_and_the_campaign_goes_on(tmp_path):
     f = _write(tmp_path, """
 schema: 1
 name: killed
-problems: [ur5-obstacles]
+problems: [grasp-ball-factory]  # runs of ~0.5 s: long enough to be interrupted
 planners: [{name: default, time_limit: 10, optimize: false}]
 validations: [{method: discretized, step: 0.05}]
 seeds: {count: 3}

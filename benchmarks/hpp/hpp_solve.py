@@ -40,6 +40,7 @@ import traceback
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 from metrics import path_metrics  # noqa: E402  (the same metric on both sides)
+
 REPO_ROOT = os.path.dirname(os.path.dirname(HERE))
 SCENES = os.path.join(REPO_ROOT, "src", "foliation", "problems", "data", "scenes")
 # The same scene files ship with the course data kept in shared/ (used as a fallback).
@@ -134,8 +135,8 @@ def make_path_validation(core, robot, args):
 
 def build_ur5_obstacles(args):
     import numpy as np
-    from pinocchio import SE3
     import pyhpp.core as core
+    from pinocchio import SE3
     from pyhpp.pinocchio import Device, urdf
 
     robot = Device("ur5-obstacles")
@@ -174,7 +175,6 @@ def build_ur5_obstacles(args):
 
 def _load_ur5_ball_ground(name: str, with_box: bool):
     """UR5 with gripper (anchored), the ball (free flyer), the ground, optionally the box."""
-    import numpy as np
     from pinocchio import SE3
     from pyhpp.manipulation import Device, urdf
 
@@ -515,13 +515,47 @@ UR3_SPHERES_Q_INIT = (math.pi / 6, -math.pi / 2, math.pi / 2, 0, 0, 0,
                       0.2, 0, 0.02, 0, 0, 0, 1, 0.3, 0, 0.02, 0, 0, 0, 1)
 
 
+def _level_placements(problem, objects, z: float, pre_z: float) -> dict:
+    """Each object's placement (level, at height ``z``: z, roll, pitch constant), its
+    complement (x, y, yaw parameterizable) and its preplacement (at ``pre_z``), as HPP's
+    benchmarks give them: ``place_OBJ``, ``place_OBJ/complement``, ``preplace_OBJ``."""
+    F, T = False, True
+    cons = {}
+    for obj in objects:
+        joint = obj + "/root_joint"
+        placed = (0.0, 0.0, z, 0.0, 0.0, 0.0, 1.0)
+        cons["place_" + obj] = _transformation(problem, "place_" + obj, "", joint, placed,
+                                               [F, F, T, T, T, F])
+        cons["place_" + obj + "/complement"] = _transformation(
+            problem, "place_" + obj + "/complement", "", joint, placed, [T, T, F, F, F, T],
+            constant=False)
+        cons["preplace_" + obj] = _transformation(
+            problem, "preplace_" + obj, "", joint, (0.0, 0.0, pre_z, 0.0, 0.0, 0.0, 1.0),
+            [F, F, T, T, T, F])
+    return cons
+
+
+def _register_holds(graph, robot, cons: dict, objects, z: float) -> None:
+    """Placement + complement = the object's pose: registered with an explicit locked
+    joint, as HPP's benchmarks do."""
+    import numpy as np
+    from pyhpp.constraints import ComparisonType, ComparisonTypes, LockedJoint
+
+    for obj in objects:
+        cts = ComparisonTypes()
+        cts[:] = (ComparisonType.Equality, ComparisonType.Equality,
+                  ComparisonType.EqualToZero, ComparisonType.EqualToZero,
+                  ComparisonType.EqualToZero, ComparisonType.Equality)
+        hold = LockedJoint(robot, obj + "/root_joint", np.array([0, 0, z, 0, 0, 0, 1.0]), cts)
+        graph.registerConstraints(cons["place_" + obj], cons["place_" + obj + "/complement"], hold)
+
+
 def build_ur3_spheres(args):
     """HPP's ur3-spheres benchmark (hpp-python tests/integration/ur3-spheres.py): the UR3
     of example-robot-data swaps two construction-set spheres; placements given as
     constraints (the spheres have no contact surface), graph by ConstraintGraphFactory."""
     import numpy as np
     from pinocchio import SE3
-    from pyhpp.constraints import ComparisonType, ComparisonTypes, LockedJoint
     from pyhpp.manipulation import Device, urdf
 
     robot = Device("ur3-spheres")
@@ -552,35 +586,10 @@ def build_ur3_spheres(args):
         robot.handles()[obj + "/handle"].mask = [True, True, True, False, True, True]
     problem = _new_manipulation_problem(robot)
 
-    F, T = False, True
-    cons = {}
-
-    def register_holds(graph):
-        # placement + complement = the sphere's pose (explicit, as HPP's benchmark does)
-        for obj in objects:
-            cts = ComparisonTypes()
-            cts[:] = (ComparisonType.Equality, ComparisonType.Equality,
-                      ComparisonType.EqualToZero, ComparisonType.EqualToZero,
-                      ComparisonType.EqualToZero, ComparisonType.Equality)
-            hold = LockedJoint(robot, obj + "/root_joint",
-                               np.array([0, 0, 0.02, 0, 0, 0, 1.0]), cts)
-            graph.registerConstraints(cons["place_" + obj], cons["place_" + obj + "/complement"],
-                                      hold)
-
-    for obj in objects:
-        joint = obj + "/root_joint"
-        on_ground = (0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 1.0)
-        cons["place_" + obj] = _transformation(problem, "place_" + obj, "", joint, on_ground,
-                                               [F, F, T, T, T, F])
-        cons["place_" + obj + "/complement"] = _transformation(
-            problem, "place_" + obj + "/complement", "", joint, on_ground, [T, T, F, F, F, T],
-            constant=False)
-        cons["preplace_" + obj] = _transformation(
-            problem, "preplace_" + obj, "", joint, (0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0),
-            [F, F, T, T, T, F])
+    cons = _level_placements(problem, objects, 0.02, 0.1)
 
     def after(graph):
-        register_holds(graph)
+        _register_holds(graph, robot, cons, objects, 0.02)
         # As HPP's benchmark: the placement complement on the sub-transitions between
         # grasp-while-placed and preplacement (the sphere goes straight up and down).
         for i, obj in enumerate(objects):
@@ -622,7 +631,6 @@ def build_construction_set(args):
     import numpy as np
     import pinocchio as pin
     from pinocchio import SE3
-    from pyhpp.constraints import ComparisonType, ComparisonTypes, LockedJoint
     from pyhpp.manipulation import Device, urdf
     from pyhpp.manipulation.security_margins import SecurityMargins
 
@@ -648,30 +656,10 @@ def build_construction_set(args):
                              [-1.0, 1.0, -1.0, 1.0, -0.1, 1.0] + [-1.0001, 1.0001] * 4)
     problem = _new_manipulation_problem(robot)
 
-    F, T = False, True
-    cons = {}
-    for obj in objects:
-        joint = obj + "/root_joint"
-        placed = (0.0, 0.0, 0.025, 0.0, 0.0, 0.0, 1.0)
-        cons["place_" + obj] = _transformation(problem, "place_" + obj, "", joint, placed,
-                                               [F, F, T, T, T, F])
-        cons["place_" + obj + "/complement"] = _transformation(
-            problem, "place_" + obj + "/complement", "", joint, placed, [T, T, F, F, F, T],
-            constant=False)
-        cons["preplace_" + obj] = _transformation(
-            problem, "preplace_" + obj, "", joint, (0.0, 0.0, 0.075, 0.0, 0.0, 0.0, 1.0),
-            [F, F, T, T, T, F])
+    cons = _level_placements(problem, objects, 0.025, 0.075)
 
     def after(graph):
-        for obj in objects:  # placement + complement = the object's pose (its /hold)
-            cts = ComparisonTypes()
-            cts[:] = (ComparisonType.Equality, ComparisonType.Equality,
-                      ComparisonType.EqualToZero, ComparisonType.EqualToZero,
-                      ComparisonType.EqualToZero, ComparisonType.Equality)
-            hold = LockedJoint(robot, obj + "/root_joint",
-                               np.array([0, 0, 0.025, 0, 0, 0, 1.0]), cts)
-            graph.registerConstraints(cons["place_" + obj], cons["place_" + obj + "/complement"],
-                                      hold)
+        _register_holds(graph, robot, cons, objects, 0.025)
 
     def margins(graph, factory):
         sm = SecurityMargins(problem, factory, ["r0", "r1", *objects], robot)

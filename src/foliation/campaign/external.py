@@ -250,7 +250,8 @@ def _measure(task, samples: str, out: dict) -> None:
         problem = load_problem(resolve_problem(task.problem)).build()
         order = coordinate_order(problem.space, [str(x) for x in data["names"]])
         qs = np.asarray(data["q"], dtype=float)[:, order]
-        states = sample_states(getattr(problem, "graph", None), qs)
+        graph = getattr(problem, "graph", None)
+        states = sample_states(graph, qs) if graph is not None else None
         m = path_metrics(problem.robot, problem.space, qs, states)
     except (OSError, KeyError, ValueError, FoliationError) as exc:
         out["path_check"] = f"{out.get('path_check') or ''}; common metric not measured: " \

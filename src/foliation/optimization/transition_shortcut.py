@@ -27,7 +27,6 @@ from functools import partial
 
 import numpy as np
 
-from foliation.manipulation.graph import StateMembershipError
 from foliation.manipulation.motions import GraphMotions
 from foliation.optimization.shortcut import (
     PartialShortcutOptions,
@@ -36,6 +35,7 @@ from foliation.optimization.shortcut import (
     partial_shortcut_path,
     shortcut_path,
 )
+from foliation.paths.metrics import sample_states
 from foliation.paths.path import Path, PathVector
 from foliation.planners.roadmap import Edge
 
@@ -135,12 +135,7 @@ def remove_detours(motions: GraphMotions, edges: list[Edge], max_attempts: int =
     while changed:
         changed = False
         nodes = [edges[0].path.initial] + [e.path.end for e in edges]
-        states: list[str | None] = []
-        for q in nodes:
-            try:
-                states.append(graph.state_of(q).name)
-            except StateMembershipError:
-                states.append(None)
+        states = sample_states(graph, nodes)
         lengths = np.concatenate([[0.0], np.cumsum([e.path.length for e in edges])])
         n = len(nodes)
         spans = sorted(((i, j) for i in range(n) for j in range(i + 2, n)

@@ -175,11 +175,9 @@ def coordinate_order(space: ConfigurationSpace, names: Sequence[str]) -> list[in
     return order
 
 
-def sample_states(graph, qs) -> list[str | None] | None:
+def sample_states(graph, qs) -> list[str | None]:
     """The name of the state of each configuration of ``qs`` in a constraint graph
-    (``None`` where no state holds), or ``None`` without a graph."""
-    if graph is None:
-        return None
+    (``None`` where no state holds)."""
     from foliation.errors import FoliationError
 
     states: list[str | None] = []
