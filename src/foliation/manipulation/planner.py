@@ -76,7 +76,7 @@ class ManipulationProblem(Problem):
             (:class:`~foliation.manipulation.motions.GraphMotions`), built once here.
     """
 
-    planners = ("manipulation-rrt",)
+    planners = ("manipulation-rrt", "states-path-finder")
     graph: ConstraintGraph
 
     def __init__(self, graph: ConstraintGraph, q_init: np.ndarray, q_goals: Sequence[np.ndarray] = (),
@@ -110,7 +110,10 @@ class ManipulationProblem(Problem):
                               self.motions, [state], name=name or f"state {state.name!r}")
 
     def make_planner(self, name: str | None = None, options=None, progress=None, **settings):
-        self._planner_name(name)
+        if self._planner_name(name) == "states-path-finder":
+            from foliation.manipulation.states_path_finder import StatesPathFinder
+
+            return StatesPathFinder(self, options, progress, **settings)
         return ManipulationRRT(self, options, progress, **settings)
 
     def motion_of(self, transition: str | None):

@@ -1,0 +1,517 @@
+"""A task-level planner: a sequence of states first, then the motions (HPP's
+``StatesPathFinder``).
+
+The Manipulation RRT explores the graph blindly: with several objects to move in order,
+the number of state sequences it may wander through explodes. This planner reasons at the
+level of the graph first. Each iteration:
+
+1. takes the next **walk** of the graph from the initial state to a goal state, shortest
+   first (:class:`WalkEnumerator`). A step is a transition between two different states
+   or a chain (a grasp or a release through its waypoint states); loops are left out,
+   since each step's motion is planned on its leaf anyway. A walk is skipped at once when
+   a leaf constraint that it never leaves (an object it never grasps, a grasp it never
+   opens) takes different values at the start and at the goal;
+2. solves for **every waypoint configuration of the walk together**
+   (:class:`WaypointSolver`): waypoint ``q_i`` lies in the state between transitions
+   ``t_i`` and ``t_{i+1}`` and on the leaves of both, the leaf of ``t_i`` through
+   ``q_{i-1}`` and the leaf of ``t_{i+1}`` through ``q_{i+1}``. The coupled problem is
+   solved by block sweeps, forwards then backwards, each waypoint projected (Newton) onto
+   its state and both leaves through its current neighbours, until every transition's
+   two ends share its leaf and every waypoint is collision free: what the goal fixes (an
+   object's final place) travels back along the walk to the release that sets it, what the
+   start fixes travels forwards;
+3. plans each transition's motion between its two waypoints: the direct path on the leaf
+   first, then a bidirectional RRT on the leaf (``segment_time``), with the transition's
+   collision semantics; on success the waypoints and motions join the start to the goal in
+   the roadmap. On failure the walk is tried again from new random waypoints, up to
+   ``attempts_per_walk`` times, then the next walk is taken (backtracking).
+
+A goal configuration fixes the last waypoint; a goal given as constraints in goal states
+(a :class:`~foliation.goals.ConstraintGoal`) leaves it free: it is solved with the others,
+on the goal's constraints (a cylinder left where it already stands needs no move).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from foliation.constraints.explicit import ExplicitPose
+from foliation.constraints.implicit import ImplicitConstraint
+from foliation.errors import PlanningError
+from foliation.manipulation.graph import PROJECTORS, Chain, ConstraintGraph, State, Transition
+from foliation.manipulation.motions import GraphMotions
+from foliation.manipulation.planner import ManipulationRRT
+from foliation.paths.path import PathVector, StraightPath
+from foliation.planners.result import PlannerOptions
+from foliation.solver.newton import RightHandSide, Solver
+from foliation.validation.validators import validate_configuration
+
+__all__ = ["StatesPathFinder", "WalkEnumerator", "WaypointSolver", "Walk"]
+
+log = logging.getLogger(__name__)
+
+
+def _parametric(t: Transition) -> list:
+    """The constraints whose right-hand side names the leaf of ``t``'s paths."""
+    return [c for c in t.constraints if not c.constant_rhs]
+
+
+@dataclass(frozen=True)
+class Walk:
+    """A walk of the constraint graph: its steps (transitions and chains) and the
+    transitions they flatten to (chains through their waypoint states)."""
+
+    steps: tuple[Transition | Chain, ...]
+
+    @property
+    def transitions(self) -> tuple[Transition, ...]:
+        out: list[Transition] = []
+        for s in self.steps:
+            out.extend(s.transitions if isinstance(s, Chain) else (s,))
+        return tuple(out)
+
+    @property
+    def states(self) -> list[str]:
+        """The states it goes through (waypoint states of chains left out)."""
+        if not self.steps:
+            return []
+        return [self.steps[0].source.name] + [s.target.name for s in self.steps]
+
+    def __str__(self) -> str:
+        return " -> ".join(self.states) if self.steps else "(no step)"
+
+
+class WalkEnumerator:
+    """The walks of a graph from a start state to goal states, shortest first.
+
+    Args:
+        graph: the constraint graph.
+        start: the initial state.
+        goals: the goal states.
+        required: leaf constraints (parameterizable right-hand side) that each walk must
+            leave at least once: those whose value differs at the start and at the goal.
+            A walk that keeps one of them along all its transitions cannot reach the goal.
+        max_steps: the longest walk enumerated.
+        rng: orders the steps tried from each state (shuffled once), so that two seeds
+            try walks of one length in different orders.
+
+    The search runs on the graph's states paired with the set of required constraints
+    left so far; walks of each length are enumerated depth first, cutting branches from
+    which no goal can be reached in the steps left (breadth-first distances to the goals).
+    """
+
+    def __init__(self, graph: ConstraintGraph, start: State, goals: Sequence[State],
+                 required: Sequence = (), max_steps: int = 16, rng: np.random.Generator | None = None):
+        self.graph = graph
+        self.start = start
+        self.goals = set(id(g) for g in goals)
+        self.required = list(required)
+        self.max_steps = int(max_steps)
+        steps: dict[int, list[tuple[Transition | Chain, int]]] = {}
+        full = (1 << len(self.required)) - 1
+        for s in graph.states:
+            if s.waypoint:
+                continue
+            out = []
+            for c in graph.selectable(s):
+                if c.source is c.target:
+                    continue  # loops: each step's motion is planned on its leaf anyway
+                subs = c.transitions if isinstance(c, Chain) else (c,)
+                mask = 0
+                for k, req in enumerate(self.required):
+                    if any(all(req is not x for x in _parametric(t)) for t in subs):
+                        mask |= 1 << k
+                out.append((c, mask))
+            if rng is not None and out:
+                out = [out[i] for i in rng.permutation(len(out))]
+            steps[id(s)] = out
+        self._steps = steps
+        self._full = full
+        self._dist = self._distances()
+
+    def _distances(self) -> dict[tuple[int, int], int]:
+        """Fewest steps from each (state, constraints left) to a goal, by a backward
+        breadth-first search over the product graph."""
+        nodes = [(id(s), m) for s in self.graph.states if not s.waypoint for m in range(self._full + 1)]
+        back: dict[tuple[int, int], list[tuple[int, int]]] = {n: [] for n in nodes}
+        for sid, m in nodes:
+            for c, mask in self._steps.get(sid, []):
+                back[(id(c.target), m | mask)].append((sid, m))
+        dist: dict[tuple[int, int], int] = {}
+        queue: deque = deque()
+        for gid in self.goals:
+            n = (gid, self._full)
+            if n in back:
+                dist[n] = 0
+                queue.append(n)
+        while queue:
+            n = queue.popleft()
+            for p in back[n]:
+                if p not in dist:
+                    dist[p] = dist[n] + 1
+                    queue.append(p)
+        return dist
+
+    def shortest(self) -> int | None:
+        """The length of the shortest walk (``None``: no walk reaches a goal)."""
+        return self._dist.get((id(self.start), 0))
+
+    def __iter__(self) -> Iterator[Walk]:
+        first = self.shortest()
+        if first is None:
+            return
+        for length in range(first, self.max_steps + 1):
+            yield from self._walks(length)
+
+    def _walks(self, length: int) -> Iterator[Walk]:
+        dist = self._dist
+        path: list[Transition | Chain] = []
+
+        def rec(sid: int, m: int, left: int) -> Iterator[Walk]:
+            if left == 0:
+                if sid in self.goals and m == self._full:
+                    yield Walk(tuple(path))
+                return
+            for c, mask in self._steps.get(sid, []):
+                n = (id(c.target), m | mask)
+                d = dist.get(n)
+                if d is None or d > left - 1:
+                    continue
+                path.append(c)
+                yield from rec(n[0], n[1], left - 1)
+                path.pop()
+
+        yield from rec(id(self.start), 0, length)
+
+
+class WaypointSolver:
+    """The waypoint configurations of a walk, solved together (see the module docstring).
+
+    Args:
+        motions: the graph's motions.
+        max_sweeps: sweeps (alternately backwards and forwards) before giving up.
+        restarts: random starts of Newton for one waypoint, after its current value and
+            its neighbour's.
+
+    Waypoint ``i`` (between transitions ``t_i`` and ``t_{i+1}``) is projected with one
+    solver of the target state of ``t_i``, the path constraints of ``t_i`` and those of
+    ``t_{i+1}``; each parameterizable constraint takes its right-hand side from the
+    neighbour on the side of the transition it belongs to (from the previous waypoint on
+    a forward sweep and from the next one on a backward sweep when both transitions
+    share it).
+    """
+
+    def __init__(self, motions: GraphMotions, max_sweeps: int = 6, restarts: int = 10):
+        self.motions = motions
+        self.restarts = int(restarts)
+        self.space = motions.space
+        self.max_sweeps = int(max_sweeps)
+        self._solvers: dict[tuple, tuple[Solver, list[int], list[int]]] = {}
+
+    def _solver(self, t_in: Transition, t_out: Transition | None, goal: Sequence = ()
+                ) -> tuple[Solver, list[int], list[int]]:
+        """The solver of a waypoint after ``t_in`` (before ``t_out``, or on the goal's
+        constraints), and the indices of its constraints (implicit then explicit) that
+        take their right-hand side from the previous and from the next waypoint."""
+        key = (t_in.name, t_out.name if t_out is not None else None, tuple(id(c) for c in goal))
+        hit = self._solvers.get(key)
+        if hit is not None:
+            return hit
+        g = list(self.motions.graph.global_constraints)
+        cons = g + list(t_in.target.constraints) + list(t_in.containing.constraints) + list(t_in.constraints)
+        if t_out is not None:
+            cons += list(t_out.containing.constraints) + list(t_out.constraints)
+        cons += list(goal)
+        seen, uniq = set(), []
+        for c in cons:
+            if id(c) not in seen:
+                seen.add(id(c))
+                uniq.append(c)
+        imp = [c for c in uniq if isinstance(c, ImplicitConstraint)]
+        exp = [c for c in uniq if isinstance(c, ExplicitPose)]
+        solver = Solver(self.space, imp, explicit=exp, options=self.motions.settings.solver_options)
+        allc = list(solver.constraints) + list(solver.explicit)
+        prev_ids = {id(c) for c in _parametric(t_in)}
+        next_ids = {id(c) for c in _parametric(t_out)} if t_out is not None else set()
+        prev = [k for k, c in enumerate(allc) if id(c) in prev_ids]
+        nxt = [k for k, c in enumerate(allc) if id(c) in next_ids]
+        self._solvers[key] = (solver, prev, nxt)
+        return self._solvers[key]
+
+    @staticmethod
+    def _mixed_rhs(solver: Solver, base: RightHandSide, other: RightHandSide, take: list[int]
+                   ) -> RightHandSide:
+        """``base`` with the right-hand sides of constraints ``take`` from ``other``."""
+        if not take:
+            return base
+        imp = base.implicit.copy()
+        exp = list(base.explicit)
+        m = len(solver.constraints)
+        for k in take:
+            if k < m:
+                sl = solver.rows(k)
+                imp[sl] = other.implicit[sl]
+            else:
+                exp[k - m] = other.explicit[k - m]
+        return RightHandSide(imp, exp)
+
+    def solve(self, transitions: Sequence[Transition], q_start: np.ndarray, q_goal: np.ndarray | None,
+              goal_constraints: Sequence, rng: np.random.Generator) -> list[np.ndarray] | None:
+        """Waypoints ``[q_start, q_1, ..., q_n]`` of ``transitions`` (``q_n`` is
+        ``q_goal`` when given, else a configuration on ``goal_constraints``), each valid
+        with the collision semantics of the transitions it ends and starts; None if the
+        sweeps do not converge."""
+        ts = list(transitions)
+        n = len(ts)
+        free_last = q_goal is None
+        qs: list[np.ndarray | None] = [np.array(q_start, dtype=float)] + [None] * n
+        if not free_last:
+            qs[n] = np.array(q_goal, dtype=float)
+        last = n if free_last else n - 1
+        goal = tuple(goal_constraints) if free_last else ()
+        # a first forward pass generates each waypoint from the previous one (the next
+        # one is not known yet), then sweeps couple both neighbours
+        for i in range(1, last + 1):
+            if not self._project(ts, qs, i, True, goal, rng) and qs[i] is None:
+                return None
+        for sweep in range(self.max_sweeps):
+            forward = sweep % 2 == 1
+            order = range(1, last + 1) if forward else range(last, 0, -1)
+            for i in order:
+                self._project(ts, qs, i, forward, goal, rng)
+            if self.converged(ts, qs, goal):  # type: ignore[arg-type]
+                return qs  # type: ignore[return-value]
+        return None
+
+    def _project(self, ts, qs, i, forward: bool, goal, rng) -> bool:
+        """Project waypoint ``i`` onto its state and the leaves through its neighbours
+        (only the previous one while the next is unknown); False if Newton failed from
+        every start (the waypoint is then left as it was)."""
+        t_in = ts[i - 1]
+        t_out = ts[i] if i < len(ts) else None
+        nxt_q = qs[i + 1] if i + 1 < len(qs) else None
+        if t_out is not None and nxt_q is None:
+            t_out = None
+        solver, prev, nxt = self._solver(t_in, t_out, goal if i == len(ts) else ())
+        rhs = solver.leaf(qs[i - 1])
+        if t_out is not None:
+            r_next = solver.leaf(nxt_q)
+            take = nxt if not forward else [k for k in nxt if k not in prev]
+            rhs = self._mixed_rhs(solver, rhs, r_next, take)
+        guesses: list[np.ndarray | None] = [
+            q for q in (qs[i], qs[i - 1] if forward or nxt_q is None else nxt_q) if q is not None]
+        randoms: list[np.ndarray | None] = [None] * self.restarts
+        # a first guess of the end of a step (not a waypoint state of a chain) is drawn at
+        # random: where an object is carried and released is explored, not inherited
+        guesses = randoms + guesses if qs[i] is None and not t_in.target.waypoint else guesses + randoms
+        for guess in guesses:
+            res = solver.solve(self.space.random(rng) if guess is None else guess, rhs)
+            if res.success and self._valid(ts, i, res.q):
+                qs[i] = res.q
+                return True
+        return False
+
+    def _valid(self, ts, i, q) -> bool:
+        m = self.motions
+        for t in (ts[i - 1], ts[i] if i < len(ts) else None):
+            if t is not None and validate_configuration(self.space, m.motion(t).checker, q) is not None:
+                return False
+        return True
+
+    def converged(self, ts: Sequence[Transition], qs: Sequence[np.ndarray], goal: Sequence = ()) -> bool:
+        """Whether the waypoints ``qs`` of ``ts`` are a solution: each in its state,
+        consecutive ones on their transition's leaf, the last on ``goal``, every one
+        valid."""
+        m = self.motions
+        tol = m.settings.solver_options.error_threshold
+        for i, t in enumerate(ts, start=1):
+            if not m.same_leaf(t, qs[i - 1], qs[i]):
+                return False
+            if m.state_solver(t.target).error(qs[i]) > tol:
+                return False
+            if not self._valid(ts, i, qs[i]):
+                return False
+        return all(c.error(qs[-1]) <= tol for c in goal)
+
+
+class StatesPathFinder(ManipulationRRT):
+    """Task-level planner: walks of the graph, their waypoints solved together, then the
+    motions (see the module docstring).
+
+    Args:
+        problem: the manipulation problem.
+        options: budget (time, iterations: one iteration is one attempt at one walk).
+        progress: progress callback.
+        attempts_per_walk: attempts (random starts of the waypoint solve, then the
+            motions) at a walk before the next one is taken.
+        segment_time: budget (seconds, the run's clock) of the RRT on one transition's
+            leaf when the direct path between its waypoints is not valid.
+        max_steps: longest walk considered (steps: transitions and chains).
+        max_sweeps: sweeps of the waypoint solve (:class:`WaypointSolver`).
+
+    Attributes:
+        walks_tried: walks taken so far in the run; ``walk`` the current one.
+    """
+
+    name = "states-path-finder"
+
+    def __init__(self, problem, options: PlannerOptions | None = None, progress=None,
+                 attempts_per_walk: int = 8, segment_time: float = 2.0, max_steps: int = 16,
+                 max_sweeps: int = 6):
+        if attempts_per_walk < 1 or max_steps < 1 or max_sweeps < 1:
+            raise PlanningError("attempts_per_walk, max_steps and max_sweeps must be >= 1")
+        if not segment_time > 0:
+            raise PlanningError(f"segment_time must be positive, got {segment_time}")
+        super().__init__(problem, options, progress)
+        self.attempts_per_walk = int(attempts_per_walk)
+        self.segment_time = float(segment_time)
+        self.max_steps = int(max_steps)
+        self.waypoints = WaypointSolver(self.motions, max_sweeps)
+        self._walks: Iterator[Walk] | None = None
+        self.walk: Walk | None = None
+        self.walks_tried = 0
+        self._attempts = 0
+        self._leaf_solvers: dict[str, Solver] = {}
+
+    # -- the goal --------------------------------------------------------------------------
+    def _goal(self) -> tuple[np.ndarray | None, list, list[State]]:
+        """``(q_goal, goal constraints, goal states)``: the configuration of the first goal
+        node (the problem's first goal configuration, else the first drawn from a goal
+        set), unless a goal set is a constraint goal: its constraints and states, the last
+        waypoint then solved with the others."""
+        from foliation.goals import ConstraintGoal
+
+        pb, g = self.problem, self.graph
+        if not pb.q_goals:
+            for gs in pb.goal_sets:
+                if isinstance(gs, ConstraintGoal) and gs.states:
+                    return None, list(gs.constraints), list(gs.states)
+        q = self.roadmap.configuration(self.goal_nodes[0])
+        return q, [], [g.state_of(q)]
+
+    def _required(self, q_goal: np.ndarray | None) -> list:
+        """The leaf constraints whose value differs at the start and at the goal
+        configuration (none known for a goal given as constraints)."""
+        if q_goal is None:
+            return []
+        tol = self.motions.settings.solver_options.error_threshold
+        out, seen = [], set()
+        for t in self.graph.transitions:
+            for c in _parametric(t):
+                if id(c) in seen:
+                    continue
+                seen.add(id(c))
+                if c.error(q_goal, c.rhs_from_configuration(self.problem.q_init)) > tol:
+                    out.append(c)
+        return out
+
+    def _prepare(self) -> None:
+        super()._prepare()
+        self._walks = None
+        self.walk = None
+        self.walks_tried = 0
+        self._attempts = 0
+
+    def _next_walk(self, rng: np.random.Generator) -> Walk | None:
+        if self._walks is None:
+            q_goal, _, states = self._goal()
+            start = self.graph.state_of(self.problem.q_init)
+            self._walks = iter(WalkEnumerator(self.graph, start, states, self._required(q_goal),
+                                              self.max_steps, rng))
+        self.walk = next(self._walks, None)
+        self._attempts = 0
+        if self.walk is not None:
+            self.walks_tried += 1
+            log.info("walk %d: %s", self.walks_tried, self.walk)
+        return self.walk
+
+    # -- one iteration: one attempt at the current walk --------------------------------------
+    def iterate(self, rng: np.random.Generator) -> None:
+        if self.walk is None or self._attempts >= self.attempts_per_walk:
+            if self._next_walk(rng) is None:
+                if self._walks is not None and self.walks_tried == 0:
+                    raise PlanningError("no walk of the constraint graph reaches a goal state "
+                                        f"in at most {self.max_steps} steps")
+                self._walks = None  # every walk tried: start again from the shortest
+                return
+        self._attempts += 1
+        walk = self.walk
+        assert walk is not None
+        ts = walk.transitions
+        q_goal, goal_cons, _ = self._goal()
+        if not ts:
+            return
+        qs = self.waypoints.solve(ts, self.problem.q_init, q_goal, goal_cons, rng)
+        if qs is None:
+            return
+        paths = self._motions(ts, qs, rng)
+        if paths is None:
+            return
+        rm = self.roadmap
+        nodes = [self.init_node]
+        for t, q in zip(ts[:-1], qs[1:-1], strict=True):
+            nodes.append(rm.add_node(q, tag=t.target.name))
+        if q_goal is not None:  # the goal node's own configuration (_goal)
+            nodes.append(self.goal_nodes[0])
+        else:
+            nodes.append(rm.add_node(qs[-1], tag=ts[-1].target.name))
+            self.goal_nodes.append(nodes[-1])
+        for t, p, a, b in zip(ts, paths, nodes[:-1], nodes[1:], strict=True):
+            rm.add_edge(a, b, p, t.name)
+            self.stats[t.name].success += 1
+
+    def _motions(self, ts: Sequence[Transition], qs: Sequence[np.ndarray], rng: np.random.Generator):
+        """A valid path of each transition between its waypoints, or None: the direct
+        paths first (cheap), then an RRT on the leaf of each of the others."""
+        paths: list = [None] * len(ts)
+        for i, t in enumerate(ts):
+            self.stats[t.name].chosen += 1
+            paths[i] = self.motions.valid_path_between(t, qs[i], qs[i + 1])
+        for i, t in enumerate(ts):
+            if paths[i] is None:
+                paths[i] = self._leaf_rrt(t, qs[i], qs[i + 1], rng)
+                if paths[i] is None:
+                    self.stats[t.name].collision += 1
+                    return None
+        return paths
+
+    def _leaf_rrt(self, t: Transition, q0: np.ndarray, q1: np.ndarray, rng: np.random.Generator):
+        """A path of ``t`` from ``q0`` to exactly ``q1`` on their leaf, by a
+        bidirectional RRT within ``segment_time``, or None."""
+        from foliation.planners.constrained import ConstrainedPlanningProblem
+        from foliation.planners.result import Status
+        from foliation.planners.rrt import BiRRT
+
+        m = self.motions.motion(t)
+        path_solver = m.solver
+        assert path_solver is not None  # a transition's motion is constrained
+        solver = self._leaf_solvers.get(t.name)
+        if solver is None:
+            solver = Solver(self.problem.space, path_solver.constraints, explicit=path_solver.explicit,
+                            options=path_solver.options)
+            self._leaf_solvers[t.name] = solver
+        solver.set_rhs(path_solver.leaf(q0))
+        settings = self.motions.settings
+        projector = PROJECTORS[settings.projector](solver, settings.projector_step)
+        pb = ConstrainedPlanningProblem(self.problem.robot, self.problem.space, m.checker, m.validator,
+                                        q0, [q1], solver=solver, projector=projector, name=t.name)
+        opts = PlannerOptions(time_limit=self.segment_time, clock=self.options.clock,
+                              max_extension=self.options.max_extension)
+        try:
+            res = BiRRT(pb, opts).solve(rng)
+        except PlanningError:
+            return None
+        if res.status is not Status.SOLVED or res.path is None:
+            return None
+        path = res.path
+        if self.problem.space.distance(path.end, q1) > 0.0:
+            gap = StraightPath(self.problem.space, path.end, q1)
+            if gap.length > 1e-3 or not m.validator.validate(gap).valid:
+                return None
+            path = PathVector(self.problem.space, [path, gap])
+        return path
