@@ -3,7 +3,8 @@
 Subcommands, one module each: ``solve``, ``campaign`` (many runs into a database, and
 reports), ``check``, ``examples``, ``graph``, ``ik`` (inverse
 kinematics), ``view`` (web
-viewer, extra ``viewer``), ``plot`` (trajectory plots, extra ``plot``), ``schema`` (the JSON
+viewer, extra ``viewer``), ``plot`` (trajectory plots, extra ``plot``), ``export`` (a
+trajectory as ROS 2 YAML, MCAP (extra ``export``), CSV or npz), ``schema`` (the JSON
 Schema of problem files). Exit codes: 0
 solved (or valid), 1 not solved within the budget (or invalid path), 2 bad input, 130
 interrupted by Ctrl-C (SIGINT; 143 for SIGTERM). Results go to stdout or to the
@@ -28,7 +29,8 @@ __all__ = ["main", "entry_point", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "E
 log = logging.getLogger("foliation")
 
 SUBCOMMANDS = {name: f"foliation.cli.{name}" for name in
-               ("solve", "campaign", "check", "examples", "graph", "view", "plot", "schema", "ik")}
+               ("solve", "campaign", "check", "examples", "graph", "view", "plot", "export", "schema",
+                "ik")}
 """Subcommand name -> its module, with ``add_parser(subparsers)`` and ``run(args) -> int``;
 only the module of the command given is imported (all of them for ``foliation --help``)."""
 

@@ -30,22 +30,33 @@ that path, never the file's claims about it:
 
 Failure messages name what failed: ``constraint``, ``collision`` or ``bounds`` (or the
 claim of the file that does not hold).
+
+A joint CSV (``t`` and one column per joint, as ``foliation export --format csv`` writes)
+is checked by :func:`check_joint_csv`: its rows are the waypoints, steps 1, 4 and 5 apply to
+the straight pieces between consecutive rows, and failures name the rows' lines. Only a
+problem without a constraint graph takes one: a manipulation path is checked against the
+transition of each segment, which a CSV does not name.
 """
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from foliation.errors import FoliationError, PathFileError
+from foliation.fileio import read_text
+from foliation.optimization.joint_trajectory import JointCsvError, read_joint_csv
+from foliation.paths.path import PathVector, StraightPath
 from foliation.paths.sampling import CONSTRAINT_TOLERANCE, straight_fractions
-from foliation.problems.pathfile import checked_path_document, path_from_document, segment_pieces
+from foliation.problems.pathfile import checked_path_document, layout_of, path_from_document, segment_pieces
 from foliation.validation.result import FailureReason
 from foliation.validation.validators import CertifiedValidator
 
-__all__ = ["CheckResult", "check_path"]
+__all__ = ["CheckResult", "check_path", "check_configurations", "check_joint_csv"]
 
 _TOL = 1e-6
 
@@ -80,22 +91,109 @@ def check_path(problem, doc: dict[str, Any], source: str = "path file",
     if not doc["solved"]:
         return CheckResult(False, "the path file holds no solution (solved: false)", 0)
     path = path_from_document(problem.space, doc, source)
-    n = len(path)
     groups = segment_pieces(doc, path, source)
+
+    def claims():
+        seg_bounds = _check_segment_parameters(groups, source)
+        _check_sample_claims(problem.space, path, doc, source)
+        return seg_bounds
+    return _certify(problem, path, groups, claims, source, min_clearance, constraint_tolerance, "segments")
+
+
+def _certify(problem, path, groups, claims, source: str, min_clearance: float,
+             constraint_tolerance: float, unit: str) -> CheckResult:
+    """Steps 1 to 5 of the module docstring; ``claims()`` checks the file's claims (2, 3)
+    and returns the parameter range of each group."""
+    n = len(path)
     calls = 0
     try:
         _check_query(problem, path)
-        seg_bounds = _check_segment_parameters(groups, source)
-        _check_sample_claims(problem.space, path, doc, source)
+        seg_bounds = claims()
         _check_constraints(problem, groups, seg_bounds, source, constraint_tolerance)
         calls = _check_collisions(problem, groups, seg_bounds, min_clearance)
     except _Refused as exc:
         msg, calls = exc.args if len(exc.args) == 2 else (exc.args[0], calls)
         return CheckResult(False, msg, n, calls)
     constrained = any(problem.motion_of(s.get("transition")).solver is not None for s, _ in groups)
-    return CheckResult(True, f"valid: {len(groups)} segments, length {path.length:.6g}, "
+    return CheckResult(True, f"valid: {len(groups)} {unit}, length {path.length:.6g}, "
                              f"certified collision free" + (", constraints satisfied" if constrained else ""),
                        len(groups), calls)
+
+
+def check_configurations(problem, configurations, source: str = "configurations",
+                         min_clearance: float = 1e-6,
+                         constraint_tolerance: float = CONSTRAINT_TOLERANCE,
+                         lines: Sequence[int] | None = None) -> CheckResult:
+    """Certify the straight pieces between consecutive ``configurations`` (shape
+    ``(n, nq)``, ``n >= 2``) of a problem without a constraint graph, as :func:`check_path`
+    certifies a path file's waypoints (steps 1, 4 and 5 of the module docstring: start,
+    goal, path constraints, bounds, certified collision check). Failures name the piece
+    by its rows (``lines``: the line of the file of each configuration, for messages).
+
+    Raises:
+        PathFileError: a manipulation problem (its paths are checked against the
+            transitions that path files name), a malformed configuration (the message
+            names its line), fewer than 2 configurations.
+    """
+    if problem.graph is not None:
+        raise PathFileError("the problem has a constraint graph: a path of a manipulation problem is "
+                            "checked against the transition of each of its segments, which only a "
+                            "path file names (use the path file of `foliation solve`)", file=source)
+    space = problem.space
+    qs = np.asarray(configurations, dtype=float)
+    at = list(lines) if lines is not None else list(range(1, len(qs) + 1))
+    if qs.ndim != 2 or len(qs) < 2:
+        raise PathFileError(f"expected at least 2 configurations, got {len(qs)}", file=source)
+    checked = []
+    for q, line in zip(qs, at, strict=True):
+        try:
+            checked.append(space.check(q, "row" if lines is not None else f"configuration {line}"))
+        except FoliationError as exc:
+            if lines is None:
+                raise PathFileError(str(exc), file=source) from None
+            raise JointCsvError(str(exc), source, line) from None
+    pieces = [StraightPath(space, a, b) for a, b in itertools.pairwise(checked)]
+    path = PathVector(space, pieces)
+    groups = [({"transition": None}, [p]) for p in pieces]
+
+    def bounds():
+        ends = np.cumsum([0.0] + [p.length for p in pieces])
+        return list(itertools.pairwise(ends.tolist()))
+    res = _certify(problem, path, groups, bounds, source, min_clearance, constraint_tolerance, "pieces")
+    if res.valid or lines is None:
+        return res
+    return CheckResult(False, _name_rows(res.message, at), res.segments, res.collision_calls)
+
+
+def _name_rows(message: str, lines: list[int]) -> str:
+    """``segment 4: ...`` as ``segment 4 (lines 6 to 7): ...``."""
+    head, sep, rest = message.partition(": ")
+    if sep and head.startswith("segment ") and head[8:].isdigit():
+        k = int(head[8:])
+        return f"piece {k} (lines {lines[k]} to {lines[k + 1]}): {rest}"
+    return message
+
+
+def check_joint_csv(problem, path, min_clearance: float = 1e-6,
+                    constraint_tolerance: float = CONSTRAINT_TOLERANCE) -> CheckResult:
+    """Certify the joint CSV ``path`` (header ``t`` and joint names, as ``foliation export
+    --format csv`` writes: :func:`~foliation.optimization.joint_trajectory.read_joint_csv`)
+    against a problem without a constraint graph: the straight pieces between consecutive
+    rows (:func:`check_configurations`).
+
+    Raises:
+        PathFileError: missing or malformed file (naming the line and the column), a
+            manipulation problem (a CSV names no transitions to check its rows against).
+    """
+    source = str(path)
+    if problem.graph is not None:
+        raise JointCsvError("the problem has a constraint graph: a joint CSV names no transitions "
+                            "(grasps, placements) to check its rows against; check the path file of "
+                            "`foliation solve` instead", file=source)
+    text = read_text(path, "joint CSV", PathFileError)
+    data = read_joint_csv(text, layout_of(problem.space), source)
+    return check_configurations(problem, data.q, source, min_clearance, constraint_tolerance,
+                                lines=data.lines.tolist())
 
 
 def _check_query(problem, path) -> None:
