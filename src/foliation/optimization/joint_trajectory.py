@@ -295,7 +295,7 @@ def export_trajectory(traj: Trajectory, path: str | os.PathLike, fmt: str, *, fr
         data = joint_csv(jt).encode()
     else:
         data = npz_bytes(traj, jt)
-    write_bytes_atomic(path, data)
+    write_bytes_atomic(Path(path), data)
     return jt
 
 
@@ -394,7 +394,9 @@ def read_joint_csv(text: str, layout: Sequence[dict], source: str = "joint CSV")
         raise JointCsvError(f"no column for {', '.join(missing)} (every joint of the problem needs "
                             f"one)", source, 1)
     nq = sum(j["nq"] for j in layout)
-    ts, qs, lines = [], [], []
+    ts: list[float] = []
+    qs: list[np.ndarray] = []
+    lines: list[int] = []
     for row in rows:
         line = rows.line_num
         if not any(x.strip() for x in row):
