@@ -4,11 +4,14 @@ trajectory; joint CSVs certified by `foliation check`, and refused with their lo
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from foliation.cli.main import main
 from foliation.errors import PathFileError
@@ -19,6 +22,7 @@ from foliation.optimization.joint_trajectory import (
     joint_csv,
     joint_trajectory,
     read_joint_csv,
+    ros2_yaml,
 )
 from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
 from foliation.optimization.trajectory import RetimingOptions, Trajectory, read_trajectory, retime
@@ -110,6 +114,16 @@ def test_mcap_of_grasp_ball_is_read_back_by_the_mcap_reader(grasp_ball, tmp_path
         assert message.log_time == round(traj.t[k] * 1e9)
 
 
+def test_mcap_without_the_package_names_the_extra(ur5, tmp_path, monkeypatch, capsys):
+    from foliation.optimization.trajectory import write_trajectory
+
+    write_trajectory(ur5[1], tmp_path / "traj.json")
+    monkeypatch.setitem(sys.modules, "mcap.writer", None)  # import fails
+    assert main(["export", str(tmp_path / "traj.json"), "-f", "mcap"]) == 2
+    assert "pip install 'foliation[export]'" in capsys.readouterr().err
+    assert not (tmp_path / "traj.mcap").exists()
+
+
 def test_csv_and_npz_round_trip(grasp_ball, tmp_path):
     traj = read_trajectory(grasp_ball)
     jt = export_trajectory(traj, tmp_path / "traj.csv", "csv")
@@ -130,6 +144,29 @@ def test_csv_and_npz_round_trip(grasp_ball, tmp_path):
             np.testing.assert_array_equal(z[whole], full)  # the ball's coordinates too
         assert z["q_names"].tolist() == traj.names[0]
         assert z["skipped_joints"].tolist() == ["pokeball/root_joint"]
+
+
+_number = st.floats(-1e3, 1e3, allow_nan=False) | st.sampled_from([1e-5, -3e-12, 1e20, 0.0, -0.0])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 4), st.integers(2, 6), st.data())
+def test_yaml_and_csv_give_every_number_back(joints, n, data):
+    """Any numbers, tiny and huge ones included (YAML 1.1, which ROS 2 tools read, takes
+    ``1e-05`` for a string)."""
+    layout = tuple({"name": f"arm/j{i}", "type": "revolute", "q_offset": i, "nq": 1, "nv": 1}
+                   for i in range(joints))
+    t = np.cumsum(data.draw(st.lists(st.floats(1e-3, 10), min_size=n, max_size=n)))
+    q, v, a = (np.array(data.draw(st.lists(st.lists(_number, min_size=joints, max_size=joints),
+                                           min_size=n, max_size=n))) for _ in range(3))
+    jt = joint_trajectory(Trajectory(layout, t, np.full(n, np.nan), q, v, a))
+    msg = yaml.safe_load(ros2_yaml(jt))
+    np.testing.assert_array_equal([p["positions"] for p in msg["points"]], q)
+    np.testing.assert_array_equal([p["accelerations"] for p in msg["points"]], a)
+    np.testing.assert_allclose(_times(msg["points"]), t, rtol=0, atol=1e-9)
+    back = read_joint_csv(joint_csv(jt), layout, "x.csv")
+    np.testing.assert_array_equal(back.q, q)
+    np.testing.assert_array_equal(back.t, t)
 
 
 def _continuous_and_free_flyer(n: int = 50) -> Trajectory:

@@ -146,7 +146,7 @@ def _duration(t: float) -> dict[str, int]:
 
 
 def _floats(a) -> list[float]:
-    return [float(x) for x in a]
+    return [float(x) + 0.0 for x in a]  # + 0.0: -0.0 (a velocity at rest) written as 0.0
 
 
 def ros2_message(jt: JointTrajectory, frame_id: str = "world") -> dict[str, Any]:
