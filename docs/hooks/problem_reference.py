@@ -50,6 +50,11 @@ def _literal(value: Any) -> str:
     return json.dumps(value, allow_nan=True)
 
 
+def _group(text: str) -> str:
+    """Parentheses around alternatives nested in a list or a map."""
+    return f"({text})" if " or " in text or "\\|" in text else text
+
+
 def _type(schema: dict[str, Any], refs: list[str]) -> str:
     """A short human-readable type; referenced sections become links (and are recorded)."""
     if "$ref" in schema:
@@ -72,7 +77,7 @@ def _type(schema: dict[str, Any], refs: list[str]) -> str:
         return " \\| ".join(f"`{_literal(v)}`" for v in schema["enum"])
     kind = schema.get("type")
     if kind == "array":
-        item = _type(schema.get("items", {}), refs) if "items" in schema else "any"
+        item = _group(_type(schema["items"], refs)) if "items" in schema else "any"
         lo, hi = schema.get("minItems"), schema.get("maxItems")
         size = ""
         if lo is not None and lo == hi:
@@ -84,7 +89,7 @@ def _type(schema: dict[str, Any], refs: list[str]) -> str:
     if kind == "object":
         extra = schema.get("additionalProperties")
         if isinstance(extra, dict):
-            return f"map of name -> {_type(extra, refs)}"
+            return f"map of name -> {_group(_type(extra, refs))}"
         return "object"
     if isinstance(kind, list):
         return " or ".join(k for k in kind if k != "null")
@@ -119,8 +124,10 @@ def _section(name: str, schema: dict[str, Any], defs: dict[str, Any], refs: list
             default = f"`{_literal(field['default'])}`"
             if default == "`null`":
                 default = "none"
+        elif any("$ref" in s for s in [field, *field.get("anyOf", ())]):
+            default = "the section's defaults"
         else:
-            default = "section defaults"
+            default = "see description"
         lines.append(f"| `{key}` | {_type(field, refs)} | {_cell(default)} | "
                      f"{_cell(description or '')} |")
     lines.append("")
