@@ -3,6 +3,13 @@ site_description: Manipulation planning on constraint graphs, with pinocchio and
 repo_url: https://github.com/foliation/foliation
 strict: true
 
+# broken links and anchors fail the strict build
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+
 theme:
   name: material
   features:
