@@ -45,6 +45,8 @@ plugins:
         python:
           paths: [src]
           options:
+            extensions:
+              - docs/hooks/griffe_roles.py:ReSTRoles
             docstring_style: google
             docstring_options:
               ignore_init_summary: true

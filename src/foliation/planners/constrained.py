@@ -45,7 +45,8 @@ class ConstrainedPlanningProblem(PlanningProblem):
     Args:
         solver: Newton solver holding the constraints (right-hand sides constant).
         projector: path projector using ``solver`` (default: progressive, step 0.05).
-        Other arguments as :class:`PlanningProblem`.
+
+    The other arguments are those of :class:`PlanningProblem`.
     """
 
     def __init__(self, robot, space, checker, validator, q_init, q_goals, *, solver: Solver,
