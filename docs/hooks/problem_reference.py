@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import re
+import sys
+from pathlib import Path
 from typing import Any
 
 from mkdocs.structure.files import File, Files
@@ -152,6 +154,15 @@ def problem_reference() -> str:
         done.add(todo[0])
         lines += _section(todo[0], defs[todo[0]], defs, refs)
     return "\n".join(lines)
+
+
+def on_config(config: Any) -> Any:
+    """Document the checkout being built: its ``src/`` first on the import path (the
+    schema and the API pages then come from the same sources, installed or not)."""
+    src = str(Path(config.config_file_path).resolve().parent / "src")
+    if src not in sys.path:
+        sys.path.insert(0, src)
+    return config
 
 
 def on_files(files: Files, config: Any) -> Files:
