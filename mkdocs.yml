@@ -1,6 +1,5 @@
 site_name: foliation
 site_description: Manipulation planning on constraint graphs, with pinocchio and coal
-repo_url: https://github.com/foliation/foliation
 strict: true
 
 # broken links and anchors fail the strict build
@@ -33,6 +32,16 @@ markdown_extensions:
       permalink: true
   - pymdownx.highlight
   - pymdownx.superfences
+  - pymdownx.arithmatex:
+      generic: true
+
+# display maths of the docstrings (see docs/hooks/griffe_roles.py)
+extra_css:
+  - stylesheets/extra.css
+
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 
 plugins:
   - search

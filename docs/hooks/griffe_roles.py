@@ -1,4 +1,5 @@
-"""Griffe extension: the package's reST cross-reference roles become links.
+"""Griffe extension: the package's reST cross-reference roles become links, and its
+one-line ``.. math::`` directives become display maths.
 
 The docstrings are Google style with Sphinx roles for cross-references
 (``:class:`~foliation.planners.Planner```, ``:meth:`Solver.solve```, ``:mod:`foliation.model```).
@@ -7,6 +8,8 @@ object it names (relative names in the scope of the documented object, re-export
 followed to their definition) and replaced by an optional autorefs cross-reference: a
 link when the target has a page, plain code otherwise (never a warning). Double
 backquotes (reST inline literals) are already Markdown code spans and are left alone.
+A ``.. math:: <TeX>`` line becomes a ``$$ <TeX> $$`` block, typeset by MathJax
+(``pymdownx.arithmatex`` in ``mkdocs.yml``).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from typing import Any
 
 import griffe
 
+MATH = re.compile(r"^(?P<indent>[ \t]*)\.\. math::[ \t]*(?P<tex>\S.*)$", flags=re.M)
 ROLE = re.compile(r":(?:py:)?(?:class|meth|func|mod|attr|data|exc|obj|const):`(?P<body>[^`]+)`")
 
 
@@ -53,6 +57,8 @@ def _rewrite(pkg: griffe.Module, obj: Any) -> None:
     docstring = obj.docstring
     if docstring is None or ":" not in docstring.value:
         return
+    docstring.value = MATH.sub(lambda m: f"{m['indent']}$$\n{m['indent']}{m['tex']}\n{m['indent']}$$",
+                               docstring.value)
     scope = obj if obj.is_module or obj.is_class else obj.parent
 
     def link(match: re.Match) -> str:
