@@ -67,9 +67,108 @@ def test_check_rejects_collision(solved, tmp_path, capsys):
     assert "segment 0" in out and ("collision" in out or "clearance" in out)
 
 
-def test_examples_lists(capsys):
+def test_examples_lists_every_bundled_example_simplest_first_with_a_summary(capsys):
+    from foliation.cli.examples import EXAMPLE_ORDER
+    from foliation.problems import bundled_examples
+
     assert main(["examples"]) == 0
-    assert "ur5-obstacles" in capsys.readouterr().out
+    lines = capsys.readouterr().out.splitlines()
+    names = [line.split("\t")[0] for line in lines]
+    assert sorted(names) == sorted(bundled_examples())
+    assert names[:2] == ["ur5-obstacles", "ur5-tray"]  # motion planning first
+    assert names == [n for n in EXAMPLE_ORDER if n in names] + sorted(set(names) - set(EXAMPLE_ORDER))
+    for line in lines:
+        name, summary = line.split("\t")
+        assert 20 < len(summary) <= 100, name  # one line, short
+
+
+def test_version_prints_the_package_version(capsys):
+    import foliation
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"foliation {foliation.__version__}\n"
+
+
+def test_version_is_read_from_one_place():
+    from pathlib import Path
+
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11
+    project = tomllib.loads((Path(__file__).parent.parent / "pyproject.toml").read_text())
+    assert "version" not in project["project"] and "version" in project["project"]["dynamic"]
+    assert project["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "foliation.__version__"}
+
+
+@pytest.mark.parametrize("argv", [
+    ["-q", "solve", "ur5-obstacles"], ["solve", "ur5-obstacles", "-q"],
+    ["solve", "--quiet", "ur5-obstacles"],
+])
+def test_quiet_before_or_after_the_subcommand_keeps_warnings_only(tmp_path, caplog, argv):
+    import logging
+
+    with caplog.at_level(logging.DEBUG):
+        assert main([*argv, "--seed", "1", "--no-shortcut", "-o", str(tmp_path / "p.json")]) == 0
+    foliation_records = [r for r in caplog.records if r.name.startswith("foliation")]
+    assert all(r.levelno >= logging.WARNING for r in foliation_records)
+    assert json.loads((tmp_path / "p.json").read_text())["solved"] is True
+
+
+@pytest.mark.parametrize("argv", [["-v", "solve", "ur5-obstacles"], ["solve", "ur5-obstacles", "-v"]])
+def test_verbose_before_or_after_the_subcommand_logs_debug(tmp_path, caplog, argv):
+    import logging
+
+    with caplog.at_level(logging.INFO):  # the root at INFO: -v lowers foliation's level for the call
+        caplog.handler.setLevel(logging.DEBUG)
+        assert main([*argv, "--seed", "1", "--no-shortcut", "-o", str(tmp_path / "p.json")]) == 0
+    assert any(r.levelno == logging.DEBUG and r.name.startswith("foliation") for r in caplog.records)
+    assert logging.getLogger("foliation").level == logging.NOTSET  # given back after the call
+
+
+@pytest.mark.parametrize("argv", [
+    ["campaign", "run", "c.yaml", "-o", "db", "-q"], ["-q", "campaign", "run", "c.yaml", "-o", "db"],
+    ["campaign", "report", "db", "-o", "out", "-v"], ["examples", "-q"], ["schema", "-v"],
+])
+def test_log_options_are_accepted_after_every_subcommand(argv):
+    from foliation.cli.main import _parser
+
+    args = _parser(argv).parse_args(argv)
+    assert args.quiet is ("-q" in argv) and args.verbose is ("-v" in argv)
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["-v", "examples", "-q"], "-v/--verbose and -q/--quiet: give one"),
+    (["-q", "-v", "examples"], "-v/--verbose and -q/--quiet: give one"),
+    (["bogus"], "invalid choice: 'bogus'"),
+    (["solve", "ur5-obstacles", "--seed", "-1"], "--seed:"),
+    (["examples", "--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_bad_command_lines_exit_2_with_a_message(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_solve_progress_is_a_tqdm_bar_on_a_terminal_only(monkeypatch):
+    import io
+    import sys
+
+    from foliation.cli.common import progress_printer
+    from foliation.planners.result import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    assert progress_printer(False, 10.0) is None  # pytest's stderr is no terminal
+    err = Tty()
+    monkeypatch.setattr(sys, "stderr", err)
+    assert progress_printer(True, 10.0) is None  # -q
+    bar = progress_printer(False, 10.0)
+    assert bar is not None
+    bar(Progress(iterations=50, nodes=12, components=2, elapsed_s=2.5))
+    bar(Progress(iterations=100, nodes=30, components=1, elapsed_s=5.0))
+    bar.close()
+    out = err.getvalue()
+    assert "5.0/10 s, 100 it, 30 nodes, 1 cc" in out and "50%" in out
 
 
 def _problem_copy(tmp_path, edit):

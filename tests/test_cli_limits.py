@@ -135,7 +135,7 @@ def test_setup_counts_against_the_time_limit(tmp_path, caplog):
     goal = [1.57, -1.57, -1.8, 0, 0.8, 0]
     p = _problem(tmp_path, goals=[[goal[0] + 1e-5 * i, *goal[1:]] for i in range(500)])
     out = tmp_path / "p.json"
-    assert main(["solve", str(p), "--time-limit", "0.01", "-o", str(out), "-q"]) == 1
+    assert main(["solve", str(p), "--time-limit", "0.01", "-o", str(out)]) == 1  # -q: no info
     assert "not solved: setup used the whole time limit" in caplog.text
     doc = json.loads(out.read_text())
     assert doc["solved"] is False and doc["stats"]["status"] == "time_limit"
@@ -347,7 +347,7 @@ def test_solve_stops_on_a_signal_even_when_sigint_was_ignored(tmp_path, sig, cod
     out.parent.mkdir()
     env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.Popen(  # as a shell starts a background job: SIGINT ignored
-        [sys.executable, "-m", "foliation", "-v", "solve", str(problem), "-q", "-o", str(out)],
+        [sys.executable, "-m", "foliation", "-v", "solve", str(problem), "-o", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     lines: queue.Queue[str] = queue.Queue()

@@ -40,7 +40,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace an existing database")
     r.add_argument("--store-paths", action="store_true",
                    help="write each solution's path file (gzip) in OUTPUT.paths/")
-    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p = csub.add_parser("report", help="plots and a table of medians from a results database")
     p.add_argument("database", help="results database (SQLite)")
     p.add_argument("--output", "-o", required=True, help="folder to write the plots and report.md into")

@@ -19,7 +19,8 @@ from foliation.errors import FoliationError
 from foliation.fileio import file_kind
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "Interrupted", "number",
-           "positive", "OutputTarget", "check_output", "write_output", "interrupts", "progress_printer"]
+           "positive", "OutputTarget", "check_output", "write_output", "interrupts", "progress_printer",
+           "PlanningBar"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 """Solved (or valid); not solved within the budget (or invalid path); bad input."""
@@ -213,14 +214,32 @@ def interrupts() -> Iterator[None]:
 
 # -- progress -----------------------------------------------------------------------------
 
-def progress_printer(quiet: bool):
-    """A progress callback drawing a live line on stderr, or ``None`` (quiet, or stderr is
-    not a terminal)."""
+def progress_printer(quiet: bool, time_limit: float | None = None) -> PlanningBar | None:
+    """A progress callback drawing a tqdm bar on stderr, or ``None`` (quiet, or stderr is
+    not a terminal); close it when planning ends."""
     if quiet or not sys.stderr.isatty():
         return None
+    return PlanningBar(time_limit)
 
-    def show(ev):
-        sys.stderr.write(f"\r{ev.elapsed_s:7.2f} s  {ev.iterations:7d} it  {ev.nodes:6d} nodes  "
-                         f"{ev.components:4d} cc")
-        sys.stderr.flush()
-    return show
+
+class PlanningBar:
+    """tqdm's bar fed by a planner's :class:`~foliation.planners.result.Progress` events.
+
+    The bar fills with the planner's clock (seconds, CPU or wall as the options say) up to
+    the time limit; iterations, roadmap nodes and connected components follow it. Without
+    a time limit it only counts the seconds.
+    """
+
+    def __init__(self, time_limit: float | None = None):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=time_limit, unit="s", file=sys.stderr, leave=True,
+                        bar_format="{l_bar}{bar}| {n:.1f}/{total:.3g} s{postfix}" if time_limit
+                        else "{n:.1f} s{postfix}")
+
+    def __call__(self, ev) -> None:
+        self.bar.n = min(ev.elapsed_s, self.bar.total) if self.bar.total else ev.elapsed_s
+        self.bar.set_postfix_str(f"{ev.iterations} it, {ev.nodes} nodes, {ev.components} cc")
+
+    def close(self) -> None:
+        self.bar.close()

@@ -8,6 +8,9 @@ Schema of problem files). Exit codes: 0
 solved (or valid), 1 not solved within the budget (or invalid path), 2 bad input, 130
 interrupted by Ctrl-C (SIGINT; 143 for SIGTERM). Results go to stdout or to the
 ``--output`` file, logs and progress to stderr.
+
+``-v/--verbose`` (debug logs) and ``-q/--quiet`` (warnings and errors only, no progress
+bar) go before or after the subcommand; ``--version`` prints ``foliation X.Y.Z``.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import re
 import signal
 import sys
 
+from foliation import __version__
 from foliation.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from foliation.errors import FoliationError
 
@@ -55,7 +59,8 @@ class _BadInput(Exception):
 
 def _parser(argv: list[str]) -> argparse.ArgumentParser:
     p = _Parser(prog="foliation", description="Manipulation and motion planning.")
-    p.add_argument("-v", "--verbose", action="store_true", help="debug logs on stderr")
+    p.add_argument("--version", action="version", version=f"foliation {__version__}")
+    _add_log_options(p, default=False)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     command = _command(argv)
     for name, module in SUBCOMMANDS.items():
@@ -63,7 +68,26 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
             importlib.import_module(module).add_parser(sub)
         else:  # only listed among the choices: its options are never parsed
             sub.add_parser(name)
+    _add_log_options_below(sub)
     return p
+
+
+def _add_log_options(p: argparse.ArgumentParser, default) -> None:
+    """``-v/--verbose`` and ``-q/--quiet`` on ``p``; a subcommand's default is SUPPRESS, so
+    that the flag given before the subcommand is not reset by the subcommand's parser. An
+    option a subcommand defines itself is left alone."""
+    for flags, help in ((("-v", "--verbose"), "debug logs on stderr"),
+                        (("-q", "--quiet"), "warnings and errors only, no progress bar")):
+        if not any(f in p._option_string_actions for f in flags):
+            p.add_argument(*flags, action="store_true", default=default, help=help)
+
+
+def _add_log_options_below(sub: argparse._SubParsersAction) -> None:
+    for parser in sub.choices.values():
+        _add_log_options(parser, default=argparse.SUPPRESS)
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):  # campaign run, campaign report
+                _add_log_options_below(action)
 
 
 def _command(argv: list[str]) -> str | None:
@@ -71,6 +95,8 @@ def _command(argv: list[str]) -> str | None:
     for a in argv:
         if a in ("-h", "--help"):
             return None
+        if a == "--version":  # no subcommand needed
+            return ""
         if not a.startswith("-"):
             return a if a in SUBCOMMANDS else None
     return None
@@ -85,10 +111,17 @@ def main(argv: list[str] | None = None) -> int:
     except _BadInput as exc:
         print(exc, file=sys.stderr)
         return EXIT_BAD_INPUT
-    except SystemExit as exc:  # --help
+    except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="foliation: %(message)s", stream=sys.stderr)
+    if args.verbose and args.quiet:
+        print("foliation: error: -v/--verbose and -q/--quiet: give one", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
+    logging.basicConfig(level=level, format="foliation: %(message)s", stream=sys.stderr)
+    # the level of this call only (main may be called again in one process)
+    level_before = log.level
+    if args.verbose or args.quiet:
+        log.setLevel(level)
     try:
         return importlib.import_module(SUBCOMMANDS[args.command]).run(args)
     except FoliationError as exc:
@@ -101,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"foliation: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
         return EXIT_INTERRUPTED if signum == signal.SIGINT else 128 + signum
+    finally:
+        log.setLevel(level_before)
 
 
 def entry_point() -> None:

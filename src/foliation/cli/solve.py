@@ -79,7 +79,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="CPU seconds for path optimization (overrides the file's "
                    "optimization.time_limit; 0: none)")
     s.add_argument("--roadmap", action="store_true", help="include the roadmap in the path file")
-    s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     s.add_argument("--trajectory", metavar="FILE",
                    help="also write the retimed trajectory (.json, or .csv by extension)")
     s.add_argument("--dt", type=positive(float), default=0.01,
@@ -196,7 +195,7 @@ def _run(args, start: dict[str, float], setup_done: Callable[[], None] = lambda:
     import numpy as np
 
     rng = np.random.default_rng(args.seed)
-    progress = progress_printer(args.quiet)
+    progress = progress_printer(args.quiet, opts.time_limit)
     planner = problem.make_planner(args.planner or spec.planner.name, opts, progress, **spec.planner.settings)
     setup_done()
     log.debug("planning: %.3f s %s left after %.3f s of setup", opts.time_limit, opts.clock, setup)
@@ -206,7 +205,7 @@ def _run(args, start: dict[str, float], setup_done: Callable[[], None] = lambda:
         raise FoliationError(f"{spec.source or spec.name}: {exc.key}: {exc}") from None
     finally:
         if progress:
-            sys.stderr.write("\n")
+            progress.close()
     sol = None
     if result.solved:
         optimization = None if args.no_shortcut else spec.optimization

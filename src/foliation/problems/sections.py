@@ -700,6 +700,7 @@ class ProblemFile(Section):
     name: str | None = None
     """Problem name (absent: the file's stem)."""
     description: str = ""
+    """Free text; its first line is a one-line summary (``foliation examples`` lists it)."""
     models: Annotated[list[ModelSection], Field(min_length=1)]
     """The models, in configuration order."""
     package_dirs: list[FileName] = []

@@ -1,6 +1,8 @@
 schema: 1
 name: construction-set-assembly
 description: >-
+  HPP's construction-set benchmark with the goal given as constraints.
+
   HPP's construction-set benchmark with the goal given as constraints, as HPP's
   `--goalAsConstraints`: both spheres on cylinder0's magnets, cylinder0 placed on the
   ground, both arms locked at their start. Models, graph and settings as in

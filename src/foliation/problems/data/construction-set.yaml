@@ -1,6 +1,8 @@
 schema: 1
 name: construction-set
 description: >-
+  HPP's construction-set benchmark: two UR3 arms put two spheres on a cylinder's magnets.
+
   HPP's construction-set benchmark: two UR3 arms with grippers (r0 at x = -0.25, r1 at
   x = 0.25 turned by pi about z) put two spheres on the magnets at both ends of a cylinder
   and leave the assembly on the ground. The graph is generated from the arms' grippers,

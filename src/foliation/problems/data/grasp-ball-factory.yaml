@@ -1,6 +1,8 @@
 schema: 1
 name: grasp-ball-factory
 description: >-
+  The HPP course practical, its constraint graph generated from the SRDF files.
+
   The HPP course practical with a generated constraint graph: a UR5 with a gripper grasps
   a ball lying on the ground and puts it down 20 cm away. Grasp, pregrasp, placement and
   preplacement come from the gripper, the ball's handle and contact surface and the

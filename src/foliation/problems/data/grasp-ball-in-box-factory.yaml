@@ -1,6 +1,8 @@
 schema: 1
 name: grasp-ball-in-box-factory
 description: >-
+  The harder HPP course practical, its constraint graph generated from the SRDF files.
+
   The harder HPP course practical with a generated constraint graph: the ball starts
   inside an open box (8 cm cube, 2 mm walls) and must be taken from above. The factory
   makes the pregrasp, grasp-while-placed and preplacement waypoints; the handle's

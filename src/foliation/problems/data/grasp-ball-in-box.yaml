@@ -1,6 +1,8 @@
 schema: 1
 name: grasp-ball-in-box
 description: >-
+  The harder HPP course practical: the ball is taken out of an open box (graph by hand).
+
   The harder HPP course practical: the ball starts inside an open box (8 cm cube, 2 mm
   walls) and must be taken from above; the five-state graph of the course's exercise 2.1.
 models:

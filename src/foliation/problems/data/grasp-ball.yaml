@@ -1,6 +1,8 @@
 schema: 1
 name: grasp-ball
 description: >-
+  The HPP course practical: a UR5 grasps a ball and puts it down 20 cm away (graph by hand).
+
   The HPP course practical: a UR5 with a gripper grasps a ball lying on the ground and puts
   it down 20 cm away (constraint graph written by hand, as in the course).
 models:

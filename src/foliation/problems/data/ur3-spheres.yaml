@@ -1,6 +1,8 @@
 schema: 1
 name: ur3-spheres
 description: >-
+  HPP's ur3-spheres benchmark: a UR3 swaps two spheres lying on the ground.
+
   HPP's ur3-spheres benchmark: a UR3 with a gripper swaps two spheres of the construction
   set lying on the ground. The graph is generated from the gripper and the spheres'
   `handle` (rotation about the approach axis left free); the placements are given here:

@@ -1,6 +1,8 @@
 schema: 1
 name: ur5-obstacles
 description: >-
+  A UR5 moves its arm to the other side of a wall, between two pillars (motion planning).
+
   The motion planning exercise of the HPP course: a UR5 moves its arm from one side of a
   wall to the other, between two pillars, above a table.
 models:

@@ -1,6 +1,8 @@
 schema: 1
 name: ur5-tray
 description: >-
+  The UR5 carries a tray kept level at 30 cm (motion planning on a constraint manifold).
+
   The UR5 of ur5-obstacles carries a tray: along the whole path its tool frame
   ur5/tool0 keeps its z axis vertical, pointing up, at height z = 0.3 m (a
   transformation constraint on rows z, rx, ry, the rotation about the vertical and the
