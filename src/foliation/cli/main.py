@@ -38,6 +38,19 @@ only the module of the command given is imported (all of them for ``foliation --
 
 
 class _Parser(argparse.ArgumentParser):
+    """Every parser of the command, subcommands' too, takes ``-v/--verbose`` and
+    ``-q/--quiet``, defaulting to SUPPRESS: a flag given before the subcommand is not reset
+    by the subcommand's parser (the top parser sets the defaults). An option a subcommand
+    defines with the same flags replaces them there."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("conflict_handler", "resolve")
+        super().__init__(*args, **kwargs)
+        self.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                          help="debug logs on stderr")
+        self.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                          help="warnings and errors only, no progress bar")
+
     def error(self, message):  # exit 2 with usage, as argparse does, but never a traceback
         self.print_usage(sys.stderr)
         raise _BadInput(f"foliation: error: {_flag_first(message)}")
@@ -60,7 +73,7 @@ class _BadInput(Exception):
 def _parser(argv: list[str]) -> argparse.ArgumentParser:
     p = _Parser(prog="foliation", description="Manipulation and motion planning.")
     p.add_argument("--version", action="version", version=f"foliation {__version__}")
-    _add_log_options(p, default=False)
+    p.set_defaults(verbose=False, quiet=False)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     command = _command(argv)
     for name, module in SUBCOMMANDS.items():
@@ -68,26 +81,7 @@ def _parser(argv: list[str]) -> argparse.ArgumentParser:
             importlib.import_module(module).add_parser(sub)
         else:  # only listed among the choices: its options are never parsed
             sub.add_parser(name)
-    _add_log_options_below(sub)
     return p
-
-
-def _add_log_options(p: argparse.ArgumentParser, default) -> None:
-    """``-v/--verbose`` and ``-q/--quiet`` on ``p``; a subcommand's default is SUPPRESS, so
-    that the flag given before the subcommand is not reset by the subcommand's parser. An
-    option a subcommand defines itself is left alone."""
-    for flags, help in ((("-v", "--verbose"), "debug logs on stderr"),
-                        (("-q", "--quiet"), "warnings and errors only, no progress bar")):
-        if not any(f in p._option_string_actions for f in flags):
-            p.add_argument(*flags, action="store_true", default=default, help=help)
-
-
-def _add_log_options_below(sub: argparse._SubParsersAction) -> None:
-    for parser in sub.choices.values():
-        _add_log_options(parser, default=argparse.SUPPRESS)
-        for action in parser._actions:
-            if isinstance(action, argparse._SubParsersAction):  # campaign run, campaign report
-                _add_log_options_below(action)
 
 
 def _command(argv: list[str]) -> str | None:
