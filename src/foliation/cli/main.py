@@ -9,6 +9,9 @@ Schema of problem files). Exit codes: 0
 solved (or valid), 1 not solved within the budget (or invalid path), 2 bad input, 130
 interrupted by Ctrl-C (SIGINT; 143 for SIGTERM). Results go to stdout or to the
 ``--output`` file, logs and progress to stderr.
+
+``-v/--verbose`` (debug logs) and ``-q/--quiet`` (warnings and errors only, no progress
+bar) go before or after the subcommand; ``--version`` prints ``foliation X.Y.Z``.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import re
 import signal
 import sys
 
+from foliation import __version__
 from foliation.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from foliation.errors import FoliationError
 
@@ -36,6 +40,19 @@ only the module of the command given is imported (all of them for ``foliation --
 
 
 class _Parser(argparse.ArgumentParser):
+    """Every parser of the command, subcommands' too, takes ``-v/--verbose`` and
+    ``-q/--quiet``, defaulting to SUPPRESS: a flag given before the subcommand is not reset
+    by the subcommand's parser (the top parser sets the defaults). An option a subcommand
+    defines with the same flags replaces them there."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("conflict_handler", "resolve")
+        super().__init__(*args, **kwargs)
+        self.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                          help="debug logs on stderr")
+        self.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                          help="warnings and errors only, no progress bar")
+
     def error(self, message):  # exit 2 with usage, as argparse does, but never a traceback
         self.print_usage(sys.stderr)
         raise _BadInput(f"foliation: error: {_flag_first(message)}")
@@ -57,7 +74,8 @@ class _BadInput(Exception):
 
 def _parser(argv: list[str]) -> argparse.ArgumentParser:
     p = _Parser(prog="foliation", description="Manipulation and motion planning.")
-    p.add_argument("-v", "--verbose", action="store_true", help="debug logs on stderr")
+    p.add_argument("--version", action="version", version=f"foliation {__version__}")
+    p.set_defaults(verbose=False, quiet=False)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     command = _command(argv)
     for name, module in SUBCOMMANDS.items():
@@ -73,6 +91,8 @@ def _command(argv: list[str]) -> str | None:
     for a in argv:
         if a in ("-h", "--help"):
             return None
+        if a == "--version":  # no subcommand needed
+            return ""
         if not a.startswith("-"):
             return a if a in SUBCOMMANDS else None
     return None
@@ -87,10 +107,17 @@ def main(argv: list[str] | None = None) -> int:
     except _BadInput as exc:
         print(exc, file=sys.stderr)
         return EXIT_BAD_INPUT
-    except SystemExit as exc:  # --help
+    except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="foliation: %(message)s", stream=sys.stderr)
+    if args.verbose and args.quiet:
+        print("foliation: error: -v/--verbose and -q/--quiet: give one", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
+    logging.basicConfig(level=level, format="foliation: %(message)s", stream=sys.stderr)
+    # the level of this call only (main may be called again in one process)
+    level_before = log.level
+    if args.verbose or args.quiet:
+        log.setLevel(level)
     try:
         return importlib.import_module(SUBCOMMANDS[args.command]).run(args)
     except FoliationError as exc:
@@ -103,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"foliation: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
         return EXIT_INTERRUPTED if signum == signal.SIGINT else 128 + signum
+    finally:
+        log.setLevel(level_before)
 
 
 def entry_point() -> None:
