@@ -197,9 +197,11 @@ def test_viewer_draws_the_constraint_graph_with_the_current_state(grasp_ball):
         v.show(problem.q_init)
         assert v.graph_state == "placement"
         svg = v.graph_picture
-        assert svg.startswith("<svg") and 'width="100%"' in svg.split(">", 1)[0]
+        assert svg.count("<svg") == 2  # around the current state, and the whole (small) graph
+        assert 'width="100%"' in svg.split("<svg", 2)[1].split(">", 1)[0]
         for name in ("placement", "grasp", "transfer", "transit", "chosen"):
             assert name in svg
+        assert v.graph_legend == ""  # no graph factory names to explain
         v.play(doc, start=False)
         v.seek(doc["samples"]["t"][k])
         assert v.graph_state == "grasp"

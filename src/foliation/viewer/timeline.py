@@ -22,7 +22,21 @@ from foliation.errors import PathFileError
 from foliation.optimization.trajectory import Trajectory
 from foliation.paths.path import Path, PathVector
 
-__all__ = ["SegmentLabel", "Timeline"]
+__all__ = ["SegmentLabel", "Timeline", "format_time"]
+
+
+def format_time(t: float, unit: str = "", digits: int = 2) -> str:
+    """A time (or path parameter) as displayed: ``digits`` decimals and the unit.
+
+    >>> format_time(15.439979, "s")
+    '15.44 s'
+    >>> format_time(0.5)
+    '0.50'
+    """
+    text = f"{float(t):.{digits}f}"
+    if text.startswith("-") and float(text) == 0:
+        text = text[1:]  # no "-0.00"
+    return f"{text} {unit}" if unit else text
 
 
 @dataclass(frozen=True)
@@ -152,8 +166,7 @@ class Timeline:
 
     def describe(self, t: float) -> str:
         """A one-line description (markdown) of where ``t`` is: segment, transition, state."""
-        unit = f" {self.unit}" if self.unit else ""
-        parts = [f"**t** = {t:.3f}{unit} / {self.duration:.3f}{unit}"]
+        parts = [f"**t** = {format_time(t, self.unit)} / {format_time(self.duration, self.unit)}"]
         i = self.segment_index(t)
         if i is not None:
             g = self.segments[i]

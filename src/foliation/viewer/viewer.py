@@ -3,11 +3,20 @@
 Runs a `viser <https://viser.studio>`_ server on a local port; open its address in a
 browser. The scene shows every robot, object and obstacle with its visual geometry
 (collision geometry on a toggle); the side panel has one slider per joint coordinate
-(within the joint bounds), a path player (play/pause, time slider, speed, loop), the
-current segment's labels, and toggles for the end-effector trace of the path and the
-roadmap's end-effector positions. Given a constraint graph (:meth:`Viewer.show_graph`), the
-panel also draws the graph, the current state highlighted: the state of the path's sample
-while playing, the state of the configuration after :meth:`Viewer.show`.
+(within the joint bounds), a path player (play/pause, time slider, speed, loop; times shown
+with two decimals), the current segment's labels, and toggles for the end-effector trace of
+the path and the roadmap's end-effector positions.
+
+Meshes are drawn in their colours: a URDF ``<material>`` or a problem file's ``color`` when
+given, else the materials of the mesh file (COLLADA diffuse colours); what has no colour
+of its own is coloured by the kind of model it belongs to (robots light grey, each object
+its own colour, obstacles grey-blue). :meth:`Viewer.show_collisions` paints the bodies of
+the colliding pairs of the configuration shown red and lists the pairs in the panel.
+
+Given a constraint graph (:meth:`Viewer.show_graph`), the panel also draws the graph around
+the current state (see :mod:`foliation.viewer.graph_panel`): the state of the path's sample
+while playing, the state of the configuration after :meth:`Viewer.show`. Each state has a
+colour, the same on the roadmap's nodes.
 
 Example::
 
@@ -16,6 +25,7 @@ Example::
     v.show(q)                         # one configuration
     v.play(path)                      # a Path, Trajectory, path file document or samples
     v.show_graph(graph)               # a constraint graph, current state highlighted
+    v.show_collisions()               # colliding pairs of the configuration shown, in red
     v.wait()                          # until Ctrl-C
 
 Only the viewer's own page may connect (WebSocket clients of another ``Origin`` are
@@ -34,7 +44,6 @@ import contextlib
 import io
 import logging
 import math
-import re
 import threading
 import time
 from collections.abc import Sequence
@@ -46,7 +55,8 @@ import pinocchio as pin
 from foliation.configuration.space import ConfigurationSpace
 from foliation.errors import FoliationError, MissingExtraError
 from foliation.model.composite import CompositeRobot
-from foliation.viewer.geometry import display_meshes
+from foliation.viewer.geometry import DisplayMesh, display_meshes
+from foliation.viewer.graph_panel import factory_legend, panel_html, state_colors
 from foliation.viewer.guard import (
     OnceFilter,
     OnceLog,
@@ -54,20 +64,27 @@ from foliation.viewer.guard import (
     hook_viser_serve,
     origin_guard,
 )
-from foliation.viewer.timeline import Timeline
+from foliation.viewer.timeline import Timeline, format_time
 
 if TYPE_CHECKING:
+    from foliation.collision.checker import CollisionReport
     from foliation.manipulation.graph import ConstraintGraph
 
-__all__ = ["Viewer", "default_frame"]
+__all__ = ["Viewer", "default_frame", "kind_colors", "mesh_parts"]
 
 log = logging.getLogger(__name__)
 server_log = logging.getLogger("foliation.viewer.server")
 """Where the websockets server of the viewer logs (instead of ``websockets.server``)."""
 
 _COLLISION_RGB = (255, 140, 30)
+_COLLIDING_RGB = (230, 20, 20)  # bodies of colliding pairs
 _TRACE_RGB = (30, 110, 230)
 _ROADMAP_RGB = (40, 170, 90)
+_GREY_RGB = (150, 150, 150)
+_ROBOT_RGB = (205, 208, 214)  # robot parts without a colour of their own
+_ENVIRONMENT_RGB = (150, 160, 185)  # obstacles without a colour of their own
+_OBJECT_RGBS = ((242, 142, 43), (78, 121, 167), (89, 161, 79), (176, 122, 161), (237, 201, 72),
+                (118, 183, 178), (255, 157, 167), (156, 117, 95))  # objects, in declared order
 _FPS = 30.0
 _SPEED = (0.1, 4.0)  # range of the speed slider
 
@@ -80,6 +97,13 @@ def _viser():
     return viser
 
 
+def _slider_marks(marks):
+    """Labelled slider marks as viser sends them (its handles have no public setter)."""
+    from viser._gui_api import _build_slider_marks
+
+    return _build_slider_marks(marks)
+
+
 def default_frame(robot: CompositeRobot) -> str:
     """The last frame of the first model of kind ``robot`` (or of the first model)."""
     spec = next((s for s in robot.specs if s.kind == "robot"), robot.specs[0])
@@ -89,6 +113,41 @@ def default_frame(robot: CompositeRobot) -> str:
 
 def _node(name: str) -> str:
     return name.replace("/", ":")
+
+
+def kind_colors(robot: CompositeRobot) -> dict[str, tuple[int, int, int]]:
+    """The colour (RGB, 0..255) of the geometry of each model that has no colour of its
+    own: robots light grey, objects one colour each (declared order), environments
+    grey-blue."""
+    out, k = {}, 0
+    for sp in robot.specs:
+        if sp.kind == "object":
+            out[sp.name] = _OBJECT_RGBS[k % len(_OBJECT_RGBS)]
+            k += 1
+        else:
+            out[sp.name] = _ENVIRONMENT_RGB if sp.kind == "environment" else _ROBOT_RGB
+    return out
+
+
+def mesh_parts(m: DisplayMesh, default_rgb: tuple[int, int, int]
+               ) -> list[tuple[np.ndarray, np.ndarray, tuple[int, int, int], float | None]]:
+    """The pieces a display mesh is drawn as: ``(vertices, faces, RGB 0..255, opacity or
+    None)``, one per colour of its faces (one piece without face colours). ``default_rgb``
+    colours a mesh whose :attr:`~DisplayMesh.color_source` is ``"default"``."""
+    def rgb_opacity(c) -> tuple[tuple[int, int, int], float | None]:
+        return tuple(round(255 * x) for x in c[:3]), (float(c[3]) if c[3] < 1 else None)
+
+    if m.face_colors is None:
+        rgb, opacity = rgb_opacity(m.color)
+        return [(m.vertices, m.faces, default_rgb if m.color_source == "default" else rgb, opacity)]
+    keys, inv = np.unique(m.face_colors, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    out = []
+    for k, c in enumerate(keys):
+        faces = m.faces[inv == k]
+        used, local = np.unique(faces, return_inverse=True)
+        out.append((m.vertices[used], local.reshape(-1, 3).astype(np.uint32), *rgb_opacity(c)))
+    return out
 
 
 def _wxyz(R: np.ndarray) -> np.ndarray:
@@ -150,6 +209,12 @@ class Viewer:
         self._graph_svgs: dict[str | None, str] = {}
         self._graph_html = None
         self._graph_state: str | None = ""
+        self._graph_zoom = 1.0
+        self._state_colors: dict[str, tuple[int, int, int]] = {}
+        self._checker: Any = None  # a CollisionChecker, made when collisions are first shown
+        self._collision_check = False
+        self._colliding: list[CollisionReport] = []
+        self._painted: set[tuple[str, int]] = set()  # (group, geometry index) drawn red
         self._errors = OnceLog(log, logging.ERROR)  # errors in handlers
         self._refused = OnceLog(log, logging.WARNING)  # refused clients and values
         self._good: dict[int, float] = {}  # id(slider) -> last value accepted
@@ -173,6 +238,8 @@ class Viewer:
             self._geoms: list[tuple[pin.GeometryModel, pin.GeometryData, list]] = []
             self._boxes: list[tuple[int, np.ndarray, str]] = []  # visual mesh boxes, for the camera
             self._shown: dict[str, tuple[str, ...]] = {}
+            # group -> geometry index -> (mesh handle, its own colour)
+            self._colors: dict[str, dict[int, list[tuple[Any, tuple[int, ...]]]]] = {}
             with self._server.atomic():
                 self._server.scene.add_grid("/grid", width=4.0, height=4.0, cell_size=0.25,
                                             section_size=1.0, plane="xy")
@@ -216,6 +283,11 @@ class Viewer:
         """The configuration shown, shape ``(nq,)`` (a copy)."""
         return self._q.copy()
 
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` was called."""
+        return self._closed.is_set()
+
     # -- scene ----------------------------------------------------------------------------
     def _auto_camera(self) -> tuple[np.ndarray, np.ndarray]:
         """A camera framing the robots' visual geometry (all geometry if there is no robot)
@@ -239,23 +311,37 @@ class Viewer:
     def _add_geometry(self, group: str, gm: pin.GeometryModel, rgb, visible: bool) -> None:
         scene = self._server.scene
         root = scene.add_frame(f"/{group}", show_axes=False, visible=visible)
+        defaults = kind_colors(self.robot)
         handles = []
         for m in display_meshes(gm):
-            color = rgb or tuple(round(255 * c) for c in m.color[:3])
-            opacity = 0.55 if rgb else (m.color[3] if m.color[3] < 1 else None)
-            h = scene.add_mesh_simple(f"/{group}/{_node(m.name)}", m.vertices.astype(np.float32),
-                                      m.faces, color=color, opacity=opacity,
-                                      flat_shading=m.kind in ("Box", "OcTree"),
-                                      side="double" if rgb else "front")
-            handles.append((m.index, h))
+            owner = m.name.split("/", 1)[0]
+            parts = mesh_parts(m, defaults.get(owner, _ROBOT_RGB))
+            for k, (v, f, color, opacity) in enumerate(parts):
+                if rgb:
+                    color, opacity = rgb, 0.55
+                name = f"/{group}/{_node(m.name)}" + (f"/part{k}" if len(parts) > 1 else "")
+                h = scene.add_mesh_simple(name, v.astype(np.float32), f, color=color, opacity=opacity,
+                                          flat_shading=m.kind in ("Box", "OcTree"),
+                                          side="double" if rgb else "front")
+                handles.append((m.index, h))
+                self._colors.setdefault(group, {}).setdefault(m.index, []).append((h, tuple(color)))
             if group == "visual":
                 lo, hi = m.vertices.min(axis=0), m.vertices.max(axis=0)
                 corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                                     for z in (lo[2], hi[2])])
-                self._boxes.append((m.index, corners, m.name.split("/", 1)[0]))
+                self._boxes.append((m.index, corners, owner))
         self._geoms.append((gm, gm.createData(), handles))
-        self._shown[group] = tuple(gm.geometryObjects[i].name for i, _ in handles)
+        self._shown[group] = tuple(dict.fromkeys(gm.geometryObjects[i].name for i, _ in handles))
         setattr(self, f"_{group}_root", root)
+
+    @property
+    def mesh_colors(self) -> dict[str, list[tuple[int, ...]]]:
+        """The colours (RGB, 0..255) the visual geometry is drawn in, by geometry object name
+        (several when its mesh file has several materials); colliding bodies are drawn red
+        instead (see :meth:`show_collisions`), this gives their own colours."""
+        gm = self.robot.visual_model
+        return {gm.geometryObjects[i].name: [c for _, c in hs]
+                for i, hs in self._colors.get("visual", {}).items()}
 
     def _update_scene(self, q: np.ndarray) -> None:
         pin.forwardKinematics(self._model, self._data, q)
@@ -285,7 +371,12 @@ class Viewer:
             self._cb_trace = gui.add_checkbox("path trace", True, disabled=True,
                                               hint=f"positions of {self.frame} along the path")
             self._cb_roadmap = gui.add_checkbox("roadmap", False, disabled=True,
-                                                hint=f"roadmap nodes: positions of {self.frame}")
+                                                hint=f"roadmap nodes: positions of {self.frame}"
+                                                " (coloured by state with a constraint graph)")
+            self._cb_collisions = gui.add_checkbox(
+                "highlight collisions", False,
+                hint="bodies of the colliding pairs of the configuration shown in red")
+            self._collision_text = gui.add_markdown("", visible=False)
         self._on(self._cb_visual, "visual geometry",
                  lambda: self._set_visible("_visual_root", self._cb_visual.value))
         self._on(self._cb_collision, "collision geometry",
@@ -293,6 +384,8 @@ class Viewer:
         self._on(self._cb_trace, "path trace", lambda: self._set_visible("_trace", self._cb_trace.value))
         self._on(self._cb_roadmap, "roadmap",
                  lambda: self._set_visible("_roadmap", self._cb_roadmap.value))
+        self._on(self._cb_collisions, "highlight collisions",
+                 lambda: self.show_collisions(bool(self._cb_collisions.value)))
         self._trace = None
         self._roadmap = None
         with gui.add_folder("Path"):
@@ -431,22 +524,105 @@ class Viewer:
             if self._graph is not None:
                 self._highlight(self._state_of(q))
 
+    def show_collisions(self, enabled: bool = True) -> list[CollisionReport]:
+        """Paint the bodies of the colliding pairs red and list the pairs in the panel, for
+        the configuration shown and every one shown after (slider, playback) until called
+        with ``enabled=False``; the "highlight collisions" checkbox does the same.
+
+        A body is the visual geometry of the link that carries a colliding collision
+        geometry (for geometry fixed to the world, the visual geometry of the same name);
+        the colliding collision geometries are painted too. All the robot's collision
+        pairs are checked (:meth:`CollisionChecker.all_collisions
+        <foliation.collision.checker.CollisionChecker.all_collisions>`).
+
+        Returns:
+            the colliding pairs of the configuration shown (empty when disabled).
+        """
+        with self._lock:
+            self._collision_check = bool(enabled)
+            if bool(self._cb_collisions.value) != self._collision_check:
+                self._cb_collisions.value = self._collision_check
+            self._update_collisions()
+            return list(self._colliding)
+
+    @property
+    def colliding_pairs(self) -> list[tuple[str, str]]:
+        """The colliding pairs highlighted, as geometry names (empty when not highlighting)."""
+        return [(r.pair.first, r.pair.second) for r in self._colliding]
+
+    def _bodies(self, reports: Sequence[CollisionReport]) -> set[tuple[str, int]]:
+        """(group, geometry index) of what the colliding pairs paint red."""
+        cm, vm = self.robot.collision_model, self.robot.visual_model
+        out: set[tuple[str, int]] = set()
+        for r in reports:
+            for name in (r.pair.first, r.pair.second):
+                if not cm.existGeometryName(name):
+                    continue
+                i = cm.getGeometryId(name)
+                out.add(("collision", i))
+                go = cm.geometryObjects[i]
+                for j, vo in enumerate(vm.geometryObjects):
+                    if vo.name == name or (go.parentJoint != 0 and vo.parentJoint == go.parentJoint
+                                           and vo.parentFrame == go.parentFrame):
+                        out.add(("visual", j))
+        return out
+
+    def _update_collisions(self) -> None:
+        if self._collision_check:
+            if self._checker is None:
+                from foliation.collision.checker import CollisionChecker
+
+                self._checker = CollisionChecker(self.robot)
+            self._colliding = self._checker.all_collisions(self._q)
+        else:
+            self._colliding = []
+        painted = self._bodies(self._colliding)
+        for group, i in painted ^ self._painted:
+            for h, own in self._colors.get(group, {}).get(i, []):
+                h.color = _COLLIDING_RGB if (group, i) in painted else own
+        self._painted = painted
+        self._collision_text.visible = self._collision_check
+        if self._collision_check:
+            n = len(self._colliding)
+            lines = [f"**{n} colliding pair{'s' if n != 1 else ''}**" if n else "**no collision**"]
+            lines += [f"{r.pair.first} / {r.pair.second}" for r in self._colliding[:20]]
+            if n > 20:
+                lines.append(f"and {n - 20} more")
+            self._collision_text.content = "  \n".join(lines)
+
     def show_graph(self, graph, stats: dict | None = None) -> None:
-        """Draw a constraint graph in the side panel and highlight the current state.
+        """Draw a constraint graph in the side panel around the current state.
+
+        The current state in the middle, its neighbour states (one chain or transition
+        away) around it with what they add or release, full names on hover; a graph of a
+        few states is drawn whole too. A zoom slider widens the picture (the panel
+        scrolls), and a legend explains the graph factory's names when the graph uses them.
 
         Args:
             graph: a :class:`~foliation.manipulation.graph.ConstraintGraph` over this
                 viewer's configuration space.
             stats: optional per-transition statistics (a path file's
-                ``stats.transitions``), written on the edges.
+                ``stats.transitions``), written on the arrows of a whole graph.
         """
         if graph.space.nq != self.space.nq:
             raise ValueError(f"the graph is over {graph.space.nq} coordinates, the viewer {self.space.nq}")
         with self._lock:
             self._graph, self._graph_stats, self._graph_svgs = graph, stats, {}
+            order = [s.name for s in graph.states if not s.waypoint]
+            self._state_colors = state_colors(order + [s.name for s in graph.states if s.waypoint])
             if self._graph_html is None:
-                with self._server.gui.add_folder("Constraint graph"):
-                    self._graph_html = self._server.gui.add_html(self._graph_svg(None))
+                gui = self._server.gui
+                with gui.add_folder("Constraint graph"):
+                    self._graph_zoom_slider = gui.add_slider(
+                        "graph zoom", 1.0, 4.0, 0.25, 1.0,
+                        hint="width of the graph picture, in panel widths (the panel scrolls)")
+                    self._good[id(self._graph_zoom_slider)] = 1.0
+                    self._graph_html = gui.add_html("")
+                    self._graph_legend = gui.add_markdown("")
+                self._on(self._graph_zoom_slider, "graph zoom", self._on_graph_zoom)
+            legend = factory_legend([t.name for t in graph.transitions])
+            self._graph_legend.content = legend
+            self._graph_legend.visible = bool(legend)
             self._graph_state = ""
             state = None
             if self._timeline is not None:
@@ -455,15 +631,35 @@ class Viewer:
                 state = self._state_of(self._q)
             self._highlight(state)
 
+    def _on_graph_zoom(self) -> None:
+        with self._lock:
+            v = self._accept(self._graph_zoom_slider, "graph zoom", 1.0, 4.0)
+            if v is None or v == self._graph_zoom:
+                return
+            self._graph_zoom, self._graph_svgs = v, {}
+            state, self._graph_state = self._graph_state, ""
+            self._highlight(state)
+
     @property
     def graph_picture(self) -> str | None:
-        """The SVG of the constraint graph as shown (``None`` before :meth:`show_graph`)."""
+        """The HTML of the constraint-graph panel as shown (SVG pictures inside; ``None``
+        before :meth:`show_graph`)."""
         return self._graph_html.content if self._graph_html is not None else None
+
+    @property
+    def graph_legend(self) -> str:
+        """The legend of the graph factory's names shown under the graph ("" if none)."""
+        return self._graph_legend.content if self._graph_html is not None else ""
 
     @property
     def graph_state(self) -> str | None:
         """The state highlighted in the constraint graph (``None``: none)."""
         return self._graph_state or None
+
+    @property
+    def state_colors(self) -> dict[str, tuple[int, int, int]]:
+        """The colour (RGB, 0..255) of each state of the graph shown (panel and roadmap)."""
+        return dict(self._state_colors)
 
     def _state_of(self, q: np.ndarray) -> str | None:
         if self._graph is None:
@@ -486,16 +682,9 @@ class Viewer:
     def _graph_svg(self, state: str | None) -> str:
         svg = self._graph_svgs.get(state)
         if svg is None:
-            from foliation.manipulation.export import to_svg
-
             assert self._graph is not None  # show_graph() set it before drawing
-            svg = to_svg(self._graph, self._graph_stats, highlight=state)
-            svg = svg[svg.find("<svg"):]  # no XML prologue inside the page
-
-            def fit(m):  # scale to the panel's width, keeping the aspect ratio
-                tag = re.sub(r'\s(width|height)="[^"]*"', "", m.group(0))
-                return tag.replace("<svg", '<svg width="100%"', 1)
-            svg = re.sub(r"<svg\b[^>]*>", fit, svg, count=1)
+            svg = panel_html(self._graph, state, self._state_colors, self._graph_stats,
+                             self._graph_zoom)
             self._graph_svgs[state] = svg
         return svg
 
@@ -508,6 +697,8 @@ class Viewer:
     def _apply(self, q: np.ndarray, sync_sliders: bool = True) -> None:
         self._q = np.array(q, dtype=float)
         self._update_scene(self._q)
+        if self._collision_check:
+            self._update_collisions()
         if sync_sliders:
             for idx, s in self._joint_sliders:
                 lo, hi, _ = self._bounds[id(s)]
@@ -536,7 +727,15 @@ class Viewer:
             self._timeline = tl
             T = tl.duration
             self._time_slider.max = max(T, 1e-6)
-            self._time_slider.step = max(T / 1000, 1e-6)
+            self._time_slider.step = 0.01 if T >= 1 else max(T / 100, 1e-6)
+            self._time_slider.precision = 2 if T >= 1 else 4
+            # the slider's ends are labelled "0.00 s" and "15.44 s", not with 6 decimals
+            self._time_marks = (format_time(0.0, tl.unit), format_time(T, tl.unit))
+            try:
+                self._time_slider._marks = _slider_marks(((0.0, self._time_marks[0]),
+                                                          (max(T, 1e-6), self._time_marks[1])))
+            except Exception as exc:  # another viser: its own end labels
+                log.debug("viewer: time slider marks not set: %s", exc)
             self._time_slider.disabled = False
             self._play_button.disabled = False
             if self._trace is not None:
@@ -555,26 +754,56 @@ class Viewer:
         return tl
 
     def show_roadmap(self, nodes: Sequence[Sequence[float]], edges: Sequence[Sequence[int]] = (),
-                     visible: bool = True) -> None:
+                     visible: bool = True, states: Sequence[str | None] | None = None) -> None:
         """Show the roadmap: ``nodes`` (configurations, shape ``(n, nq)``) as the positions of
-        :attr:`frame`, and ``edges`` (index pairs) as segments between them."""
+        :attr:`frame`, and ``edges`` (index pairs) as segments between them.
+
+        With a constraint graph (:meth:`show_graph`), nodes and edges are coloured by state
+        (:attr:`state_colors`; an edge between two states, or a node in none, is grey):
+        ``states`` gives each node's state name, else each node's state is computed
+        (``ConstraintGraph.state_of``). Without a graph they are green.
+        """
         qs = np.array([self.space.check(q, f"roadmap node {i}") for i, q in enumerate(nodes)])
         if qs.size == 0:
             return
+        if states is not None and len(states) != len(qs):
+            raise ValueError(f"show_roadmap: {len(states)} states for {len(qs)} nodes")
         pos = self._frame_positions(qs)
         with self._lock:
+            if self._graph is not None and states is None:
+                states = [self._state_of(q) for q in qs]
+            node_rgb = self._roadmap_colors(states, len(qs))
             if self._roadmap is not None:
                 self._roadmap.remove()
             self._roadmap = self._server.scene.add_frame("/roadmap", show_axes=False, visible=visible)
-            self._server.scene.add_point_cloud("/roadmap/nodes", pos.astype(np.float32), _ROADMAP_RGB,
+            self._server.scene.add_point_cloud("/roadmap/nodes", pos.astype(np.float32), node_rgb,
                                                point_size=0.015, point_shape="circle")
             e = np.array([[a, b] for a, b in edges if a != b], dtype=int).reshape(-1, 2)
             if len(e):
                 pts = np.stack([pos[e[:, 0]], pos[e[:, 1]]], axis=1).astype(np.float32)
-                self._server.scene.add_line_segments("/roadmap/edges", pts, _ROADMAP_RGB,
+                same = np.all(node_rgb[e[:, 0]] == node_rgb[e[:, 1]], axis=1)
+                seg = np.where(same[:, None], node_rgb[e[:, 0]], np.array(_GREY_RGB, np.uint8))
+                colors = np.repeat(seg[:, None, :], 2, axis=1)
+                self._server.scene.add_line_segments("/roadmap/edges", pts, colors,
                                                      thickness=1.0, thickness_units="screen")
+            self._roadmap_node_colors = node_rgb
             self._cb_roadmap.disabled = False
             self._cb_roadmap.value = visible
+
+    def _roadmap_colors(self, states, n: int) -> np.ndarray:
+        """RGB (uint8) per roadmap node: its state's colour, grey in no state; green
+        without a graph."""
+        if states is None or self._graph is None:
+            return np.tile(np.array(_ROADMAP_RGB, np.uint8), (n, 1))
+        return np.array([self._state_colors.get(s, _GREY_RGB) if s else _GREY_RGB for s in states],
+                        dtype=np.uint8).reshape(n, 3)
+
+    @property
+    def roadmap_colors(self) -> np.ndarray | None:
+        """The colours of the roadmap's nodes as drawn, shape ``(n, 3)`` RGB (``None``
+        before :meth:`show_roadmap`)."""
+        c = getattr(self, "_roadmap_node_colors", None)
+        return None if c is None else c.copy()
 
     def pause(self) -> None:
         with self._lock:
