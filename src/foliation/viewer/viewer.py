@@ -82,7 +82,7 @@ _TRACE_RGB = (30, 110, 230)
 _ROADMAP_RGB = (40, 170, 90)
 _GREY_RGB = (150, 150, 150)
 _ROBOT_RGB = (205, 208, 214)  # robot parts without a colour of their own
-_ENVIRONMENT_RGB = (150, 160, 185)  # obstacles without a colour of their own
+_ENVIRONMENT_RGB = (180, 186, 204)  # obstacles without a colour of their own
 _OBJECT_RGBS = ((242, 142, 43), (78, 121, 167), (89, 161, 79), (176, 122, 161), (237, 201, 72),
                 (118, 183, 178), (255, 157, 167), (156, 117, 95))  # objects, in declared order
 _FPS = 30.0
@@ -95,6 +95,11 @@ def _viser():
     except ImportError:
         raise MissingExtraError("viser", "viewer") from None
     return viser
+
+
+def _rgb(color) -> tuple[int, int, int]:
+    c = [int(x) for x in np.asarray(color).reshape(-1)[:3]]
+    return (c[0], c[1], c[2])
 
 
 def _slider_marks(marks):
@@ -335,13 +340,19 @@ class Viewer:
         setattr(self, f"_{group}_root", root)
 
     @property
-    def mesh_colors(self) -> dict[str, list[tuple[int, ...]]]:
-        """The colours (RGB, 0..255) the visual geometry is drawn in, by geometry object name
-        (several when its mesh file has several materials); colliding bodies are drawn red
-        instead (see :meth:`show_collisions`), this gives their own colours."""
+    def mesh_colors(self) -> dict[str, list[tuple[int, int, int]]]:
+        """The colours (RGB, 0..255) the visual geometry is drawn in now, by geometry object
+        name (several when its mesh file has several materials; red for the bodies of
+        colliding pairs, see :meth:`show_collisions`)."""
         gm = self.robot.visual_model
-        return {gm.geometryObjects[i].name: [c for _, c in hs]
+        return {gm.geometryObjects[i].name: [_rgb(h.color) for h, _ in hs]
                 for i, hs in self._colors.get("visual", {}).items()}
+
+    @property
+    def highlighted(self) -> tuple[str, ...]:
+        """Names of the visual geometry objects drawn red as bodies of colliding pairs."""
+        gm = self.robot.visual_model
+        return tuple(sorted(gm.geometryObjects[i].name for g, i in self._painted if g == "visual"))
 
     def _update_scene(self, q: np.ndarray) -> None:
         pin.forwardKinematics(self._model, self._data, q)
@@ -727,8 +738,8 @@ class Viewer:
             self._timeline = tl
             T = tl.duration
             self._time_slider.max = max(T, 1e-6)
-            self._time_slider.step = 0.01 if T >= 1 else max(T / 100, 1e-6)
-            self._time_slider.precision = 2 if T >= 1 else 4
+            self._time_slider.step = 0.01 if T >= 0.1 else max(T / 100, 1e-6)
+            self._time_slider.precision = 2 if T >= 0.1 else 4  # 2 decimals but for tiny paths
             # the slider's ends are labelled "0.00 s" and "15.44 s", not with 6 decimals
             self._time_marks = (format_time(0.0, tl.unit), format_time(T, tl.unit))
             try:
@@ -777,7 +788,7 @@ class Viewer:
                 self._roadmap.remove()
             self._roadmap = self._server.scene.add_frame("/roadmap", show_axes=False, visible=visible)
             self._server.scene.add_point_cloud("/roadmap/nodes", pos.astype(np.float32), node_rgb,
-                                               point_size=0.015, point_shape="circle")
+                                               point_size=0.01, point_shape="circle")
             e = np.array([[a, b] for a, b in edges if a != b], dtype=int).reshape(-1, 2)
             if len(e):
                 pts = np.stack([pos[e[:, 0]], pos[e[:, 1]]], axis=1).astype(np.float32)
