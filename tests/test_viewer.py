@@ -197,8 +197,10 @@ def test_viewer_draws_the_constraint_graph_with_the_current_state(grasp_ball):
         v.show(problem.q_init)
         assert v.graph_state == "placement"
         svg = v.graph_picture
-        assert svg.count("<svg") == 2  # around the current state, and the whole (small) graph
-        assert 'width="100%"' in svg.split("<svg", 2)[1].split(">", 1)[0]
+        assert svg.count("<svg") == 2  # the whole (small) graph, and around the current state
+        for tag in svg.split("<svg")[1:]:  # both fit the panel's width
+            tag = tag.split(">", 1)[0]
+            assert 'width="100%"' in tag or "max-width:100%" in tag
         for name in ("placement", "grasp", "transfer", "transit", "chosen"):
             assert name in svg
         assert v.graph_legend == ""  # no graph factory names to explain
@@ -405,7 +407,9 @@ def test_view_shows_the_constraint_graph_in_a_browser(grasp_ball):
 
 def test_view_stops_on_sigint_even_when_started_ignoring_it():
     """A background job of a non-interactive shell starts with SIGINT ignored; the viewer
-    still stops cleanly on it."""
+    still stops cleanly on it. The signal is sent as soon as the address line is read (no
+    sleep): from that line on, a signal only asks the viewer's loop to stop, so the exit
+    code does not depend on when it arrives."""
     pytest.importorskip("viser", reason="the viewer needs the viewer extra (viser)")
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "foliation", "view", "ur5-obstacles", "--port",

@@ -1,15 +1,16 @@
 """The constraint-graph panel of the viewer: the current state and its neighbours.
 
-A graph of a few states (at most :data:`WHOLE_GRAPH_STATES` that are not waypoints) is
-drawn whole, its states on a circle. A larger one (a graph factory makes hundreds of states)
-is drawn around the current state: the state in the middle, the states one grasp or
-release away (the ends of its chains and of its direct transitions) around it, each
-labelled with what differs from the current state (``+ G grasps H``: a grasp added,
-``- G grasps H``: one released). Waypoint states are not drawn (a chain of sub-transitions
-through them is one arrow) unless the current state is one. Every node and arrow carries
-its full name as a tooltip (SVG ``<title>``), the neighbours are listed below the picture
-with their transitions, and a legend explains the graph factory's notation when the
-names use it.
+The current state is drawn on top, the states one grasp or release away (the ends of its
+chains and of its direct transitions) below it, one row each, labelled with what differs
+from the current state (``+ G grasps H``: a grasp added, ``- G grasps H``: one released)
+and with the transitions that lead there (with their statistics of a run when given). A
+graph of a few states (at most :data:`WHOLE_GRAPH_STATES` that are not waypoints) is also
+drawn whole, above: its states in a column, the transitions as arcs (down on the right,
+up on the left); a larger one (a graph factory makes hundreds of states) only around the
+current state. Waypoint states are not drawn (a chain of sub-transitions through them is
+one arrow) unless the current state is one. Every state and arrow carries its full name as
+a tooltip (SVG ``<title>``), labels never repeat a line (:func:`state_lines`), and
+:func:`factory_legend` explains the graph factory's notation when the names use it.
 
 Each state has a colour (:func:`state_colors`), the same in the picture and on the
 roadmap's nodes.
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import colorsys
 import html
+import itertools
 import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
@@ -224,61 +226,75 @@ def _svg(body: list[str], w: float, h: float, zoom: float, origin=(0.0, 0.0),
          width: float | None = None) -> str:
     """An SVG of the panel's width times ``zoom`` (``width``: that many pixels instead)."""
     size = f"{100 * zoom:.0f}%" if width is None else f"{width * zoom:.0f}"
-    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{size}" '
+    fit = ' style="max-width:100%;height:auto"' if width is not None and zoom <= 1 else ""
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{size}"{fit} '
             f'viewBox="{origin[0]:.0f} {origin[1]:.0f} {w:.0f} {h:.0f}" '
             'font-family="Helvetica, Arial, sans-serif" '
             f'font-size="12">{_DEFS}{"".join(body)}</svg>')
 
 
-def _whole_svg(graph, current: str | None, colors, stats_text, zoom: float) -> str:
-    """Every state that is not a waypoint (and the current one) on a circle, the chains
-    and direct transitions between them as arrows, loops drawn outwards."""
-    states = [s for s in graph.states if not s.waypoint or s.name == current]
-    n = max(len(states), 1)
-    labels = {s.name: state_lines(s.name, [_cname(c) for c in list(graph.global_constraints)
-                                           + list(s.constraints)]) for s in states}
+def _column_order(names: list[str], edges: list[tuple[str, str, str]]) -> list[str]:
+    """The states in the order of the column that makes the arcs shortest (every order
+    tried up to 6 states; graph order beyond)."""
+    if len(names) > 6:
+        return names
+    pairs = [(a, b) for a, b, _ in edges if a != b and a in names and b in names]
+    best, cost = names, math.inf
+    for perm in itertools.permutations(names):
+        at = {n: i for i, n in enumerate(perm)}
+        c = sum(abs(at[a] - at[b]) for a, b in pairs)
+        if c < cost:
+            best, cost = list(perm), c
+    return best
+
+
+def _whole_svg(graph, current: str | None, colors, zoom: float) -> str:
+    """Every state that is not a waypoint (and the current one) in a column, the chains
+    and direct transitions between them as arcs, downwards on the right and upwards on the
+    left, loops as small arcs on the right; names on hover."""
+    edges = _edges(graph)
+    names = [s.name for s in graph.states if not s.waypoint or s.name == current]
+    names = _column_order(names, edges)
+    labels = {n: state_lines(n, [_cname(c) for c in list(graph.global_constraints)
+                                 + list(graph.state(n).constraints)]) for n in names}
     wmax = max(12 + 6.4 * max(len(x) for x in ls) for ls in labels.values())
-    R = 0.0 if n == 1 else 75.0 if n == 2 else max(30.0 * n, 0.75 * wmax)
-    cx = cy = 0.0
-    pos = {s.name: (R * math.sin(2 * math.pi * i / n), -R * math.cos(2 * math.pi * i / n))
-           for i, s in enumerate(states)}
-    pad = 100.0  # room for the loops and their labels
-    xs = [x for x, _ in pos.values()]
-    ys = [y for _, y in pos.values()]
-    box = (min(xs) - wmax / 2 - 10, min(ys) - pad, max(xs) - min(xs) + wmax + 20,
-           max(ys) - min(ys) + 2 * pad)
+    span = max(len(names) - 1, 1)
+    margin = 30 + 14 * span  # room for the arcs on each side
+    cx = margin + wmax / 2
+    ys, y = {}, 22.0  # room for the loops of the first state
+    for n in names:
+        h = 8 + 14 * len(labels[n])
+        ys[n] = y + h / 2
+        y += h + 26
     body: list[str] = []
     count: dict = {}
-    for a, b, name in _edges(graph):
-        if a not in pos or b not in pos:
+    index = {n: i for i, n in enumerate(names)}
+    for a, b, name in edges:
+        if a not in ys or b not in ys:
             continue
-        label = short_transition(name) + stats_text(name)
+        title = html.escape(name)
         if a == b:
-            x, y = pos[a]
             k = count[(a, a)] = count.get((a, a), 0) + 1
-            ux, uy = (x - cx, y - cy) if n > 1 else (0.0, -1.0)
-            L = math.hypot(ux, uy) or 1.0
-            ux, uy = ux / L, uy / L
-            r = 22 + 14 * k
-            ox, oy = x + ux * 16, y + uy * 16
-            px, py = -uy, ux  # across the outward direction
-            c1 = (ox + ux * 2.2 * r + px * r, oy + uy * 2.2 * r + py * r)
-            c2 = (ox + ux * 2.2 * r - px * r, oy + uy * 2.2 * r - py * r)
-            body.append(f'<g><title>{html.escape(name)}</title><path d="M{ox + px * 12:.1f},'
-                        f'{oy + py * 12:.1f} C{c1[0]:.1f},{c1[1]:.1f} {c2[0]:.1f},{c2[1]:.1f} '
-                        f'{ox - px * 12:.1f},{oy - py * 12:.1f}" fill="none" stroke="#666" '
-                        f'stroke-width="1.6" marker-end="url(#e)"/><text x="{ox + ux * 1.8 * r:.1f}" '
-                        f'y="{oy + uy * 1.8 * r + (10 if uy > 0 else -2):.1f}" text-anchor="middle" '
-                        f'fill="#444" font-size="10">{html.escape(label)}</text></g>')
+            top = ys[a] - (4 + 7 * len(labels[a]))  # on the box's top edge, near its right end
+            x0, r = cx + wmax / 2 - 16 - 22 * (k - 1), 7.0
+            body.append(f'<g><title>{title}</title><path d="M{x0 - r:.1f},{top:.1f} C{x0 - 2 * r:.1f},'
+                        f'{top - 2.2 * r:.1f} {x0 + 2 * r:.1f},{top - 2.2 * r:.1f} {x0 + r:.1f},{top:.1f}" '
+                        'fill="none" stroke="#666" stroke-width="1.4" marker-end="url(#e)"/></g>')
             continue
-        k = count[frozenset((a, b))] = count.get(frozenset((a, b)), 0) + 1
-        p, q = pos[a], pos[b]
-        _arrow(body, _trim(q, p, 22), _trim(p, q, 22), name, label, False, bend=30 * k)
-    for s in states:
-        fill = _HIGHLIGHT if s.name == current else "#f6f6f6"
-        _box(body, *pos[s.name], labels[s.name], s.name, fill,
-             _hex(colors.get(s.name, (80, 80, 80))), True, dashed=s.waypoint)
-    return _svg(body, box[2], box[3], zoom, origin=box[:2], width=min(box[2], _W))
+        k = count[(a, b)] = count.get((a, b), 0) + 1
+        side = 1 if index[b] > index[a] else -1  # down on the right, up on the left
+        edge = cx + side * wmax / 2
+        x_out = edge + side * (12 * abs(index[b] - index[a]) + 6 * k + 10)
+        ya, yb = ys[a] + side * 3, ys[b] + side * 3
+        body.append(f'<g><title>{title}</title><path d="M{edge:.1f},{ya:.1f} C{x_out:.1f},{ya:.1f} '
+                    f'{x_out:.1f},{yb:.1f} {edge + side * 2:.1f},{yb:.1f}" fill="none" stroke="#666" '
+                    'stroke-width="1.6" marker-end="url(#e)"/></g>')
+    for n in names:
+        fill = _HIGHLIGHT if n == current else "#f6f6f6"
+        _box(body, cx, ys[n], labels[n], n, fill, _hex(colors.get(n, (80, 80, 80))), True,
+             width=wmax, dashed=graph.state(n).waypoint)
+    W = 2 * margin + wmax
+    return _svg(body, W, y - 16, zoom, width=W)
 
 
 def _wrap(text: str, width: int = 38) -> list[str]:
@@ -295,7 +311,8 @@ def _wrap(text: str, width: int = 38) -> list[str]:
 _W = 340  # picture width (user units; the panel is about as wide, in pixels)
 
 
-def _tree_svg(graph, current: str, colors, zoom: float) -> tuple[str, list[Neighbour]]:
+def _tree_svg(graph, current: str, colors, zoom: float, stats_text=lambda name: ""
+              ) -> tuple[str, list[Neighbour]]:
     """The current state on top, its neighbours below it, one row each, joined to it by a
     spine; each row says what the neighbour adds or drops and by which transitions."""
     loops, neighbours = neighbourhood(graph, current)
@@ -309,8 +326,8 @@ def _tree_svg(graph, current: str, colors, zoom: float) -> tuple[str, list[Neigh
     spine_top, spine_x = 4 + h, 16
     for nb in neighbours[:MAX_NEIGHBOURS]:
         lines = [x for d in _difference(current, nb.name) for x in _wrap(d)]
-        via = [("\u2192 " + short_transition(x)) for x in nb.outgoing] + \
-              [("\u2190 " + short_transition(x)) for x in nb.incoming]
+        via = [("\u2192 " + short_transition(x) + stats_text(x)) for x in nb.outgoing] + \
+              [("\u2190 " + short_transition(x) + stats_text(x)) for x in nb.incoming]
         via = list(dict.fromkeys(via))
         bh = 8 + 14 * len(lines) + 12 * len(via)
         cy = y + bh / 2
@@ -363,17 +380,20 @@ def panel_html(graph, current: str | None, colors: Mapping[str, tuple[int, int, 
 
     parts = []
     n_states = sum(not s.waypoint for s in graph.states)
+    if n_states <= WHOLE_GRAPH_STATES:
+        parts.append(f'<div style="font-size:0.8em">the {n_states} states (arcs: grasps and '
+                     'releases, down on the right, up on the left; hover for names)</div>')
+        parts.append(_whole_svg(graph, current, colors, zoom))
     if current is None:
         parts.append(f'<div style="font-size:0.8em">the configuration is in none of the '
                      f'{n_states} states</div>')
     else:
-        svg, neighbours = _tree_svg(graph, current, colors, zoom)
-        parts.append(f'<div style="font-size:0.8em">the current state and its {len(neighbours)} '
-                     f'neighbour states, of {n_states} (hover for full names)</div>')
+        svg, neighbours = _tree_svg(graph, current, colors, zoom, stats_text)
+        parts.append(f'<div style="font-size:0.8em;margin-top:0.4em">the current state and its '
+                     f'{len(neighbours)} neighbour states, of {n_states} (hover for full '
+                     'names)</div>')
         parts.append(svg)
-    if n_states <= WHOLE_GRAPH_STATES:
-        parts.append('<div style="font-size:0.8em;margin-top:0.5em">the whole graph'
-                     + (" (ok/chosen: how often a transition succeeded / was chosen in the run)"
-                        if stats else "") + "</div>")
-        parts.append(_whole_svg(graph, current, colors, stats_text, zoom))
+        if stats:
+            parts.append('<div style="font-size:0.8em">(ok/chosen): how often a transition '
+                         'succeeded / was chosen in the run</div>')
     return ('<div style="overflow:auto;max-height:70vh">' + "".join(parts) + "</div>")
