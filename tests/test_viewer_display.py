@@ -287,3 +287,15 @@ def test_the_roadmap_is_coloured_by_state(ur3):
         np.testing.assert_array_equal(v.roadmap_colors, [free, other])
         with pytest.raises(ValueError, match="2 nodes"):
             v.show_roadmap([q, q], states=["free"])
+
+
+def test_roadmap_states_are_computed_within_a_budget(ur3, monkeypatch):
+    pytest.importorskip("viser", reason="the viewer needs the viewer extra (viser)")
+    import foliation.viewer.viewer as vv
+    from foliation.viewer import Viewer
+
+    monkeypatch.setattr(vv, "ROADMAP_STATE_BUDGET", -1.0)  # no time at all: every node grey
+    with Viewer(ur3.robot, ur3.space, port=_free_port()) as v:
+        v.show_graph(ur3.graph)
+        v.show_roadmap([ur3.q_init] * 3, [[0, 1], [1, 2]])
+        np.testing.assert_array_equal(v.roadmap_colors, [[150, 150, 150]] * 3)

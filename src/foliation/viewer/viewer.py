@@ -86,6 +86,9 @@ _ENVIRONMENT_RGB = (180, 186, 204)  # obstacles without a colour of their own
 _OBJECT_RGBS = ((242, 142, 43), (78, 121, 167), (89, 161, 79), (176, 122, 161), (237, 201, 72),
                 (118, 183, 178), (255, 157, 167), (156, 117, 95))  # objects, in declared order
 _FPS = 30.0
+ROADMAP_STATE_BUDGET = 2.0
+"""Seconds :meth:`Viewer.show_roadmap` spends computing the states of the roadmap's nodes
+(about 10 ms a node on a graph of hundreds of states)."""
 _SPEED = (0.1, 4.0)  # range of the speed slider
 
 
@@ -772,7 +775,8 @@ class Viewer:
         With a constraint graph (:meth:`show_graph`), nodes and edges are coloured by state
         (:attr:`state_colors`; an edge between two states, or a node in none, is grey):
         ``states`` gives each node's state name, else each node's state is computed
-        (``ConstraintGraph.state_of``). Without a graph they are green.
+        (``ConstraintGraph.state_of``, for as many nodes as :data:`ROADMAP_STATE_BUDGET`
+        seconds allow: the others stay grey). Without a graph they are green.
         """
         qs = np.array([self.space.check(q, f"roadmap node {i}") for i, q in enumerate(nodes)])
         if qs.size == 0:
@@ -782,7 +786,7 @@ class Viewer:
         pos = self._frame_positions(qs)
         with self._lock:
             if self._graph is not None and states is None:
-                states = [self._state_of(q) for q in qs]
+                states = self._states_within_budget(qs)
             node_rgb = self._roadmap_colors(states, len(qs))
             if self._roadmap is not None:
                 self._roadmap.remove()
@@ -800,6 +804,18 @@ class Viewer:
             self._roadmap_node_colors = node_rgb
             self._cb_roadmap.disabled = False
             self._cb_roadmap.value = visible
+
+    def _states_within_budget(self, qs: np.ndarray) -> list[str | None]:
+        """The state of each configuration, ``None`` for those beyond the time budget."""
+        out: list[str | None] = []
+        start = time.monotonic()
+        for k, q in enumerate(qs):
+            if time.monotonic() - start > ROADMAP_STATE_BUDGET:
+                log.info("viewer: states of %d of the %d roadmap nodes computed within %g s; "
+                         "the others are drawn grey", k, len(qs), ROADMAP_STATE_BUDGET)
+                return out + [None] * (len(qs) - k)
+            out.append(self._state_of(q))
+        return out
 
     def _roadmap_colors(self, states, n: int) -> np.ndarray:
         """RGB (uint8) per roadmap node: its state's colour, grey in no state; green
