@@ -51,7 +51,7 @@ from foliation.planners.result import PlannerOptions
 from foliation.solver.newton import RightHandSide, Solver
 from foliation.validation.validators import validate_configuration
 
-__all__ = ["StatesPathFinder", "WalkEnumerator", "WaypointSolver", "Walk"]
+__all__ = ["StatesPathFinder", "WalkEnumerator", "WaypointSolver", "WaypointResult", "Walk"]
 
 log = logging.getLogger(__name__)
 
@@ -86,6 +86,24 @@ class Walk:
         return " -> ".join(self.states) if self.steps else "(no step)"
 
 
+@dataclass(frozen=True)
+class WaypointResult:
+    """Outcome of :meth:`WaypointSolver.solve`.
+
+    Attributes:
+        waypoints: the start, the waypoints and the goal end, or None.
+        forward_failure: the waypoint (index) that the forward pass could not generate
+            from the previous one, if it stopped there: no walk that begins with the
+            same transitions up to the one after it can be completed from this start
+            either (up to the random starts).
+        backward_failure: likewise for the backward pass from the goal.
+    """
+
+    waypoints: list[np.ndarray] | None
+    forward_failure: int | None = None
+    backward_failure: int | None = None
+
+
 class WalkEnumerator:
     """The walks of a graph from a start state to goal states, shortest first.
 
@@ -96,6 +114,8 @@ class WalkEnumerator:
         required: leaf constraints (parameterizable right-hand side) that each walk must
             leave at least once: those whose value differs at the start and at the goal.
             A walk that keeps one of them along all its transitions cannot reach the goal.
+            A constraint is known by its name (the factory gives one constraint one name
+            in every transition that holds it).
         max_steps: the longest walk enumerated.
         rng: orders the steps tried from each state (shuffled once), so that two seeds
             try walks of one length in different orders.
@@ -124,7 +144,7 @@ class WalkEnumerator:
                 subs = c.transitions if isinstance(c, Chain) else (c,)
                 mask = 0
                 for k, req in enumerate(self.required):
-                    if any(all(req is not x for x in _parametric(t)) for t in subs):
+                    if any(req.name not in {x.name for x in _parametric(t)} for t in subs):
                         mask |= 1 << k
                 out.append((c, mask))
             if rng is not None and out:
@@ -133,6 +153,19 @@ class WalkEnumerator:
         self._steps = steps
         self._full = full
         self._dist = self._distances()
+        self.dead_prefixes: set[tuple[str, ...]] = set()
+        """Step names that no walk may begin with (walks are cut there as enumerated)."""
+        self.dead_suffixes: set[tuple[str, ...]] = set()
+        """Step names that no walk may end with."""
+        self.dead_steps: set[str] = set()
+        """Steps no walk may take."""
+
+    def is_dead(self, walk: Walk) -> bool:
+        """Whether ``walk`` begins or ends with a dead prefix or suffix."""
+        names = tuple(c.name for c in walk.steps)
+        return any(n in self.dead_steps for n in names) or any(
+            names[:k] in self.dead_prefixes for k in range(1, len(names) + 1)) or any(
+            names[k:] in self.dead_suffixes for k in range(len(names)))
 
     def _distances(self) -> dict[tuple[int, int], int]:
         """Fewest steps from each (state, constraints left) to a goal, by a backward
@@ -172,19 +205,26 @@ class WalkEnumerator:
         dist = self._dist
         path: list[Transition | Chain] = []
 
+        names: list[str] = []
+
         def rec(sid: int, m: int, left: int) -> Iterator[Walk]:
             if left == 0:
                 if sid in self.goals and m == self._full:
-                    yield Walk(tuple(path))
+                    walk = Walk(tuple(path))
+                    if not self.is_dead(walk):
+                        yield walk
                 return
             for c, mask in self._steps.get(sid, []):
                 n = (id(c.target), m | mask)
                 d = dist.get(n)
-                if d is None or d > left - 1:
+                if d is None or d > left - 1 or c.name in self.dead_steps:
                     continue
                 path.append(c)
-                yield from rec(n[0], n[1], left - 1)
+                names.append(c.name)
+                if tuple(names) not in self.dead_prefixes:
+                    yield from rec(n[0], n[1], left - 1)
                 path.pop()
+                names.pop()
 
         yield from rec(id(self.start), 0, length)
 
@@ -212,20 +252,36 @@ class WaypointSolver:
         self.space = motions.space
         self.max_sweeps = int(max_sweeps)
         self._solvers: dict[tuple, tuple[Solver, list[int], list[int]]] = {}
+        self._kept = np.zeros(self.space.nq, dtype=bool)
+        """Coordinates a random start copies from a neighbour (free-flying objects)."""
+        for j in self.space.joints:
+            if j.is_root_freeflyer:
+                self._kept[j.q_slice] = True
 
-    def _solver(self, t_in: Transition, t_out: Transition | None, goal: Sequence = ()
+    def random_start(self, near: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """A random start of Newton for a waypoint next to ``near``: the robots' joints
+        drawn in their bounds, the free-flying objects where ``near`` has them (most
+        stay where they are; Newton moves those the waypoint's constraints move)."""
+        q = self.space.random(rng)
+        q[self._kept] = near[self._kept]
+        return q
+
+    def _solver(self, t_in: Transition | None, t_out: Transition | None, goal: Sequence = ()
                 ) -> tuple[Solver, list[int], list[int]]:
-        """The solver of a waypoint after ``t_in`` (before ``t_out``, or on the goal's
-        constraints), and the indices of its constraints (implicit then explicit) that
-        take their right-hand side from the previous and from the next waypoint."""
-        key = (t_in.name, t_out.name if t_out is not None else None, tuple(id(c) for c in goal))
+        """The solver of a waypoint after ``t_in`` and before ``t_out`` (either may be
+        None: that side's leaf left out), on the goal's constraints if given, and the
+        indices of its constraints (implicit then explicit) that take their right-hand
+        side from the previous and from the next waypoint."""
+        key = (t_in.name if t_in is not None else None, t_out.name if t_out is not None else None,
+               tuple(id(c) for c in goal))
         hit = self._solvers.get(key)
         if hit is not None:
             return hit
-        g = list(self.motions.graph.global_constraints)
-        cons = g + list(t_in.target.constraints) + list(t_in.containing.constraints) + list(t_in.constraints)
-        if t_out is not None:
-            cons += list(t_out.containing.constraints) + list(t_out.constraints)
+        state = t_in.target if t_in is not None else t_out.source  # type: ignore[union-attr]
+        cons = list(self.motions.graph.global_constraints) + list(state.constraints)
+        for t in (t_in, t_out):
+            if t is not None:
+                cons += list(t.containing.constraints) + list(t.constraints)
         cons += list(goal)
         seen, uniq = set(), []
         for c in cons:
@@ -236,7 +292,7 @@ class WaypointSolver:
         exp = [c for c in uniq if isinstance(c, ExplicitPose)]
         solver = Solver(self.space, imp, explicit=exp, options=self.motions.settings.solver_options)
         allc = list(solver.constraints) + list(solver.explicit)
-        prev_ids = {id(c) for c in _parametric(t_in)}
+        prev_ids = {id(c) for c in _parametric(t_in)} if t_in is not None else set()
         next_ids = {id(c) for c in _parametric(t_out)} if t_out is not None else set()
         prev = [k for k, c in enumerate(allc) if id(c) in prev_ids]
         nxt = [k for k, c in enumerate(allc) if id(c) in next_ids]
@@ -261,37 +317,64 @@ class WaypointSolver:
         return RightHandSide(imp, exp)
 
     def solve(self, transitions: Sequence[Transition], q_start: np.ndarray, q_goal: np.ndarray | None,
-              goal_constraints: Sequence, rng: np.random.Generator) -> list[np.ndarray] | None:
+              goal_constraints: Sequence, rng: np.random.Generator) -> WaypointResult:
         """Waypoints ``[q_start, q_1, ..., q_n]`` of ``transitions`` (``q_n`` is
         ``q_goal`` when given, else a configuration on ``goal_constraints``), each valid
-        with the collision semantics of the transitions it ends and starts; None if the
-        sweeps do not converge."""
+        with the collision semantics of the transitions it ends and starts.
+
+        A forward pass generates each waypoint from the previous one (what the start
+        fixes), a backward pass each from the next one (what the goal fixes; its
+        waypoints are kept as starts of Newton). Then sweeps, backwards first, project
+        each waypoint onto both leaves through its neighbours, until the walk is solved
+        or a backward and a forward sweep solve no more waypoints than the two before.
+        On failure, :class:`WaypointResult` says where each pass first stopped."""
         ts = list(transitions)
         n = len(ts)
         free_last = q_goal is None
+        last = n if free_last else n - 1
+        goal = tuple(goal_constraints) if free_last else ()
         qs: list[np.ndarray | None] = [np.array(q_start, dtype=float)] + [None] * n
         if not free_last:
             qs[n] = np.array(q_goal, dtype=float)
-        last = n if free_last else n - 1
-        goal = tuple(goal_constraints) if free_last else ()
-        # a first forward pass generates each waypoint from the previous one (the next
-        # one is not known yet), then sweeps couple both neighbours
+        fwd_fail = bwd_fail = None
         for i in range(1, last + 1):
-            if not self._project(ts, qs, i, True, goal, rng) and qs[i] is None:
-                return None
+            if not self._project(ts, qs, i, True, goal, rng, restarts=self.restarts):
+                fwd_fail = i if fwd_fail is None else fwd_fail
+                qs[i] = np.array(qs[i - 1], dtype=float)  # left to the sweeps
+        back: list[np.ndarray | None] = [None] * (n + 1)
+        if not free_last:
+            back[0], back[n] = qs[0], qs[n]
+            for i in range(n - 1, 0, -1):
+                solver, _, _ = self._solver(None, ts[i], ())
+                randoms: list[np.ndarray | None] = [None] * self.restarts
+                guesses = [back[i + 1], *randoms] if ts[i].source.waypoint else [*randoms, back[i + 1]]
+                if not self._first(solver, solver.leaf(back[i + 1]), guesses, ts, back, i, rng, True,
+                                   near=back[i + 1]):
+                    bwd_fail = i if bwd_fail is None else bwd_fail
+                    back[i] = back[i + 1]
+        bad = None
         for sweep in range(self.max_sweeps):
             forward = sweep % 2 == 1
             order = range(1, last + 1) if forward else range(last, 0, -1)
             for i in order:
-                self._project(ts, qs, i, forward, goal, rng)
-            if self.converged(ts, qs, goal):  # type: ignore[arg-type]
-                return qs  # type: ignore[return-value]
-        return None
+                self._project(ts, qs, i, forward, goal, rng, extra=back[i])
+            left = self.unsolved(ts, qs, goal)  # type: ignore[arg-type]
+            if not left:
+                return WaypointResult(qs)  # type: ignore[arg-type]
+            if forward:  # a backward and a forward sweep that solved nothing more: stop
+                if bad is not None and left >= bad:
+                    break
+                bad = left
+        return WaypointResult(None, fwd_fail, bwd_fail)
 
-    def _project(self, ts, qs, i, forward: bool, goal, rng) -> bool:
+    def _project(self, ts, qs, i, forward: bool, goal, rng, restarts: int = 2,
+                 extra: np.ndarray | None = None) -> bool:
         """Project waypoint ``i`` onto its state and the leaves through its neighbours
-        (only the previous one while the next is unknown); False if Newton failed from
-        every start (the waypoint is then left as it was)."""
+        (only the previous one while the next is unknown): Newton from its current value,
+        its neighbour on the sweep's side, ``extra``, then ``restarts`` random starts;
+        False if none succeeds. In a sweep, a waypoint whose two leaves disagree is then
+        projected on the sweep's side alone, so that what the start or the goal fixes
+        still travels along the walk."""
         t_in = ts[i - 1]
         t_out = ts[i] if i < len(ts) else None
         nxt_q = qs[i + 1] if i + 1 < len(qs) else None
@@ -304,14 +387,33 @@ class WaypointSolver:
             take = nxt if not forward else [k for k in nxt if k not in prev]
             rhs = self._mixed_rhs(solver, rhs, r_next, take)
         guesses: list[np.ndarray | None] = [
-            q for q in (qs[i], qs[i - 1] if forward or nxt_q is None else nxt_q) if q is not None]
-        randoms: list[np.ndarray | None] = [None] * self.restarts
+            q for q in (qs[i], qs[i - 1] if forward or nxt_q is None else nxt_q, extra) if q is not None]
+        randoms: list[np.ndarray | None] = [None] * restarts
         # a first guess of the end of a step (not a waypoint state of a chain) is drawn at
         # random: where an object is carried and released is explored, not inherited
         guesses = randoms + guesses if qs[i] is None and not t_in.target.waypoint else guesses + randoms
+        if self._first(solver, rhs, guesses, ts, qs, i, rng, True):
+            return True
+        if t_out is None or qs[i] is None:
+            return False
+        if forward:
+            solver, _, _ = self._solver(t_in, None, ())
+            rhs = solver.leaf(qs[i - 1])
+        else:
+            solver, _, _ = self._solver(None, t_out, ())
+            rhs = solver.leaf(nxt_q)
+        self._first(solver, rhs, guesses[:2], ts, qs, i, rng, False)
+        return False
+
+    def _first(self, solver: Solver, rhs: RightHandSide, guesses, ts, qs, i: int,
+               rng: np.random.Generator, valid: bool, near: np.ndarray | None = None) -> bool:
+        """Newton from each guess in turn (None: a random start next to ``near``, by
+        default the previous waypoint); the first solution (collision free with
+        ``valid``) becomes waypoint ``i``."""
         for guess in guesses:
-            res = solver.solve(self.space.random(rng) if guess is None else guess, rhs)
-            if res.success and self._valid(ts, i, res.q):
+            start = self.random_start(qs[i - 1] if near is None else near, rng) if guess is None else guess
+            res = solver.solve(start, rhs)
+            if res.success and (not valid or self._valid(ts, i, res.q)):
                 qs[i] = res.q
                 return True
         return False
@@ -323,20 +425,20 @@ class WaypointSolver:
                 return False
         return True
 
-    def converged(self, ts: Sequence[Transition], qs: Sequence[np.ndarray], goal: Sequence = ()) -> bool:
-        """Whether the waypoints ``qs`` of ``ts`` are a solution: each in its state,
-        consecutive ones on their transition's leaf, the last on ``goal``, every one
-        valid."""
+    def unsolved(self, ts: Sequence[Transition], qs: Sequence[np.ndarray], goal: Sequence = ()) -> int:
+        """How many waypoints of ``qs`` (of ``ts``) are not yet a solution: out of their
+        state, off the leaf they share with the previous one, in collision, or (the last)
+        off ``goal``; 0 when the walk is solved."""
         m = self.motions
         tol = m.settings.solver_options.error_threshold
+        bad = 0
         for i, t in enumerate(ts, start=1):
-            if not m.same_leaf(t, qs[i - 1], qs[i]):
-                return False
-            if m.state_solver(t.target).error(qs[i]) > tol:
-                return False
-            if not self._valid(ts, i, qs[i]):
-                return False
-        return all(c.error(qs[-1]) <= tol for c in goal)
+            if (not m.same_leaf(t, qs[i - 1], qs[i]) or m.state_solver(t.target).error(qs[i]) > tol
+                    or not self._valid(ts, i, qs[i])):
+                bad += 1
+        if any(c.error(qs[-1]) > tol for c in goal):
+            bad += 1
+        return bad
 
 
 class StatesPathFinder(ManipulationRRT):
@@ -353,6 +455,13 @@ class StatesPathFinder(ManipulationRRT):
             leaf when the direct path between its waypoints is not valid.
         max_steps: longest walk considered (steps: transitions and chains).
         max_sweeps: sweeps of the waypoint solve (:class:`WaypointSolver`).
+        dead_after: failures of the waypoint solve after which a walk is left, and
+            after which a prefix (suffix) of steps whose forward (backward) pass stopped
+            there is never tried again in the run.
+        dead_step_after: failures of the waypoint passes within one step (a grasp, a
+            release), whatever the steps before or after it, after which no walk takes
+            that step until every other walk has been tried (then all are tried again,
+            from the shortest).
 
     Attributes:
         walks_tried: walks taken so far in the run; ``walk`` the current one.
@@ -362,9 +471,9 @@ class StatesPathFinder(ManipulationRRT):
 
     def __init__(self, problem, options: PlannerOptions | None = None, progress=None,
                  attempts_per_walk: int = 8, segment_time: float = 2.0, max_steps: int = 16,
-                 max_sweeps: int = 6):
-        if attempts_per_walk < 1 or max_steps < 1 or max_sweeps < 1:
-            raise PlanningError("attempts_per_walk, max_steps and max_sweeps must be >= 1")
+                 max_sweeps: int = 6, dead_after: int = 2, dead_step_after: int = 4):
+        if min(attempts_per_walk, max_steps, max_sweeps, dead_after) < 1:
+            raise PlanningError("attempts_per_walk, max_steps, max_sweeps and dead_after must be >= 1")
         if not segment_time > 0:
             raise PlanningError(f"segment_time must be positive, got {segment_time}")
         super().__init__(problem, options, progress)
@@ -372,10 +481,14 @@ class StatesPathFinder(ManipulationRRT):
         self.segment_time = float(segment_time)
         self.max_steps = int(max_steps)
         self.waypoints = WaypointSolver(self.motions, max_sweeps)
+        self.dead_after = int(dead_after)
+        self.dead_step_after = int(dead_step_after)
+        self.enumerator: WalkEnumerator | None = None
         self._walks: Iterator[Walk] | None = None
         self.walk: Walk | None = None
         self.walks_tried = 0
-        self._attempts = 0
+        self._attempts = self._waypoint_failures = 0
+        self._failures: dict[tuple[str, tuple[str, ...]], int] = {}
         self._leaf_solvers: dict[str, Solver] = {}
 
     # -- the goal --------------------------------------------------------------------------
@@ -403,52 +516,98 @@ class StatesPathFinder(ManipulationRRT):
         out, seen = [], set()
         for t in self.graph.transitions:
             for c in _parametric(t):
-                if id(c) in seen:
+                if c.name in seen:  # one constraint, whichever transition holds it
                     continue
-                seen.add(id(c))
+                seen.add(c.name)
                 if c.error(q_goal, c.rhs_from_configuration(self.problem.q_init)) > tol:
                     out.append(c)
         return out
 
     def _prepare(self) -> None:
         super()._prepare()
+        self.enumerator = None
         self._walks = None
         self.walk = None
         self.walks_tried = 0
-        self._attempts = 0
+        self._attempts = self._waypoint_failures = 0
+        self._failures = {}
 
     def _next_walk(self, rng: np.random.Generator) -> Walk | None:
-        if self._walks is None:
+        if self.enumerator is None:
             q_goal, _, states = self._goal()
             start = self.graph.state_of(self.problem.q_init)
-            self._walks = iter(WalkEnumerator(self.graph, start, states, self._required(q_goal),
-                                              self.max_steps, rng))
+            self.enumerator = WalkEnumerator(self.graph, start, states, self._required(q_goal),
+                                             self.max_steps, rng)
+            if self.enumerator.shortest() is None:
+                raise PlanningError("no walk of the constraint graph reaches a goal state: the graph "
+                                    "has no sequence of transitions from the initial state to a goal "
+                                    "state that frees every constraint whose value differs there")
+            self._walks = iter(self.enumerator)
+        assert self._walks is not None
         self.walk = next(self._walks, None)
-        self._attempts = 0
+        self._attempts = self._waypoint_failures = 0
         if self.walk is not None:
             self.walks_tried += 1
-            log.info("walk %d: %s", self.walks_tried, self.walk)
+            log.debug("walk %d: %s", self.walks_tried, self.walk)
         return self.walk
+
+    def _step_of(self, walk: Walk, transition: int) -> int:
+        """The index of the step of ``walk`` that transition ``transition`` belongs to."""
+        k = 0
+        for j, st in enumerate(walk.steps):
+            k += len(st.transitions) if isinstance(st, Chain) else 1
+            if transition < k:
+                return j
+        return len(walk.steps) - 1
+
+    def _walk_failed(self, walk: Walk, res: WaypointResult) -> None:
+        """Count a failure of the waypoint solve; a prefix or suffix of steps whose
+        waypoints failed ``dead_after`` times is never tried again."""
+        enum = self.enumerator
+        assert enum is not None
+        log.debug("waypoints failed: forward %s, backward %s of %d", res.forward_failure,
+                  res.backward_failure, len(walk.transitions))
+        self._waypoint_failures += 1
+        names = tuple(c.name for c in walk.steps)
+        n = len(walk.transitions)
+        for index, memo, part in ((res.forward_failure, enum.dead_prefixes, "prefix"),
+                                  (res.backward_failure, enum.dead_suffixes, "suffix")):
+            if index is None:
+                continue
+            if part == "prefix":  # waypoint i: generated on t_i, checked with t_{i+1}'s pairs
+                key = names[:self._step_of(walk, min(index, n - 1)) + 1]
+            else:
+                key = names[self._step_of(walk, index - 1):]
+            count = self._failures[(part, key)] = self._failures.get((part, key), 0) + 1
+            if count >= self.dead_after:
+                memo.add(key)
+            # the step where it stopped, whatever came before or after it
+            step = key[-1] if part == "prefix" else key[0]
+            count = self._failures[("step", (step,))] = self._failures.get(("step", (step,)), 0) + 1
+            if count >= self.dead_step_after:
+                enum.dead_steps.add(step)
 
     # -- one iteration: one attempt at the current walk --------------------------------------
     def iterate(self, rng: np.random.Generator) -> None:
-        if self.walk is None or self._attempts >= self.attempts_per_walk:
-            if self._next_walk(rng) is None:
-                if self._walks is not None and self.walks_tried == 0:
-                    raise PlanningError("no walk of the constraint graph reaches a goal state "
-                                        f"in at most {self.max_steps} steps")
-                self._walks = None  # every walk tried: start again from the shortest
+        walk = self.walk
+        if (walk is None or self._attempts >= self.attempts_per_walk
+                or self._waypoint_failures >= self.dead_after
+                or (self.enumerator is not None and self.enumerator.is_dead(walk))):
+            walk = self._next_walk(rng)
+            if walk is None:  # every walk tried: again from the shortest, new random starts
+                self.enumerator = None
+                self._failures = {}
                 return
         self._attempts += 1
-        walk = self.walk
-        assert walk is not None
         ts = walk.transitions
-        q_goal, goal_cons, _ = self._goal()
         if not ts:
             return
-        qs = self.waypoints.solve(ts, self.problem.q_init, q_goal, goal_cons, rng)
-        if qs is None:
+        q_goal, goal_cons, _ = self._goal()
+        res = self.waypoints.solve(ts, self.problem.q_init, q_goal, goal_cons, rng)
+        if res.waypoints is None:
+            self._walk_failed(walk, res)
             return
+        qs = res.waypoints
         paths = self._motions(ts, qs, rng)
         if paths is None:
             return
