@@ -151,7 +151,8 @@ class PlannerEntry(Section):
     name: Name
     """Label of the setting in the database (``plannerConfigs.name``)."""
     planner: Name | None = None
-    """Planner name (``birrt``, ``diffusing``, ``prm``, ``manipulation-rrt``); default: the
+    """Planner name (``birrt``, ``diffusing``, ``prm``, ``manipulation-rrt``,
+    ``states-path-finder``); default: the
     problem's. With ``external``: one of the external solver's planners on each problem
     (default: the first it lists)."""
     time_limit: PositiveFinite = 10.0

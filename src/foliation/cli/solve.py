@@ -64,7 +64,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     s.add_argument("--time-limit", type=positive(float),
                    help="seconds for setup and planning (overrides the file)")
     s.add_argument("--clock", choices=("cpu", "wall"), help="what the time limit counts")
-    s.add_argument("--planner", help="planner name (overrides the file): birrt, diffusing, prm")
+    s.add_argument("--planner", help="planner name (overrides the file): birrt, diffusing, prm; "
+                   "manipulation-rrt or states-path-finder for a problem with a graph")
     s.add_argument("--validation", choices=("certified", "discretized"),
                    help="path validation method (overrides the file)")
     s.add_argument("--step", type=number(float, at_least=MIN_VALIDATION_STEP),

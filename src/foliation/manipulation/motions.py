@@ -97,6 +97,13 @@ class GraphMotions:
         imp, exp = _split(uniq)
         return Solver(self.space, imp, explicit=exp, options=self.settings.solver_options)
 
+    def solver_of(self, constraints: Sequence[Constraint], mergeable: Sequence[Constraint]) -> Solver:
+        """A solver of ``constraints`` (duplicates dropped) in which the object poses that
+        constraints of ``mergeable`` fix entirely (a placement and its complement) are
+        explicit, their pose read where the right-hand side is read: the constraints of
+        ``mergeable`` must hold there. Built anew at each call."""
+        return self._solver(constraints, merge=True, mergeable=mergeable)
+
     def _merge_world_poses(self, constraints: list[Constraint], allowed: set[int] | None = None
                            ) -> list[Constraint]:
         """Replace implicit constraints that together fix an object's whole pose relative

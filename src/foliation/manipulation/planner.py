@@ -113,7 +113,13 @@ class ManipulationProblem(Problem):
         if self._planner_name(name) == "states-path-finder":
             from foliation.manipulation.states_path_finder import StatesPathFinder
 
-            return StatesPathFinder(self, options, progress, **settings)
+            rrt_only = [k for k in ("leaf_sampling", "local_targets") if settings.get(k) is not None]
+            if rrt_only:
+                raise PlanningError(f"{rrt_only[0]} is a setting of the Manipulation RRT, not of "
+                                    "states-path-finder")
+            return StatesPathFinder(self, options, progress,
+                                    **{k: v for k, v in settings.items() if v is not None
+                                       and k not in ("leaf_sampling", "local_targets")})
         return ManipulationRRT(self, options, progress, **settings)
 
     def motion_of(self, transition: str | None):

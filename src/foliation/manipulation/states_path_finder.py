@@ -41,7 +41,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from foliation.constraints.explicit import ExplicitPose
-from foliation.constraints.implicit import ImplicitConstraint
 from foliation.errors import PlanningError
 from foliation.manipulation.graph import PROJECTORS, Chain, ConstraintGraph, State, Transition
 from foliation.manipulation.motions import GraphMotions
@@ -157,14 +156,11 @@ class WalkEnumerator:
         """Step names that no walk may begin with (walks are cut there as enumerated)."""
         self.dead_suffixes: set[tuple[str, ...]] = set()
         """Step names that no walk may end with."""
-        self.dead_steps: set[str] = set()
-        """Steps no walk may take."""
 
     def is_dead(self, walk: Walk) -> bool:
         """Whether ``walk`` begins or ends with a dead prefix or suffix."""
         names = tuple(c.name for c in walk.steps)
-        return any(n in self.dead_steps for n in names) or any(
-            names[:k] in self.dead_prefixes for k in range(1, len(names) + 1)) or any(
+        return any(names[:k] in self.dead_prefixes for k in range(1, len(names) + 1)) or any(
             names[k:] in self.dead_suffixes for k in range(len(names)))
 
     def _distances(self) -> dict[tuple[int, int], int]:
@@ -217,7 +213,7 @@ class WalkEnumerator:
             for c, mask in self._steps.get(sid, []):
                 n = (id(c.target), m | mask)
                 d = dist.get(n)
-                if d is None or d > left - 1 or c.name in self.dead_steps:
+                if d is None or d > left - 1:
                     continue
                 path.append(c)
                 names.append(c.name)
@@ -283,19 +279,21 @@ class WaypointSolver:
             if t is not None:
                 cons += list(t.containing.constraints) + list(t.constraints)
         cons += list(goal)
-        seen, uniq = set(), []
-        for c in cons:
-            if id(c) not in seen:
-                seen.add(id(c))
-                uniq.append(c)
-        imp = [c for c in uniq if isinstance(c, ImplicitConstraint)]
-        exp = [c for c in uniq if isinstance(c, ExplicitPose)]
-        solver = Solver(self.space, imp, explicit=exp, options=self.motions.settings.solver_options)
+        # object poses fixed by a placement and its complement (or a grasp and its
+        # complement) along either transition are substituted, their pose read from the
+        # neighbour on that transition's side
+        on_paths = [c for t in (t_in, t_out) if t is not None
+                    for c in list(t.containing.constraints) + list(t.constraints)]
+        solver = self.motions.solver_of(cons, mergeable=list(self.motions.graph.global_constraints) + on_paths)
         allc = list(solver.constraints) + list(solver.explicit)
-        prev_ids = {id(c) for c in _parametric(t_in)} if t_in is not None else set()
-        next_ids = {id(c) for c in _parametric(t_out)} if t_out is not None else set()
-        prev = [k for k, c in enumerate(allc) if id(c) in prev_ids]
-        nxt = [k for k, c in enumerate(allc) if id(c) in next_ids]
+        prev_names = {c.name for c in _parametric(t_in)} if t_in is not None else set()
+        next_names = {c.name for c in _parametric(t_out)} if t_out is not None else set()
+
+        def parts(c) -> set[str]:
+            return set(c.name.split(" + ")) if isinstance(c, ExplicitPose) else {c.name}
+
+        prev = [k for k, c in enumerate(allc) if parts(c) & prev_names]
+        nxt = [k for k, c in enumerate(allc) if parts(c) & next_names]
         self._solvers[key] = (solver, prev, nxt)
         return self._solvers[key]
 
@@ -323,10 +321,10 @@ class WaypointSolver:
         with the collision semantics of the transitions it ends and starts.
 
         A forward pass generates each waypoint from the previous one (what the start
-        fixes), a backward pass each from the next one (what the goal fixes; its
-        waypoints are kept as starts of Newton). Then sweeps, backwards first, project
+        fixes); where it fails, a backward pass generates each from the next one (what
+        the goal fixes; its waypoints are kept as starts of Newton). Then sweeps, backwards first, project
         each waypoint onto both leaves through its neighbours, until the walk is solved
-        or a backward and a forward sweep solve no more waypoints than the two before.
+        or a sweep leaves as many waypoints unsolved as the one before.
         On failure, :class:`WaypointResult` says where each pass first stopped."""
         ts = list(transitions)
         n = len(ts)
@@ -342,7 +340,7 @@ class WaypointSolver:
                 fwd_fail = i if fwd_fail is None else fwd_fail
                 qs[i] = np.array(qs[i - 1], dtype=float)  # left to the sweeps
         back: list[np.ndarray | None] = [None] * (n + 1)
-        if not free_last:
+        if not free_last and fwd_fail is not None:
             back[0], back[n] = qs[0], qs[n]
             for i in range(n - 1, 0, -1):
                 solver, _, _ = self._solver(None, ts[i], ())
@@ -361,10 +359,9 @@ class WaypointSolver:
             left = self.unsolved(ts, qs, goal)  # type: ignore[arg-type]
             if not left:
                 return WaypointResult(qs)  # type: ignore[arg-type]
-            if forward:  # a backward and a forward sweep that solved nothing more: stop
-                if bad is not None and left >= bad:
-                    break
-                bad = left
+            if bad is not None and left >= bad:  # a sweep that solved nothing more: stop
+                break
+            bad = left
         return WaypointResult(None, fwd_fail, bwd_fail)
 
     def _project(self, ts, qs, i, forward: bool, goal, rng, restarts: int = 2,
@@ -455,13 +452,11 @@ class StatesPathFinder(ManipulationRRT):
             leaf when the direct path between its waypoints is not valid.
         max_steps: longest walk considered (steps: transitions and chains).
         max_sweeps: sweeps of the waypoint solve (:class:`WaypointSolver`).
-        dead_after: failures of the waypoint solve after which a walk is left, and
-            after which a prefix (suffix) of steps whose forward (backward) pass stopped
-            there is never tried again in the run.
-        dead_step_after: failures of the waypoint passes within one step (a grasp, a
-            release), whatever the steps before or after it, after which no walk takes
-            that step until every other walk has been tried (then all are tried again,
-            from the shortest).
+        dead_after: failures of the waypoint solve after which a walk is left.
+        dead_part_after: failures of the forward (backward) pass within the same first
+            (last) steps, over all walks, after which no walk that begins (ends) with
+            them is tried until every other walk has been (then all are tried again,
+            from the shortest, with new random starts).
 
     Attributes:
         walks_tried: walks taken so far in the run; ``walk`` the current one.
@@ -471,9 +466,10 @@ class StatesPathFinder(ManipulationRRT):
 
     def __init__(self, problem, options: PlannerOptions | None = None, progress=None,
                  attempts_per_walk: int = 8, segment_time: float = 2.0, max_steps: int = 16,
-                 max_sweeps: int = 6, dead_after: int = 2, dead_step_after: int = 4):
-        if min(attempts_per_walk, max_steps, max_sweeps, dead_after) < 1:
-            raise PlanningError("attempts_per_walk, max_steps, max_sweeps and dead_after must be >= 1")
+                 max_sweeps: int = 6, dead_after: int = 1, dead_part_after: int = 4):
+        if min(attempts_per_walk, max_steps, max_sweeps, dead_after, dead_part_after) < 1:
+            raise PlanningError("attempts_per_walk, max_steps, max_sweeps, dead_after and "
+                                "dead_part_after must be >= 1")
         if not segment_time > 0:
             raise PlanningError(f"segment_time must be positive, got {segment_time}")
         super().__init__(problem, options, progress)
@@ -482,7 +478,7 @@ class StatesPathFinder(ManipulationRRT):
         self.max_steps = int(max_steps)
         self.waypoints = WaypointSolver(self.motions, max_sweeps)
         self.dead_after = int(dead_after)
-        self.dead_step_after = int(dead_step_after)
+        self.dead_part_after = int(dead_part_after)
         self.enumerator: WalkEnumerator | None = None
         self._walks: Iterator[Walk] | None = None
         self.walk: Walk | None = None
@@ -579,13 +575,8 @@ class StatesPathFinder(ManipulationRRT):
             else:
                 key = names[self._step_of(walk, index - 1):]
             count = self._failures[(part, key)] = self._failures.get((part, key), 0) + 1
-            if count >= self.dead_after:
+            if count >= self.dead_part_after:
                 memo.add(key)
-            # the step where it stopped, whatever came before or after it
-            step = key[-1] if part == "prefix" else key[0]
-            count = self._failures[("step", (step,))] = self._failures.get(("step", (step,)), 0) + 1
-            if count >= self.dead_step_after:
-                enum.dead_steps.add(step)
 
     # -- one iteration: one attempt at the current walk --------------------------------------
     def iterate(self, rng: np.random.Generator) -> None:

@@ -27,7 +27,7 @@ from foliation.validation.validators import PathValidator
 
 __all__ = ["Problem", "PlanningProblem", "DirectPathResult", "QueryError", "ALL_PLANNERS"]
 
-ALL_PLANNERS = ("birrt", "diffusing", "prm", "manipulation-rrt")
+ALL_PLANNERS = ("birrt", "diffusing", "prm", "manipulation-rrt", "states-path-finder")
 """Every planner name, whatever the problem (the CLI's ``--planner`` choices)."""
 
 

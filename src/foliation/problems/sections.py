@@ -64,7 +64,7 @@ SCHEMA_VERSION = 1
 
 # Kept in step with the library's own tables (a test checks the agreement) so that this
 # module, loaded by `import foliation`, does not import pinocchio.
-PlannerName = Literal["birrt", "diffusing", "prm", "manipulation-rrt"]
+PlannerName = Literal["birrt", "diffusing", "prm", "manipulation-rrt", "states-path-finder"]
 ProjectorName = Literal["progressive", "dichotomy", "global"]
 RootJoint = Literal["anchor", "freeflyer", "planar"]
 ModelKind = Literal["robot", "object", "environment"]
@@ -72,6 +72,8 @@ LineSearchName = Literal["constant", "increasing", "armijo"]
 ConstraintType = Literal["transformation", "position", "orientation", "locked_joint"]
 Comparison = Literal["=", "==", ">=", "<="]
 PLANNER_NAMES = typing.get_args(PlannerName)
+MANIPULATION_PLANNERS = ("manipulation-rrt", "states-path-finder")
+"""The planners of a problem with a constraint graph (the first is the default)."""
 PROJECTOR_NAMES = typing.get_args(ProjectorName)
 ROOT_JOINT_NAMES = typing.get_args(RootJoint)
 MODEL_KIND_NAMES = typing.get_args(ModelKind)
@@ -758,15 +760,18 @@ class ProblemFile(Section):
             if getattr(self, key) is not None and not manipulation:
                 raise fail("states", "only a problem with a `graph` or a `factory` has states", (key,))
         name = self.planner.name
-        if name is not None and manipulation != (name == "manipulation-rrt"):
+        if name is not None and manipulation != (name in MANIPULATION_PLANNERS):
             raise fail("planner", "a problem {which} is solved by {valid}, not {name}", ("planner", "name"),
                        which="with a graph" if manipulation else "without a graph",
-                       valid="manipulation-rrt" if manipulation else "birrt, diffusing or prm",
+                       valid=" or ".join(MANIPULATION_PLANNERS) if manipulation else "birrt, diffusing or prm",
                        name=repr(name))
         given = [k for k in ("leaf_sampling", "local_targets") if getattr(self.planner, k) is not None]
         if given and not manipulation:
             raise fail("planner", "is a setting of the Manipulation RRT: the problem needs a graph "
                         "or a factory section", ("planner", given[0]))
+        if given and name == "states-path-finder":
+            raise fail("planner", "is a setting of the Manipulation RRT, not of states-path-finder",
+                       ("planner", given[0]))
         return self
 
     @model_validator(mode="before")
