@@ -17,7 +17,7 @@ __all__ = ["add_parser", "run", "EXAMPLE_ORDER"]
 EXAMPLE_ORDER = (
     "ur5-obstacles", "ur5-tray",
     "grasp-ball", "grasp-ball-factory", "grasp-ball-in-box", "grasp-ball-in-box-factory",
-    "ur3-spheres", "construction-set", "construction-set-assembly",
+    "ur3-spheres", "ur3-three-spheres", "construction-set", "construction-set-assembly",
 )
 """The bundled examples from the simplest to the hardest."""
 

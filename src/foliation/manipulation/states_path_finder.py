@@ -21,7 +21,7 @@ level of the graph first. Each iteration:
    object's final place) travels back along the walk to the release that sets it, what the
    start fixes travels forwards;
 3. plans each transition's motion between its two waypoints: the direct path on the leaf
-   first, then a bidirectional RRT on the leaf (``segment_time``), with the transition's
+   first, then a bidirectional RRT on the leaf (``segment_iterations``), with the transition's
    collision semantics; on success the waypoints and motions join the start to the goal in
    the roadmap. On failure the walk is tried again from new random waypoints, up to
    ``attempts_per_walk`` times, then the next walk is taken (backtracking).
@@ -34,6 +34,7 @@ on the goal's constraints (a cylinder left where it already stands needs no move
 from __future__ import annotations
 
 import logging
+import time
 from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -53,6 +54,11 @@ from foliation.validation.validators import validate_configuration
 __all__ = ["StatesPathFinder", "WalkEnumerator", "WaypointSolver", "WaypointResult", "Walk"]
 
 log = logging.getLogger(__name__)
+
+NEAR_MISS = 2
+"""A walk whose waypoint solve leaves at most this many waypoints unsolved gets one more
+attempt before it counts as failed (a collision of one waypoint that new random starts
+may avoid)."""
 
 
 def _parametric(t: Transition) -> list:
@@ -101,6 +107,8 @@ class WaypointResult:
     waypoints: list[np.ndarray] | None
     forward_failure: int | None = None
     backward_failure: int | None = None
+    unsolved: int | None = None
+    """Waypoints left unsolved by the last sweep."""
 
 
 class WalkEnumerator:
@@ -262,18 +270,20 @@ class WaypointSolver:
         q[self._kept] = near[self._kept]
         return q
 
-    def _solver(self, t_in: Transition | None, t_out: Transition | None, goal: Sequence = ()
-                ) -> tuple[Solver, list[int], list[int]]:
+    def _solver(self, t_in: Transition | None, t_out: Transition | None, goal: Sequence = (),
+                state: State | None = None) -> tuple[Solver, list[int], list[int]]:
         """The solver of a waypoint after ``t_in`` and before ``t_out`` (either may be
-        None: that side's leaf left out), on the goal's constraints if given, and the
+        None: that side's leaf left out; both None: ``state`` alone), on the goal's
+        constraints if given, and the
         indices of its constraints (implicit then explicit) that take their right-hand
         side from the previous and from the next waypoint."""
         key = (t_in.name if t_in is not None else None, t_out.name if t_out is not None else None,
-               tuple(id(c) for c in goal))
+               tuple(id(c) for c in goal), state.name if state is not None else None)
         hit = self._solvers.get(key)
         if hit is not None:
             return hit
-        state = t_in.target if t_in is not None else t_out.source  # type: ignore[union-attr]
+        if state is None:
+            state = t_in.target if t_in is not None else t_out.source  # type: ignore[union-attr]
         cons = list(self.motions.graph.global_constraints) + list(state.constraints)
         for t in (t_in, t_out):
             if t is not None:
@@ -362,7 +372,7 @@ class WaypointSolver:
             if bad is not None and left >= bad:  # a sweep that solved nothing more: stop
                 break
             bad = left
-        return WaypointResult(None, fwd_fail, bwd_fail)
+        return WaypointResult(None, fwd_fail, bwd_fail, bad)
 
     def _project(self, ts, qs, i, forward: bool, goal, rng, restarts: int = 2,
                  extra: np.ndarray | None = None) -> bool:
@@ -391,7 +401,12 @@ class WaypointSolver:
         guesses = randoms + guesses if qs[i] is None and not t_in.target.waypoint else guesses + randoms
         if self._first(solver, rhs, guesses, ts, qs, i, rng, True):
             return True
-        if t_out is None or qs[i] is None:
+        if qs[i] is None:
+            return False
+        if t_out is None:
+            if i == len(ts) and goal and not forward:  # the goal alone, to travel backwards
+                solver, _, _ = self._solver(None, None, goal, state=t_in.target)
+                self._first(solver, solver.right_hand_side, guesses[:2], ts, qs, i, rng, False)
             return False
         if forward:
             solver, _, _ = self._solver(t_in, None, ())
@@ -448,8 +463,10 @@ class StatesPathFinder(ManipulationRRT):
         progress: progress callback.
         attempts_per_walk: attempts (random starts of the waypoint solve, then the
             motions) at a walk before the next one is taken.
-        segment_time: budget (seconds, the run's clock) of the RRT on one transition's
-            leaf when the direct path between its waypoints is not valid.
+        segment_iterations: iterations of the RRT on one transition's leaf when the
+            direct path between its waypoints is not valid (a count, not a time, so that a
+            seed gives the same run on any machine; the run's own time limit still
+            applies).
         max_steps: longest walk considered (steps: transitions and chains).
         max_sweeps: sweeps of the waypoint solve (:class:`WaypointSolver`).
         dead_after: failures of the waypoint solve after which a walk is left.
@@ -465,16 +482,16 @@ class StatesPathFinder(ManipulationRRT):
     name = "states-path-finder"
 
     def __init__(self, problem, options: PlannerOptions | None = None, progress=None,
-                 attempts_per_walk: int = 8, segment_time: float = 2.0, max_steps: int = 16,
+                 attempts_per_walk: int = 8, segment_iterations: int = 300, max_steps: int = 16,
                  max_sweeps: int = 6, dead_after: int = 1, dead_part_after: int = 4):
         if min(attempts_per_walk, max_steps, max_sweeps, dead_after, dead_part_after) < 1:
             raise PlanningError("attempts_per_walk, max_steps, max_sweeps, dead_after and "
                                 "dead_part_after must be >= 1")
-        if not segment_time > 0:
-            raise PlanningError(f"segment_time must be positive, got {segment_time}")
+        if segment_iterations < 1:
+            raise PlanningError(f"segment_iterations must be >= 1, got {segment_iterations}")
         super().__init__(problem, options, progress)
         self.attempts_per_walk = int(attempts_per_walk)
-        self.segment_time = float(segment_time)
+        self.segment_iterations = int(segment_iterations)
         self.max_steps = int(max_steps)
         self.waypoints = WaypointSolver(self.motions, max_sweeps)
         self.dead_after = int(dead_after)
@@ -484,6 +501,7 @@ class StatesPathFinder(ManipulationRRT):
         self.walk: Walk | None = None
         self.walks_tried = 0
         self._attempts = self._waypoint_failures = 0
+        self._near_missed = False
         self._failures: dict[tuple[str, tuple[str, ...]], int] = {}
         self._leaf_solvers: dict[str, Solver] = {}
 
@@ -519,8 +537,14 @@ class StatesPathFinder(ManipulationRRT):
                     out.append(c)
         return out
 
+    def _budget_left(self) -> float:
+        """Seconds left of the run's time limit, on its clock."""
+        now = time.process_time() if self.options.clock == "cpu" else time.perf_counter()
+        return self.options.time_limit - (now - self._start)
+
     def _prepare(self) -> None:
         super()._prepare()
+        self._start = time.process_time() if self.options.clock == "cpu" else time.perf_counter()
         self.enumerator = None
         self._walks = None
         self.walk = None
@@ -542,6 +566,7 @@ class StatesPathFinder(ManipulationRRT):
         assert self._walks is not None
         self.walk = next(self._walks, None)
         self._attempts = self._waypoint_failures = 0
+        self._near_missed = False
         if self.walk is not None:
             self.walks_tried += 1
             log.debug("walk %d: %s", self.walks_tried, self.walk)
@@ -596,6 +621,9 @@ class StatesPathFinder(ManipulationRRT):
         q_goal, goal_cons, _ = self._goal()
         res = self.waypoints.solve(ts, self.problem.q_init, q_goal, goal_cons, rng)
         if res.waypoints is None:
+            if res.unsolved is not None and res.unsolved <= NEAR_MISS and not self._near_missed:
+                self._near_missed = True  # one more attempt at a walk that nearly converged
+                return
             self._walk_failed(walk, res)
             return
         qs = res.waypoints
@@ -632,7 +660,7 @@ class StatesPathFinder(ManipulationRRT):
 
     def _leaf_rrt(self, t: Transition, q0: np.ndarray, q1: np.ndarray, rng: np.random.Generator):
         """A path of ``t`` from ``q0`` to exactly ``q1`` on their leaf, by a
-        bidirectional RRT within ``segment_time``, or None."""
+        bidirectional RRT of at most ``segment_iterations`` iterations, or None."""
         from foliation.planners.constrained import ConstrainedPlanningProblem
         from foliation.planners.result import Status
         from foliation.planners.rrt import BiRRT
@@ -650,7 +678,10 @@ class StatesPathFinder(ManipulationRRT):
         projector = PROJECTORS[settings.projector](solver, settings.projector_step)
         pb = ConstrainedPlanningProblem(self.problem.robot, self.problem.space, m.checker, m.validator,
                                         q0, [q1], solver=solver, projector=projector, name=t.name)
-        opts = PlannerOptions(time_limit=self.segment_time, clock=self.options.clock,
+        left = self._budget_left()
+        if left <= 0:
+            return None
+        opts = PlannerOptions(time_limit=left, clock=self.options.clock, max_iterations=self.segment_iterations,
                               max_extension=self.options.max_extension)
         try:
             res = BiRRT(pb, opts).solve(rng)

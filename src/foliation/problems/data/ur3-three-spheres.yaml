@@ -1,6 +1,8 @@
 schema: 1
 name: ur3-three-spheres
 description: >-
+  A long-horizon task: a UR3 moves three spheres around a cycle (eight changes of state).
+
   A long-horizon task: a UR3 with a gripper moves three spheres of the construction set
   around a cycle (sphere0 to where sphere1 lies, sphere1 to where sphere2 lies, sphere2 to
   where sphere0 lies), so one of them must first be put down somewhere else: eight
