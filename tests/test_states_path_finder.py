@@ -65,7 +65,7 @@ def test_walks_come_shortest_first_and_leave_every_constraint_the_goal_changes(s
     assert lengths.count(4) == 2 and lengths.count(6) == 6 and set(lengths) == {4, 6}
     for w in walks:
         assert w.steps[0].source is free and w.steps[-1].target is free
-        for a, b in zip(w.steps, w.steps[1:]):
+        for a, b in zip(w.steps, w.steps[1:], strict=False):
             assert a.target is b.source and a.source is not a.target
         for c in required:  # some transition of the walk does not keep it
             assert any(c.name not in {x.name for x in t.constraints} for t in w.transitions)
@@ -183,7 +183,8 @@ def test_manipulation_rrt_settings_are_refused_for_the_task_planner(spheres, tmp
     assert main(["solve", str(f), "-o", str(tmp_path / "o.json")]) == 2
     assert "planner.local_targets: is a setting of the Manipulation RRT, not of states-path-finder" \
         in capsys.readouterr().err
-    assert main(["solve", "ur5-obstacles", "--planner", "states-path-finder", "-o", str(tmp_path / "x.json")]) == 2
+    assert main(["solve", "ur5-obstacles", "--planner", "states-path-finder",
+                 "-o", str(tmp_path / "x.json")]) == 2
     assert "not 'states-path-finder'" in capsys.readouterr().err
 
 

@@ -294,7 +294,8 @@ class WaypointSolver:
         # neighbour on that transition's side
         on_paths = [c for t in (t_in, t_out) if t is not None
                     for c in list(t.containing.constraints) + list(t.constraints)]
-        solver = self.motions.solver_of(cons, mergeable=list(self.motions.graph.global_constraints) + on_paths)
+        solver = self.motions.solver_of(
+            cons, mergeable=list(self.motions.graph.global_constraints) + on_paths)
         allc = list(solver.constraints) + list(solver.explicit)
         prev_names = {c.name for c in _parametric(t_in)} if t_in is not None else set()
         next_names = {c.name for c in _parametric(t_out)} if t_out is not None else set()
@@ -354,10 +355,12 @@ class WaypointSolver:
             back[0], back[n] = qs[0], qs[n]
             for i in range(n - 1, 0, -1):
                 solver, _, _ = self._solver(None, ts[i], ())
+                q_next = back[i + 1]
+                assert q_next is not None  # set by the previous step of this pass
                 randoms: list[np.ndarray | None] = [None] * self.restarts
-                guesses = [back[i + 1], *randoms] if ts[i].source.waypoint else [*randoms, back[i + 1]]
-                if not self._first(solver, solver.leaf(back[i + 1]), guesses, ts, back, i, rng, True,
-                                   near=back[i + 1]):
+                guesses = [q_next, *randoms] if ts[i].source.waypoint else [*randoms, q_next]
+                if not self._first(solver, solver.leaf(q_next), guesses, ts, back, i, rng, True,
+                                   near=q_next):
                     bwd_fail = i if bwd_fail is None else bwd_fail
                     back[i] = back[i + 1]
         bad = None
@@ -390,6 +393,7 @@ class WaypointSolver:
         solver, prev, nxt = self._solver(t_in, t_out, goal if i == len(ts) else ())
         rhs = solver.leaf(qs[i - 1])
         if t_out is not None:
+            assert nxt_q is not None  # t_out is dropped while the next waypoint is unknown
             r_next = solver.leaf(nxt_q)
             take = nxt if not forward else [k for k in nxt if k not in prev]
             rhs = self._mixed_rhs(solver, rhs, r_next, take)
@@ -412,6 +416,7 @@ class WaypointSolver:
             solver, _, _ = self._solver(t_in, None, ())
             rhs = solver.leaf(qs[i - 1])
         else:
+            assert nxt_q is not None
             solver, _, _ = self._solver(None, t_out, ())
             rhs = solver.leaf(nxt_q)
         self._first(solver, rhs, guesses[:2], ts, qs, i, rng, False)
@@ -681,7 +686,8 @@ class StatesPathFinder(ManipulationRRT):
         left = self._budget_left()
         if left <= 0:
             return None
-        opts = PlannerOptions(time_limit=left, clock=self.options.clock, max_iterations=self.segment_iterations,
+        opts = PlannerOptions(time_limit=left, clock=self.options.clock,
+                              max_iterations=self.segment_iterations,
                               max_extension=self.options.max_extension)
         try:
             res = BiRRT(pb, opts).solve(rng)

@@ -763,7 +763,8 @@ class ProblemFile(Section):
         if name is not None and manipulation != (name in MANIPULATION_PLANNERS):
             raise fail("planner", "a problem {which} is solved by {valid}, not {name}", ("planner", "name"),
                        which="with a graph" if manipulation else "without a graph",
-                       valid=" or ".join(MANIPULATION_PLANNERS) if manipulation else "birrt, diffusing or prm",
+                       valid=(" or ".join(MANIPULATION_PLANNERS) if manipulation
+                              else "birrt, diffusing or prm"),
                        name=repr(name))
         given = [k for k in ("leaf_sampling", "local_targets") if getattr(self.planner, k) is not None]
         if given and not manipulation:
