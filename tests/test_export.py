@@ -28,6 +28,13 @@ def test_dot_lists_states_transitions_and_constraints(graph):
     assert 'fillcolor="#ffd54f"' in dot
 
 
+def test_a_state_named_like_its_constraint_reads_once(graph):
+    # grasp-ball-in-box's state `grasp` is made of the constraint `grasp`
+    dot = to_dot(graph)
+    assert '"grasp" [label="grasp' in dot and "grasp\\ngrasp" not in dot
+    assert "placement\\nplacement\\n" not in dot and "placement\\nplacement\"" not in dot
+
+
 @pytest.mark.parametrize("use_dot", [False, pytest.param(True, marks=pytest.mark.skipif(
     shutil.which("dot") is None, reason="Graphviz's dot is not installed (Debian package graphviz)"))])
 def test_svg_is_valid_and_shows_statistics(graph, use_dot):

@@ -52,12 +52,19 @@ def _q(s: str) -> str:
     return '"' + s.replace('"', '\\"') + '"'
 
 
+def _state_constraints(graph: ConstraintGraph, state) -> list[str]:
+    """The names of a state's constraints listed under its name, the one named like the
+    state left out (a state ``grasp`` made of the constraint ``grasp`` reads once)."""
+    names = [_cname(c) for c in list(graph.global_constraints) + list(state.constraints)]
+    return [n for n in names if n != state.name]
+
+
 def to_dot(graph: ConstraintGraph, stats: dict | None = None, highlight: str | None = None) -> str:
     """The graph in Graphviz DOT; ``highlight`` names a state to fill."""
     lines = ["digraph constraint_graph {", '  rankdir=LR; node [shape=box, style="rounded,filled", '
              'fillcolor="#f4f4f4", fontname="Helvetica"]; edge [fontname="Helvetica", fontsize=10];']
     for s in graph.states:
-        cons = "\\n".join(_cname(c) for c in list(graph.global_constraints) + list(s.constraints))
+        cons = "\\n".join(_state_constraints(graph, s))
         label = s.name + (f"\\n{cons}" if cons else "")
         attrs = [f"label={_q(label)}"]
         if s.waypoint:
@@ -132,7 +139,7 @@ def _svg_fallback(graph: ConstraintGraph, stats: dict | None, highlight: str | N
         x, y = pos[s.name]
         fill = "#ffd54f" if s.name == highlight else "#f4f4f4"
         dash = ' stroke-dasharray="4,3"' if s.waypoint else ""
-        cons = [_cname(c) for c in list(graph.global_constraints) + list(s.constraints)]
+        cons = _state_constraints(graph, s)
         w = max(90, 7 * max([len(s.name)] + [len(c) for c in cons]))
         h = 22 + 13 * len(cons)
         out.append(f'<rect x="{x - w / 2:.1f}" y="{y - 16:.1f}" width="{w:.0f}" height="{h:.0f}" rx="8" '
