@@ -49,14 +49,17 @@ SCENES_FALLBACK = os.path.normpath(
 )
 
 PROBLEMS = ("ur5-obstacles", "grasp-ball", "grasp-ball-in-box", "grasp-ball-factory",
-            "grasp-ball-in-box-factory", "ur3-spheres", "construction-set")
+            "grasp-ball-in-box-factory", "ur3-spheres", "ur3-three-spheres", "construction-set")
 # Step of the Progressive path projector when --projector-step is not given: as in HPP's
 # benchmarks on ur3-spheres (0.01) and construction-set (0.05), 0.1 (the course) elsewhere.
-PROJECTOR_STEP = {"ur3-spheres": 0.01, "construction-set": 0.05}
+PROJECTOR_STEP = {"ur3-spheres": 0.01, "ur3-three-spheres": 0.01, "construction-set": 0.05}
 # Path validation when --validation is not given: HPP's benchmark settings
 # (construction-set: Progressive, tolerance 0.02), discretized elsewhere.
 DEFAULT_VALIDATION = {"construction-set": ("progressive", 0.02)}
-PLANNERS = ("birrt", "diffusing", "manipulation")
+PLANNERS = ("birrt", "diffusing", "manipulation", "states-path-finder")
+# Planners of the problems with a constraint graph: HPP's ManipulationPlanner (M-RRT) and
+# its StatesPathFinder.
+MANIPULATION_PLANNERS = ("manipulation", "states-path-finder")
 VALIDATIONS = ("discretized", "dichotomy", "progressive")
 _ENV_FLAG = "_FOLIATION_HPP_ENV_READY"
 
@@ -350,7 +353,7 @@ def build_grasp_ball(args):
     q_init, q_goal = _init_and_goal(graph, made["placement"])
     return {
         "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
-        "q_goal": q_goal, "planners": ("manipulation",),
+        "q_goal": q_goal, "planners": MANIPULATION_PLANNERS,
         "collision_pairs": len(robot.geomModel().collisionPairs),
     }
 
@@ -412,7 +415,7 @@ def build_grasp_ball_in_box(args):
     q_init, q_goal = _init_and_goal(graph, made["placement"])
     return {
         "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
-        "q_goal": q_goal, "planners": ("manipulation",),
+        "q_goal": q_goal, "planners": MANIPULATION_PLANNERS,
         "collision_pairs": len(robot.geomModel().collisionPairs),
     }
 
@@ -491,7 +494,7 @@ def _grasp_ball_factory(args, name, with_box, handle_clearance=None, preplace=0.
     q_init, q_goal = _init_and_goal(graph, free)
     return {
         "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
-        "q_goal": q_goal, "planners": ("manipulation",),
+        "q_goal": q_goal, "planners": MANIPULATION_PLANNERS,
         "collision_pairs": len(robot.geomModel().collisionPairs),
         "graph_counts": _graph_counts(graph, factory),
         "handle_clearance": robot.handles()["pokeball/handle"].clearance,
@@ -550,15 +553,16 @@ def _register_holds(graph, robot, cons: dict, objects, z: float) -> None:
         graph.registerConstraints(cons["place_" + obj], cons["place_" + obj + "/complement"], hold)
 
 
-def build_ur3_spheres(args):
-    """HPP's ur3-spheres benchmark (hpp-python tests/integration/ur3-spheres.py): the UR3
-    of example-robot-data swaps two construction-set spheres; placements given as
-    constraints (the spheres have no contact surface), graph by ConstraintGraphFactory."""
+def _ur3_spheres(args, name, n_spheres, q_init, q_goal):
+    """UR3 of example-robot-data and ``n_spheres`` construction-set spheres ``sphere0``,
+    ``sphere1``, ...: the same models, bounds, handle mask, placements and graph for
+    every sphere (HPP's ur3-spheres benchmark, hpp-python
+    tests/integration/ur3-spheres.py, with any number of spheres)."""
     import numpy as np
     from pinocchio import SE3
     from pyhpp.manipulation import Device, urdf
 
-    robot = Device("ur3-spheres")
+    robot = Device(name)
     rd = robots_dir()
     urdf.loadModel(
         robot, 0, "ur3", "anchor",
@@ -566,7 +570,7 @@ def build_ur3_spheres(args):
         os.path.join(rd, "ur_description/srdf/ur3_gripper.srdf"),
         SE3.Identity(),
     )
-    objects = ["sphere0", "sphere1"]
+    objects = [f"sphere{i}" for i in range(n_spheres)]
     for obj in objects:
         urdf.loadModel(
             robot, 0, obj, "freeflyer", scene_file("construction_set/sphere.urdf"),
@@ -601,16 +605,40 @@ def build_ur3_spheres(args):
     graph, factory = _factory_graph(
         args, robot, problem, ["ur3/gripper"], objects, [[o + "/handle"] for o in objects],
         [[] for _ in objects], [], constraints=cons, after=after)
-    q_init = np.array(UR3_SPHERES_Q_INIT, dtype=float)
-    q_goal = q_init.copy()
-    q_goal[6:13], q_goal[13:20] = q_init[13:20], q_init[6:13]
     return {
-        "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
-        "q_goal": q_goal, "planners": ("manipulation",),
+        "robot": robot, "problem": problem, "graph": graph,
+        "q_init": np.array(q_init, dtype=float), "q_goal": np.array(q_goal, dtype=float),
+        "planners": MANIPULATION_PLANNERS,
         "collision_pairs": len(robot.geomModel().collisionPairs),
         "graph_counts": _graph_counts(graph, factory),
         "handle_mask": [bool(b) for b in robot.handles()["sphere0/handle"].mask],
     }
+
+
+def build_ur3_spheres(args):
+    """HPP's ur3-spheres benchmark (hpp-python tests/integration/ur3-spheres.py): the UR3
+    of example-robot-data swaps two construction-set spheres; placements given as
+    constraints (the spheres have no contact surface), graph by ConstraintGraphFactory."""
+    q_init = UR3_SPHERES_Q_INIT
+    q_goal = q_init[:6] + q_init[13:20] + q_init[6:13]
+    return _ur3_spheres(args, "ur3-spheres", 2, q_init, q_goal)
+
+
+# Spheres at (0.2, 0), (0.3, 0), (0.25, 0.1), all at z = 0.02, level; moved around a cycle
+# (sphere0 to sphere1's place, sphere1 to sphere2's, sphere2 to sphere0's), as foliation's
+# ur3-three-spheres.yaml.
+_UR3_ARM = (math.pi / 6, -math.pi / 2, math.pi / 2, 0, 0, 0)
+_LEVEL = (0.02, 0, 0, 0, 1)
+UR3_THREE_SPHERES_Q_INIT = _UR3_ARM + (0.2, 0) + _LEVEL + (0.3, 0) + _LEVEL + (0.25, 0.1) + _LEVEL
+UR3_THREE_SPHERES_Q_GOAL = _UR3_ARM + (0.3, 0) + _LEVEL + (0.25, 0.1) + _LEVEL + (0.2, 0) + _LEVEL
+
+
+def build_ur3_three_spheres(args):
+    """ur3-spheres with a third sphere (sphere2, same model, handle mask and placements):
+    the three spheres moved around a cycle, so one must first be put down elsewhere;
+    start and goal of foliation's ur3-three-spheres.yaml (not projected)."""
+    return _ur3_spheres(args, "ur3-three-spheres", 3, UR3_THREE_SPHERES_Q_INIT,
+                        UR3_THREE_SPHERES_Q_GOAL)
 
 
 CS_ARM = (math.pi / 6, -math.pi / 2, math.pi / 2, 0, 0, 0)
@@ -680,7 +708,7 @@ def build_construction_set(args):
     return {
         "robot": robot, "problem": problem, "graph": graph,
         "q_init": np.array(CS_Q_INIT, dtype=float), "q_goal": np.array(CS_Q_GOAL, dtype=float),
-        "planners": ("manipulation",),
+        "planners": MANIPULATION_PLANNERS,
         "collision_pairs": len(robot.geomModel().collisionPairs),
         "graph_counts": _graph_counts(graph, factory),
         "security_margin": 0.02,
@@ -694,13 +722,53 @@ BUILDERS = {
     "grasp-ball-factory": build_grasp_ball_factory,
     "grasp-ball-in-box-factory": build_grasp_ball_in_box_factory,
     "ur3-spheres": build_ur3_spheres,
+    "ur3-three-spheres": build_ur3_three_spheres,
     "construction-set": build_construction_set,
 }
 
 
-def make_planner(name: str, problem):
+# StatesPathFinder parameters set by HPP's -spf benchmark scripts (hpp_benchmark
+# construction-set-spf, hpp-python's ur3-spheres StatesPathFinder benchmark): no time-out
+# of the inner planner (0 = none), 100 iterations of it per pair of waypoints, 3 tries
+# at a waypoint before backtracking. Other parameters keep HPP's defaults (maxDepth =
+# INT_MAX, maxTriesBuildPath 5, maxTriesCollisionAnalysis 100).
+SPF_PARAMETERS = {
+    "StatesPathFinder/innerPlannerTimeOut": 0.0,
+    "StatesPathFinder/innerPlannerMaxIterations": 100,
+    "StatesPathFinder/nTriesUntilBacktrack": 3,
+}
+
+
+def spf_parameters(args) -> dict:
+    return {
+        "StatesPathFinder/innerPlannerTimeOut": float(args.spf_inner_timeout),
+        "StatesPathFinder/innerPlannerMaxIterations": int(args.spf_inner_max_iterations),
+        "StatesPathFinder/nTriesUntilBacktrack": int(args.spf_tries_until_backtrack),
+    }
+
+
+def make_planner(name: str, problem, args=None, record=None):
     import pyhpp.core as core
 
+    if name == "states-path-finder":
+        # HPP's StatesPathFinder as the path planner itself (as HPP's -spf scripts select
+        # it): it searches the constraint graph for a sequence of transitions, solves the
+        # waypoint configurations along it, then links consecutive waypoints with an
+        # inner DiffusingPlanner on each transition's leaf (hpp-manipulation builds that
+        # inner planner itself; pyhpp 9.0.2 exposes no InStatePath).
+        from pyhpp.manipulation import StatesPathFinder
+
+        params = spf_parameters(args) if args is not None else dict(SPF_PARAMETERS)
+        for key, value in params.items():
+            problem.setParameter(key, value)
+        if record is not None:
+            # Read back: the Parameter's type must match its declaration (float / int).
+            got = {}
+            for key, value in params.items():
+                p = problem.getParameter(key)
+                got[key] = p.floatValue() if isinstance(value, float) else p.intValue()
+            record["spf_parameters"] = got
+        return StatesPathFinder(problem)
     if name == "birrt":
         return core.BiRRTPlanner(problem)
     if name == "diffusing":
@@ -856,7 +924,7 @@ def solve(args, record: dict) -> None:
 
     problem.initConfig(q_init)
     problem.addGoalConfig(q_goal)
-    planner = make_planner(args.planner, problem)
+    planner = make_planner(args.planner, problem, args, record)
 
     # HPP draws from libc rand(): seed it right before planning (srand(0) == srand(1)).
     libc = ctypes.CDLL(None)
@@ -892,7 +960,17 @@ def solve(args, record: dict) -> None:
                     over_budget = True
                     record["error"] = f"wall-clock safety limit {wall_limit:.0f} s reached"
                     break
-                planner.oneStep()
+                try:
+                    planner.oneStep()
+                except RuntimeError as e:
+                    # StatesPathFinder gives up by raising (no sequence of transitions
+                    # left: "Maximal depth reached."); HPP's solve() fails the same way.
+                    if args.planner != "states-path-finder":
+                        raise
+                    over_budget = True
+                    record["error"] = f"planner gave up: {str(e).strip()}"
+                    record["planner_gave_up"] = True
+                    break
                 steps += 1
             if not over_budget:
                 path = planner.finishSolve(planner.computePath())
@@ -970,7 +1048,9 @@ def parse_args(argv=None):
     ap.add_argument("--problem", required=True, choices=PROBLEMS)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--planner", default=None, choices=PLANNERS,
-                    help="default: birrt for ur5-obstacles, manipulation for grasp problems")
+                    help="default: birrt for ur5-obstacles, manipulation (M-RRT) for the "
+                         "manipulation problems; states-path-finder: HPP's StatesPathFinder "
+                         "(manipulation problems)")
     ap.add_argument("--validation", default=None, choices=VALIDATIONS,
                     help="default: progressive (tolerance 0.02) on construction-set as in HPP's "
                          "benchmark, discretized elsewhere")
@@ -983,6 +1063,18 @@ def parse_args(argv=None):
     ap.add_argument("--projector-step", type=float, default=None,
                     help="step of the Progressive path projector (manipulation problems; "
                          "default 0.01 on ur3-spheres as in HPP's benchmark, 0.1 elsewhere)")
+    ap.add_argument("--spf-inner-timeout", type=float,
+                    default=SPF_PARAMETERS["StatesPathFinder/innerPlannerTimeOut"],
+                    help="states-path-finder: StatesPathFinder/innerPlannerTimeOut (wall s, "
+                         "0 = none; default 0 as HPP's -spf benchmarks)")
+    ap.add_argument("--spf-inner-max-iterations", type=int,
+                    default=SPF_PARAMETERS["StatesPathFinder/innerPlannerMaxIterations"],
+                    help="states-path-finder: StatesPathFinder/innerPlannerMaxIterations "
+                         "(default 100 as HPP's -spf benchmarks)")
+    ap.add_argument("--spf-tries-until-backtrack", type=int,
+                    default=SPF_PARAMETERS["StatesPathFinder/nTriesUntilBacktrack"],
+                    help="states-path-finder: StatesPathFinder/nTriesUntilBacktrack "
+                         "(default 3 as HPP's -spf benchmarks)")
     ap.add_argument("--cpu-budget", type=float, default=30.0, help="CPU seconds")
     ap.add_argument("--wall-limit", type=float, default=None,
                     help="wall-clock safety stop (default 3 x budget + 30 s)")
