@@ -42,7 +42,7 @@ from foliation.manipulation.graph import (
 from foliation.paths.path import Path, StraightPath
 from foliation.paths.projectors import PathProjectionResult
 from foliation.planners.motion import DirectPathResult, Motion
-from foliation.solver.newton import ProjectionResult, RightHandSide, Solver
+from foliation.solver.newton import ProjectionResult, RightHandSide, Solver, SolverOptions
 
 __all__ = ["GraphMotions"]
 
@@ -82,7 +82,8 @@ class GraphMotions:
 
     # -- solvers -------------------------------------------------------------------------
     def _solver(self, constraints: Sequence[Constraint], merge: bool = False,
-                mergeable: Sequence[Constraint] | None = None) -> Solver:
+                mergeable: Sequence[Constraint] | None = None, options: SolverOptions | None = None
+                ) -> Solver:
         """A solver of ``constraints``; with ``merge``, object poses fixed by several of
         them are made explicit (:meth:`_merge_world_poses`), only from the constraints
         in ``mergeable`` if given (those satisfied where the right-hand side is read)."""
@@ -95,14 +96,16 @@ class GraphMotions:
             uniq = self._merge_world_poses(
                 uniq, None if mergeable is None else {id(c) for c in mergeable})
         imp, exp = _split(uniq)
-        return Solver(self.space, imp, explicit=exp, options=self.settings.solver_options)
+        return Solver(self.space, imp, explicit=exp, options=options or self.settings.solver_options)
 
-    def solver_of(self, constraints: Sequence[Constraint], mergeable: Sequence[Constraint]) -> Solver:
+    def solver_of(self, constraints: Sequence[Constraint], mergeable: Sequence[Constraint],
+                  options: SolverOptions | None = None) -> Solver:
         """A solver of ``constraints`` (duplicates dropped) in which the object poses that
         constraints of ``mergeable`` fix entirely (a placement and its complement) are
         explicit, their pose read where the right-hand side is read: the constraints of
-        ``mergeable`` must hold there. Built anew at each call."""
-        return self._solver(constraints, merge=True, mergeable=mergeable)
+        ``mergeable`` must hold there. Built anew at each call, with ``options`` (default:
+        the graph's solver options)."""
+        return self._solver(constraints, merge=True, mergeable=mergeable, options=options)
 
     def _merge_world_poses(self, constraints: list[Constraint], allowed: set[int] | None = None
                            ) -> list[Constraint]:

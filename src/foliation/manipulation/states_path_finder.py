@@ -37,7 +37,7 @@ import logging
 import time
 from collections import deque
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -54,6 +54,9 @@ from foliation.validation.validators import validate_configuration
 __all__ = ["StatesPathFinder", "WalkEnumerator", "WaypointSolver", "WaypointResult", "Walk"]
 
 log = logging.getLogger(__name__)
+
+WAYPOINT_ITERATIONS = 20
+"""Newton steps of one start of a waypoint's projection (at most the graph's own)."""
 
 NEAR_MISS = 2
 """A walk whose waypoint solve leaves at most this many waypoints unsolved gets one more
@@ -129,7 +132,9 @@ class WalkEnumerator:
 
     The search runs on the graph's states paired with the set of required constraints
     left so far; walks of each length are enumerated depth first, cutting branches from
-    which no goal can be reached in the steps left (breadth-first distances to the goals).
+    which no goal can be reached in the steps left (breadth-first distances to the goals),
+    and trying last the steps that go straight back to the state before (a release
+    followed by a new grasp of the same object is a regrasp: useful, seldom).
     """
 
     def __init__(self, graph: ConstraintGraph, start: State, goals: Sequence[State],
@@ -218,7 +223,12 @@ class WalkEnumerator:
                     if not self.is_dead(walk):
                         yield walk
                 return
-            for c, mask in self._steps.get(sid, []):
+            steps = self._steps.get(sid, [])
+            if path:  # a step that undoes the previous one (back to its state) is tried last
+                back = id(path[-1].source)
+                steps = [x for x in steps if id(x[0].target) != back] + [
+                    x for x in steps if id(x[0].target) == back]
+            for c, mask in steps:
                 n = (id(c.target), m | mask)
                 d = dist.get(n)
                 if d is None or d > left - 1:
@@ -253,6 +263,10 @@ class WaypointSolver:
     def __init__(self, motions: GraphMotions, max_sweeps: int = 6, restarts: int = 10):
         self.motions = motions
         self.restarts = int(restarts)
+        base = motions.settings.solver_options
+        # a waypoint has many random starts: a start that has not converged within
+        # WAYPOINT_ITERATIONS steps is given up for the next one
+        self._options = replace(base, max_iterations=min(base.max_iterations, WAYPOINT_ITERATIONS))
         self.space = motions.space
         self.max_sweeps = int(max_sweeps)
         self._solvers: dict[tuple, tuple[Solver, list[int], list[int]]] = {}
@@ -295,7 +309,7 @@ class WaypointSolver:
         on_paths = [c for t in (t_in, t_out) if t is not None
                     for c in list(t.containing.constraints) + list(t.constraints)]
         solver = self.motions.solver_of(
-            cons, mergeable=list(self.motions.graph.global_constraints) + on_paths)
+            cons, mergeable=list(self.motions.graph.global_constraints) + on_paths, options=self._options)
         allc = list(solver.constraints) + list(solver.explicit)
         prev_names = {c.name for c in _parametric(t_in)} if t_in is not None else set()
         next_names = {c.name for c in _parametric(t_out)} if t_out is not None else set()
