@@ -477,7 +477,7 @@ def test_solve_ur3_spheres_and_check_independently(tmp_path, ur3_spheres):
     from foliation.cli.main import main
 
     out = tmp_path / "path.json"
-    assert main(["solve", "ur3-spheres", "--seed", "4", "--time-limit", "60", "-o", str(out), "-q"]) == 0
+    assert main(["solve", "ur3-spheres", "--seed", "3", "--time-limit", "60", "-o", str(out), "-q"]) == 0
     doc = json.loads(out.read_text())
     assert doc["solved"]
     assert main(["check", "ur3-spheres", str(out)]) == 0

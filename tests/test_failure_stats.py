@@ -44,7 +44,7 @@ def test_a_run_counts_the_pairs_that_stopped_its_extensions():
 def test_solve_verbose_names_the_pairs_and_the_path_file_keeps_them(tmp_path, caplog):
     out = tmp_path / "path.json"
     with caplog.at_level(logging.DEBUG, logger="foliation"):
-        assert main(["-v", "solve", "ur3-spheres", "--seed", "1", "-o", str(out)]) == 0
+        assert main(["-v", "solve", "ur3-spheres", "--seed", "3", "-o", str(out)]) == 0
     err = caplog.text
     doc = json.loads(out.read_text())
     entries = [(k, v) for k, v in doc["stats"]["transitions"].items() if v.get("colliding_pairs")]

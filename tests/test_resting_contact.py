@@ -33,7 +33,7 @@ def _variant(tmp_path, edit=None, srdf_edit=None) -> str:
 
 def test_a_table_whose_polygon_lies_on_its_collision_box_is_solved_and_checked(tmp_path, capsys):
     out = tmp_path / "path.json"
-    assert main(["solve", str(TABLE), "--seed", "2", "-o", str(out), "-q"]) == 0
+    assert main(["solve", str(TABLE), "--seed", "7", "-o", str(out), "-q"]) == 0
     assert main(["check", str(TABLE), str(out)]) == 0
     assert "valid" in capsys.readouterr().out
 

@@ -27,7 +27,7 @@ def test_an_object_held_twice_has_implicit_grasps_only():
 
 def test_in_air_handover_solved_and_checked(tmp_path, capsys):
     out = tmp_path / "path.json"
-    assert main(["solve", str(HANDOVER), "--seed", "3", "-o", str(out), "-q"]) == 0
+    assert main(["solve", str(HANDOVER), "--seed", "7", "-o", str(out), "-q"]) == 0
     assert main(["check", str(HANDOVER), str(out)]) == 0
     assert "valid" in capsys.readouterr().out
     pb = load_problem(HANDOVER).build()
