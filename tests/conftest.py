@@ -8,11 +8,13 @@
 
 Robots are built once per session (loading meshes is the slow part); configuration
 spaces are cheap, and tests that change bounds or weights build their own with
-:func:`make_space`.
+:func:`make_space`. Solutions that several test files read are solved once per test
+process by :func:`solved_file`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -120,6 +122,29 @@ def pokeball_plate(plate_urdf) -> CompositeRobot:
     return CompositeRobot.build(ur5_pokeball_specs() + [
         ModelSpec("plate", plate_urdf, kind="environment"),
     ])
+
+
+@pytest.fixture(scope="session")
+def solved_file(tmp_path_factory) -> Callable[[str, int], Path]:
+    """``solved_file(problem, seed)``: the path file of
+    ``foliation solve PROBLEM --seed SEED --time-limit 60 -o path.json --trajectory traj.json``
+    (the trajectory file beside it), solved once per test process and kept for every test
+    that asks again. Shared: read the files, never write them."""
+    from foliation.cli.main import main
+
+    solved: dict[tuple[str, int], Path] = {}
+
+    def solve(problem: str, seed: int) -> Path:
+        if (problem, seed) not in solved:
+            d = tmp_path_factory.mktemp(f"solved-{problem}-{seed}")
+            out = d / "path.json"
+            rc = main(["solve", problem, "--seed", str(seed), "--time-limit", "60", "-o", str(out),
+                       "--trajectory", str(d / "traj.json"), "-q"])
+            assert rc == 0, f"{problem} not solved with seed {seed}"
+            solved[problem, seed] = out
+        return solved[problem, seed]
+
+    return solve
 
 
 @pytest.fixture

@@ -27,31 +27,23 @@ FAILURE_WORDS = ("constraint", "collision", "bounds")
 
 
 # -- fixtures: real solutions -----------------------------------------------------------
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("check_trust")
-
-
-def _solve(folder, name):
-    out = folder / f"{name}.json"
-    rc = main(["solve", name, "--seed", "1", "--output", str(out), "-q"])
-    assert rc == 0, f"{name} not solved"
-    return json.loads(out.read_text())
+def _solve(solved_file, name):
+    return json.loads(solved_file(name, 1).read_text())
 
 
 @pytest.fixture(scope="module")
-def grasp_ball(folder):
-    return _solve(folder, "grasp-ball"), load_problem(resolve_problem("grasp-ball")).build()
+def grasp_ball(solved_file):
+    return _solve(solved_file, "grasp-ball"), load_problem(resolve_problem("grasp-ball")).build()
 
 
 @pytest.fixture(scope="module")
-def ur5_tray(folder):
-    return _solve(folder, "ur5-tray"), load_problem(resolve_problem("ur5-tray")).build()
+def ur5_tray(solved_file):
+    return _solve(solved_file, "ur5-tray"), load_problem(resolve_problem("ur5-tray")).build()
 
 
 @pytest.fixture(scope="module")
-def ur5_obstacles(folder):
-    return _solve(folder, "ur5-obstacles"), None
+def ur5_obstacles(solved_file):
+    return _solve(solved_file, "ur5-obstacles"), None
 
 
 def write(tmp_path, doc, name="path.json"):
@@ -266,8 +258,7 @@ def test_non_finite_numbers_are_bad_input(grasp_ball, tmp_path, capsys, where, v
 
 # -- real solutions are still accepted --------------------------------------------------
 @pytest.mark.parametrize("name", ["grasp-ball", "ur5-tray", "ur5-obstacles"])
-def test_real_solutions_are_accepted(name, request, folder, capsys):
-    request.getfixturevalue(name.replace("-", "_"))
-    rc, text = run_check(name, str(folder / f"{name}.json"), capsys)
+def test_real_solutions_are_accepted(name, solved_file, capsys):
+    rc, text = run_check(name, str(solved_file(name, 1)), capsys)
     assert rc == 0, text
     assert "valid" in text

@@ -121,10 +121,8 @@ def test_yaml_1_2_numbers_are_numbers(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def path_doc(tmp_path_factory) -> dict:
-    out = tmp_path_factory.mktemp("pf") / "path.json"
-    assert main(["solve", "grasp-ball", "--seed", "1", "-q", "-o", str(out)]) == 0
-    return json.loads(out.read_text())
+def path_doc(solved_file) -> dict:
+    return json.loads(solved_file("grasp-ball", 1).read_text())
 
 
 PATH_CASES = [

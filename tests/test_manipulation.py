@@ -69,9 +69,8 @@ def independent_check(problem, doc, max_move=1e-3, tol=1e-3):
 
 
 @pytest.mark.parametrize("seed", [1, 5])
-def test_solve_grasp_ball_and_check(tmp_path, problem, seed):
-    out = tmp_path / "path.json"
-    assert main(["solve", "grasp-ball", "--seed", str(seed), "--time-limit", "60", "-o", str(out), "-q"]) == 0
+def test_solve_grasp_ball_and_check(solved_file, problem, seed):
+    out = solved_file("grasp-ball", seed)
     doc = json.loads(out.read_text())
     assert doc["solved"]
     names = {s["transition"] for s in doc["segments"]}
@@ -85,15 +84,14 @@ def test_solve_grasp_ball_and_check(tmp_path, problem, seed):
     assert independent_check(problem, doc)
 
 
-def test_manipulation_trajectory_stops_where_the_state_changes(tmp_path):
+def test_manipulation_trajectory_stops_where_the_state_changes(solved_file):
     """Projected segments are many short straight pieces: the trajectory runs through
     them and through changes of transition within one state, and stands still where the
     state changes (the grasp, the release) and at corners that stay sharp only."""
     from foliation.optimization.trajectory import read_trajectory
 
-    out, tf = tmp_path / "path.json", tmp_path / "traj.json"
-    assert main(["solve", "grasp-ball", "--seed", "1", "--time-limit", "60", "-o", str(out),
-                 "--trajectory", str(tf), "-q"]) == 0
+    out = solved_file("grasp-ball", 1)
+    tf = out.with_name("traj.json")
     doc, traj = json.loads(out.read_text()), read_trajectory(tf)
     pieces = len(doc["waypoints"]) - 1
     stops = traj.stats["stops"]
@@ -116,9 +114,8 @@ def test_manipulation_trajectory_stops_where_the_state_changes(tmp_path):
     assert np.all(np.abs(traj.a) <= traj.acceleration_limit * (1 + 1e-6))
 
 
-def test_check_rejects_teleported_ball(tmp_path):
-    out = tmp_path / "path.json"
-    assert main(["solve", "grasp-ball", "--seed", "1", "--time-limit", "60", "-o", str(out), "-q"]) == 0
+def test_check_rejects_teleported_ball(tmp_path, solved_file):
+    out = solved_file("grasp-ball", 1)
     doc = json.loads(out.read_text())
     # move the ball by 5 cm in the middle of the first placement segment, consistently in
     # waypoints and samples: a jump the ball cannot make at rest
