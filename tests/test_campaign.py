@@ -102,10 +102,13 @@ def test_same_seed_same_results_on_a_second_run(local_db, tmp_path):
     assert _outcomes(db) == _outcomes(local_db)
 
 
-def test_same_seed_same_results_on_ray(local_db, tmp_path):
+def test_same_seed_same_results_on_ray(local_db, tmp_path, monkeypatch):
     ray = pytest.importorskip("ray")
     from foliation.campaign.executors import RayExecutor
 
+    # Ray starts its workers at nice 15: beside busy processes (the other test processes)
+    # the runs would get a few percent of a core and take minutes
+    monkeypatch.setenv("RAY_worker_niceness", "0")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
              runtime_env={"env_vars": {"PYTHONPATH": str(SRC)}})
     try:
