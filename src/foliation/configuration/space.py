@@ -31,6 +31,7 @@ parameterized by this distance. Override with :meth:`ConfigurationSpace.set_weig
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -356,6 +357,13 @@ class ConfigurationSpace:
         only coordinates whose bounds can be left between the ends of a straight path)."""
         self._lo_tol = self._lower - self._BOUND_TOL
         self._hi_tol = self._upper + self._BOUND_TOL
+        # what :meth:`random` draws from: the vector coordinates' bounds, and the bounds
+        # of each rotation block
+        free = self._free = ~self._unit_mask
+        self._free_lo, self._free_hi = self._lower[free], self._upper[free]
+        self._free_finite = bool(np.isfinite(self._free_lo).all() and np.isfinite(self._free_hi).all())
+        self._quat_bounds = [(o, self._lower[o:o + 4], self._upper[o:o + 4]) for o in self._quat_blocks]
+        self._so2_bounds = [(o, self._lower[o:o + 2], self._upper[o:o + 2]) for o in self._so2_blocks]
         blocks = []
         for ji in self.joints:
             s = ji.q_unit
@@ -611,31 +619,31 @@ class ConfigurationSpace:
             BoundsError: a coordinate to sample has infinite bounds, or a rotation's
                 bounds admit almost no rotation.
         """
-        free = ~self._unit_mask
-        lo, hi = self._lower[free], self._upper[free]
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        free = self._free
+        lo, hi = self._free_lo, self._free_hi
+        if not self._free_finite:
             k = int(np.nonzero(free)[0][np.nonzero(~(np.isfinite(lo) & np.isfinite(hi)))[0][0]])
             raise BoundsError(f"cannot sample: {self._coord_name(k)} has infinite bounds; "
                               "set them (set_bounds or the problem's `bounds`)")
         q = np.empty(self.nq)
         q[free] = rng.uniform(lo, hi)
-        for o in self._quat_blocks:
+        for o, qlo, qhi in self._quat_bounds:
             for _ in range(max_tries):
                 x = rng.standard_normal(4)
-                x /= np.linalg.norm(x)
-                if np.all(x >= self._lower[o:o + 4]) and np.all(x <= self._upper[o:o + 4]):
+                x /= math.sqrt(x.dot(x))  # np.linalg.norm's value, without its overhead
+                if (x >= qlo).all() and (x <= qhi).all():
                     break
-                if np.all(-x >= self._lower[o:o + 4]) and np.all(-x <= self._upper[o:o + 4]):
+                if (-x >= qlo).all() and (-x <= qhi).all():
                     x = -x
                     break
             else:
                 raise BoundsError(f"cannot sample a rotation of {self._coord_name(o)} within its bounds")
             q[o:o + 4] = x
-        for o in self._so2_blocks:
+        for o, alo, ahi in self._so2_bounds:
             for _ in range(max_tries):
                 a = rng.uniform(-np.pi, np.pi)
                 x = np.array([np.cos(a), np.sin(a)])
-                if np.all(x >= self._lower[o:o + 2]) and np.all(x <= self._upper[o:o + 2]):
+                if (x >= alo).all() and (x <= ahi).all():
                     break
             else:
                 raise BoundsError(f"cannot sample an angle of {self._coord_name(o)} within its bounds")
