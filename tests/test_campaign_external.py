@@ -213,7 +213,7 @@ def test_planner_settings_are_checked_for_every_problem_before_any_run(tmp_path,
     lines = err.splitlines()
     expected = [
         "planners[0].planner: problem 'grasp-ball-factory' (with a constraint graph) is solved by "
-        "manipulation-rrt, not 'birrt'; leave 'birrt' out of problems[0].planners",
+        "manipulation-rrt, states-path-finder, not 'birrt'; leave 'birrt' out of problems[0].planners",
         "planners[1].planner: problem 'ur5-obstacles' (without a constraint graph) is solved by birrt, "
         "diffusing, prm, not 'birt'; did you mean 'birrt'?",
         "planners[1].leaf_sampling: leaf_sampling is a setting of the Manipulation RRT; problem "

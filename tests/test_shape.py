@@ -38,7 +38,7 @@ def test_every_problem_makes_its_planner_and_results_share_one_base(grasp_ball, 
 
 
 def test_a_problem_refuses_a_planner_of_another_family(grasp_ball, obstacles):
-    with pytest.raises(Exception, match="solved by manipulation-rrt, not 'birrt'"):
+    with pytest.raises(Exception, match="solved by manipulation-rrt, states-path-finder, not 'birrt'"):
         grasp_ball.make_planner("birrt")
     with pytest.raises(Exception, match="unknown planner 'birtt'; did you mean 'birrt'"):
         obstacles.make_planner("birtt")
@@ -46,7 +46,7 @@ def test_a_problem_refuses_a_planner_of_another_family(grasp_ball, obstacles):
 
 def test_cli_names_the_planner_mismatch(capsys):
     assert main(["solve", "grasp-ball", "--planner", "prm", "-q"]) == 2
-    assert "solved by manipulation-rrt, not 'prm'" in capsys.readouterr().err
+    assert "solved by manipulation-rrt, states-path-finder, not 'prm'" in capsys.readouterr().err
 
 
 def test_each_transition_is_one_motion(grasp_ball):

@@ -1,8 +1,10 @@
 schema: 1
 name: ur5-obstacles-20
-description: 'The motion planning exercise of the HPP course: a UR5 moves its arm from one side of a wall
-  to the other, between two pillars, above a table. Plus 20 random boxes (benchmarks/peers/scenes.py),
-  at least 0.03 m from the robot at the initial and goal configurations.'
+description: 'A UR5 moves its arm to the other side of a wall, between two pillars (motion planning).
+
+  The motion planning exercise of the HPP course: a UR5 moves its arm from one side of a wall to the other,
+  between two pillars, above a table. Plus 20 random boxes (benchmarks/peers/scenes.py), at least 0.03
+  m from the robot at the initial and goal configurations.'
 models:
 - {name: ur5, urdf: 'package://example-robot-data/robots/ur_description/urdf/ur5_joint_limited_robot.urdf',
   srdf: 'package://example-robot-data/robots/ur_description/srdf/ur5_joint_limited_robot.srdf'}
