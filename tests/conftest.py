@@ -19,10 +19,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from foliation.configuration import ConfigurationSpace, reach_weights
 from foliation.model import CompositeRobot, ModelSpec, geometry_reach
 from foliation.model.resources import bundled_scenes_dir
+
+# Property tests draw the same examples on every run (derandomized: the suite passes or
+# fails the same way each time, on any number of test processes) and never time their
+# examples or the drawing of them: a busy machine changes no outcome. Test-level settings
+# made after this inherit it.
+settings.register_profile("foliation", derandomize=True, database=None, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("foliation")
 
 UR = "package://example-robot-data/robots/ur_description/"
 UR5_URDF = UR + "urdf/ur5_joint_limited_robot.urdf"
