@@ -8,19 +8,30 @@
 
 Robots are built once per session (loading meshes is the slow part); configuration
 spaces are cheap, and tests that change bounds or weights build their own with
-:func:`make_space`.
+:func:`make_space`. Solutions that several test files read are solved once per test
+process by :func:`solved_file`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from foliation.configuration import ConfigurationSpace, reach_weights
 from foliation.model import CompositeRobot, ModelSpec, geometry_reach
 from foliation.model.resources import bundled_scenes_dir
+
+# Property tests draw the same examples on every run (derandomized: the suite passes or
+# fails the same way each time, on any number of test processes) and never time their
+# examples or the drawing of them: a busy machine changes no outcome. Test-level settings
+# made after this inherit it.
+settings.register_profile("foliation", derandomize=True, database=None, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("foliation")
 
 UR = "package://example-robot-data/robots/ur_description/"
 UR5_URDF = UR + "urdf/ur5_joint_limited_robot.urdf"
@@ -120,6 +131,29 @@ def pokeball_plate(plate_urdf) -> CompositeRobot:
     return CompositeRobot.build(ur5_pokeball_specs() + [
         ModelSpec("plate", plate_urdf, kind="environment"),
     ])
+
+
+@pytest.fixture(scope="session")
+def solved_file(tmp_path_factory) -> Callable[[str, int], Path]:
+    """``solved_file(problem, seed)``: the path file of
+    ``foliation solve PROBLEM --seed SEED --time-limit 60 -o path.json --trajectory traj.json``
+    (the trajectory file beside it), solved once per test process and kept for every test
+    that asks again. Shared: read the files, never write them."""
+    from foliation.cli.main import main
+
+    solved: dict[tuple[str, int], Path] = {}
+
+    def solve(problem: str, seed: int) -> Path:
+        if (problem, seed) not in solved:
+            d = tmp_path_factory.mktemp(f"solved-{problem}-{seed}")
+            out = d / "path.json"
+            rc = main(["solve", problem, "--seed", str(seed), "--time-limit", "60", "-o", str(out),
+                       "--trajectory", str(d / "traj.json"), "-q"])
+            assert rc == 0, f"{problem} not solved with seed {seed}"
+            solved[problem, seed] = out
+        return solved[problem, seed]
+
+    return solve
 
 
 @pytest.fixture
