@@ -57,7 +57,8 @@ def test_five_errors_are_reported_together(tmp_path):
     assert got == {
         (("models", 0), "unknown key 'rootjoint'; did you mean 'root_joint'?"),
         (("initial", 1), "expected a number, got 'x'"),
-        (("planner", "name"), "expected one of birrt, diffusing, prm, manipulation-rrt, got 'birt'; "
+        (("planner", "name"), "expected one of birrt, diffusing, prm, manipulation-rrt, states-path-finder, "
+                              "got 'birt'; "
                               "did you mean 'birrt'?"),
         (("validation", "step"), "expected a number >= 0.0001, got -1"),
         (("optimization", "shortcut_iterations"), "expected an integer, got 1.5"),
@@ -82,7 +83,7 @@ def test_five_errors_are_reported_together(tmp_path):
     (("validation", "min_clearance"), math.inf, "expected a finite number, got .inf"),
     (("name",), 5, "expected a string, got 5"),
     (("planner", "name"), ["birrt"],
-     "expected one of birrt, diffusing, prm, manipulation-rrt, got ['birrt']"),
+     "expected one of birrt, diffusing, prm, manipulation-rrt, states-path-finder, got ['birrt']"),
 ])
 def test_no_coercion(tmp_path, key_path, value, message):
     doc = _doc()

@@ -73,6 +73,12 @@ PROBLEM_SETTINGS = {
         "validations": ["progressive"],
         "budget": 60.0,
     },
+    # ur3-spheres with a third sphere, moved around a cycle (benchmarks/results/task-planner.md)
+    "ur3-three-spheres": {
+        "planners": ["manipulation", "states-path-finder"],
+        "validations": ["dichotomy"],
+        "budget": 60.0,
+    },
 }
 DEFAULT_STEP = 0.05  # discretized validation step of a problem that names none
 SUPPORTED_PLANNERS = {
@@ -81,8 +87,9 @@ SUPPORTED_PLANNERS = {
     "grasp-ball-in-box": ("manipulation",),
     "grasp-ball-factory": ("manipulation",),
     "grasp-ball-in-box-factory": ("manipulation",),
-    "ur3-spheres": ("manipulation",),
-    "construction-set": ("manipulation",),
+    "ur3-spheres": ("manipulation", "states-path-finder"),
+    "construction-set": ("manipulation", "states-path-finder"),
+    "ur3-three-spheres": ("manipulation", "states-path-finder"),
 }
 VALIDATIONS = ("discretized", "dichotomy", "progressive")
 QUICK = {  # --quick: the headline setting of each problem, 3 seeds
@@ -93,6 +100,7 @@ QUICK = {  # --quick: the headline setting of each problem, 3 seeds
     "grasp-ball-in-box-factory": {"planners": ["manipulation"], "validations": ["discretized"]},
     "ur3-spheres": {"planners": ["manipulation"], "validations": ["dichotomy"]},
     "construction-set": {"planners": ["manipulation"], "validations": ["progressive"]},
+    "ur3-three-spheres": {"planners": ["states-path-finder"], "validations": ["dichotomy"]},
 }
 
 
