@@ -134,6 +134,22 @@ def pokeball_plate(plate_urdf) -> CompositeRobot:
 
 
 @pytest.fixture(scope="session")
+def planned():
+    """ur5-obstacles and a shortened bi-RRT path of it (seed 3), shared by the trajectory
+    tests."""
+    from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
+    from foliation.planners.rrt import make_planner
+    from foliation.problems import load_problem, resolve_problem
+
+    spec = load_problem(resolve_problem("ur5-obstacles"))
+    problem = spec.build()
+    rng = np.random.default_rng(3)
+    result = make_planner("birrt", problem, spec.planner.options).solve(rng)
+    assert result.solved
+    return problem, random_shortcut(problem, result.path, rng, ShortcutOptions(50))
+
+
+@pytest.fixture(scope="session")
 def solved_file(tmp_path_factory) -> Callable[[str, int], Path]:
     """``solved_file(problem, seed)``: the path file of
     ``foliation solve PROBLEM --seed SEED --time-limit 60 -o path.json --trajectory traj.json``

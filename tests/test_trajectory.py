@@ -13,28 +13,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from foliation.cli.main import main
-from foliation.errors import MissingExtraError, PathFileError
-from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
+from foliation.errors import PathFileError
 from foliation.optimization.trajectory import (
     RetimingOptions, Trajectory, TrajectorySegment, acceleration_limits, read_trajectory, retime,
     toppra_available, trajectory_csv, trajectory_from_csv, velocity_limits, write_trajectory)
 from foliation.paths.path import PathVector, StraightPath
-from foliation.planners.rrt import make_planner
 from foliation.problems import load_problem, resolve_problem
 
 METHODS = [pytest.param("toppra", marks=pytest.mark.skipif(
     not toppra_available(), reason="toppra (extra trajectory) is not installed")), "trapezoid"]
 TOL = 1e-6  # relative tolerance on the limits
-
-
-@pytest.fixture(scope="module")
-def planned():
-    spec = load_problem(resolve_problem("ur5-obstacles"))
-    problem = spec.build()
-    rng = np.random.default_rng(3)
-    result = make_planner("birrt", problem, spec.planner.options).solve(rng)
-    assert result.solved
-    return problem, random_shortcut(problem, result.path, rng, ShortcutOptions(50))
 
 
 @pytest.fixture(scope="module", params=METHODS)

@@ -24,10 +24,7 @@ from foliation.optimization.joint_trajectory import (
     read_joint_csv,
     ros2_yaml,
 )
-from foliation.optimization.shortcut import ShortcutOptions, random_shortcut
 from foliation.optimization.trajectory import RetimingOptions, Trajectory, read_trajectory, retime
-from foliation.planners.rrt import make_planner
-from foliation.problems import load_problem, resolve_problem
 from foliation.problems.pathfile import layout_of
 
 UR5_JOINTS = [f"ur5/{j}" for j in ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
@@ -35,14 +32,9 @@ UR5_JOINTS = [f"ur5/{j}" for j in ("shoulder_pan_joint", "shoulder_lift_joint", 
 
 
 @pytest.fixture(scope="module")
-def ur5():
+def ur5(planned):
     """The ur5-obstacles problem and a planned, retimed trajectory of it."""
-    spec = load_problem(resolve_problem("ur5-obstacles"))
-    problem = spec.build()
-    rng = np.random.default_rng(3)
-    result = make_planner("birrt", problem, spec.planner.options).solve(rng)
-    assert result.solved
-    path = random_shortcut(problem, result.path, rng, ShortcutOptions(50))
+    problem, path = planned
     return problem, retime(path, problem.space, RetimingOptions(method="trapezoid", dt=0.02))
 
 

@@ -351,11 +351,7 @@ def build_grasp_ball(args):
     ]
     graph, made = _manipulation_problem(args, robot, states, transitions, cons)
     q_init, q_goal = _init_and_goal(graph, made["placement"])
-    return {
-        "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
-        "q_goal": q_goal, "planners": MANIPULATION_PLANNERS,
-        "collision_pairs": len(robot.geomModel().collisionPairs),
-    }
+    return _manipulation_entry(robot, problem, graph, q_init, q_goal)
 
 
 PREGRASP_IN_BOX = (0.0, 0.237, 0.0, 0.5, 0.5, -0.5, 0.5)  # gripperAboveBall of the YAML
@@ -413,11 +409,7 @@ def build_grasp_ball_in_box(args):
     ]
     graph, made = _manipulation_problem(args, robot, states, transitions, cons)
     q_init, q_goal = _init_and_goal(graph, made["placement"])
-    return {
-        "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
-        "q_goal": q_goal, "planners": MANIPULATION_PLANNERS,
-        "collision_pairs": len(robot.geomModel().collisionPairs),
-    }
+    return _manipulation_entry(robot, problem, graph, q_init, q_goal)
 
 
 # --------------------------------------------------------------------------------------
@@ -463,6 +455,20 @@ def _factory_graph(args, robot, problem, grippers, objects, handles, contacts, e
     return graph, factory
 
 
+def _manipulation_entry(robot, problem, graph, q_init, q_goal, factory=None, **extra) -> dict:
+    """What a manipulation problem's builder returns: the HPP objects, the query, the
+    planners, the collision pairs, the graph's counts (a factory graph) and ``extra``."""
+    import numpy as np
+
+    out = {"robot": robot, "problem": problem, "graph": graph,
+           "q_init": np.array(q_init, dtype=float), "q_goal": np.array(q_goal, dtype=float),
+           "planners": MANIPULATION_PLANNERS,
+           "collision_pairs": len(robot.geomModel().collisionPairs)}
+    if factory is not None:
+        out["graph_counts"] = _graph_counts(graph, factory)
+    return {**out, **extra}
+
+
 def _graph_counts(graph, factory) -> dict:
     """States and transitions of a generated graph (waypoints and sub-transitions apart)."""
     names = list(graph.getStateNames())
@@ -492,13 +498,8 @@ def _grasp_ball_factory(args, name, with_box, handle_clearance=None, preplace=0.
         preplace_guide=True)
     free = graph.getState("free")
     q_init, q_goal = _init_and_goal(graph, free)
-    return {
-        "robot": robot, "problem": problem, "graph": graph, "q_init": q_init,
-        "q_goal": q_goal, "planners": MANIPULATION_PLANNERS,
-        "collision_pairs": len(robot.geomModel().collisionPairs),
-        "graph_counts": _graph_counts(graph, factory),
-        "handle_clearance": robot.handles()["pokeball/handle"].clearance,
-    }
+    return _manipulation_entry(robot, problem, graph, q_init, q_goal, factory,
+                               handle_clearance=robot.handles()["pokeball/handle"].clearance)
 
 
 def build_grasp_ball_factory(args):
@@ -605,14 +606,8 @@ def _ur3_spheres(args, name, n_spheres, q_init, q_goal):
     graph, factory = _factory_graph(
         args, robot, problem, ["ur3/gripper"], objects, [[o + "/handle"] for o in objects],
         [[] for _ in objects], [], constraints=cons, after=after)
-    return {
-        "robot": robot, "problem": problem, "graph": graph,
-        "q_init": np.array(q_init, dtype=float), "q_goal": np.array(q_goal, dtype=float),
-        "planners": MANIPULATION_PLANNERS,
-        "collision_pairs": len(robot.geomModel().collisionPairs),
-        "graph_counts": _graph_counts(graph, factory),
-        "handle_mask": [bool(b) for b in robot.handles()["sphere0/handle"].mask],
-    }
+    return _manipulation_entry(robot, problem, graph, q_init, q_goal, factory,
+                               handle_mask=[bool(b) for b in robot.handles()["sphere0/handle"].mask])
 
 
 def build_ur3_spheres(args):
@@ -705,14 +700,7 @@ def build_construction_set(args):
         possible_grasps={"r0/gripper": arm_handles, "r1/gripper": arm_handles,
                          "cylinder0/magnet0": ["sphere0/magnet"],
                          "cylinder0/magnet1": ["sphere1/magnet"]})
-    return {
-        "robot": robot, "problem": problem, "graph": graph,
-        "q_init": np.array(CS_Q_INIT, dtype=float), "q_goal": np.array(CS_Q_GOAL, dtype=float),
-        "planners": MANIPULATION_PLANNERS,
-        "collision_pairs": len(robot.geomModel().collisionPairs),
-        "graph_counts": _graph_counts(graph, factory),
-        "security_margin": 0.02,
-    }
+    return _manipulation_entry(robot, problem, graph, CS_Q_INIT, CS_Q_GOAL, factory, security_margin=0.02)
 
 
 BUILDERS = {

@@ -34,7 +34,6 @@ on the goal's constraints (a cylinder left where it already stands needs no move
 from __future__ import annotations
 
 import logging
-import time
 from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
@@ -556,14 +555,8 @@ class StatesPathFinder(ManipulationRRT):
                     out.append(c)
         return out
 
-    def _budget_left(self) -> float:
-        """Seconds left of the run's time limit, on its clock."""
-        now = time.process_time() if self.options.clock == "cpu" else time.perf_counter()
-        return self.options.time_limit - (now - self._start)
-
     def _prepare(self) -> None:
         super()._prepare()
-        self._start = time.process_time() if self.options.clock == "cpu" else time.perf_counter()
         self.enumerator = None
         self._walks = None
         self.walk = None
@@ -697,7 +690,7 @@ class StatesPathFinder(ManipulationRRT):
         projector = PROJECTORS[settings.projector](solver, settings.projector_step)
         pb = ConstrainedPlanningProblem(self.problem.robot, self.problem.space, m.checker, m.validator,
                                         q0, [q1], solver=solver, projector=projector, name=t.name)
-        left = self._budget_left()
+        left = self.options.time_limit - self.budget.elapsed()
         if left <= 0:
             return None
         opts = PlannerOptions(time_limit=left, clock=self.options.clock,

@@ -79,6 +79,9 @@ class Planner(abc.ABC):
         """
         pb = self.problem
         budget = Budget(self.options)  # the queries' checks and first connections count too
+        self.budget = budget
+        """The run's budget (:class:`~foliation.planners.result.Budget`), for subclasses that
+        hand part of it to inner planners."""
         self._prepare()
         pb.check_queries()
         calls0 = self._collision_calls()
